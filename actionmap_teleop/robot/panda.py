@@ -1,0 +1,179 @@
+"""The Franka Panda: where its URDF lives, its joints and limits, and its kinematics.
+
+Every part of the package that needs forward kinematics, a Jacobian or inverse
+kinematics of the hand uses `PandaKinematics`; every part that needs joint names or
+limits uses `ARM_JOINTS` and `JointLimits`. Nothing else parses the URDF for these.
+"""
+
+from __future__ import annotations
+
+import os
+import site
+import sys
+import sysconfig
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+ARM_JOINTS: tuple[str, ...] = tuple(f"panda_joint{i}" for i in range(1, 8))
+FINGER_JOINTS: tuple[str, ...] = ("panda_finger_joint1", "panda_finger_joint2")
+HAND_FRAME = "panda_hand"
+# The Panda's "ready" pose (its SRDF default): far from singularities and limits.
+READY_POSE = np.array([0.0, -0.785398, 0.0, -2.35619, 0.0, 1.5707, 0.785398])
+
+_URDF_RELATIVE = Path("example-robot-data/robots/panda_description/urdf/panda.urdf")
+
+
+def _candidate_share_dirs() -> list[Path]:
+    """Share directories that may hold example-robot-data, most specific first."""
+    prefixes = [sys.prefix, sysconfig.get_paths()["purelib"], *site.getsitepackages()]
+    dirs = [Path(p) / "cmeel.prefix" / "share" for p in prefixes]
+    dirs += [Path(p) / "share" for p in prefixes]
+    # A ROS install (apt's ros-jazzy-example-robot-data) puts it under each prefix's share.
+    for var in ("AMENT_PREFIX_PATH", "CMAKE_PREFIX_PATH"):
+        dirs += [Path(p) / "share" for p in os.environ.get(var, "").split(os.pathsep) if p]
+    seen: list[Path] = []
+    for d in dirs:
+        if d not in seen:
+            seen.append(d)
+    return seen
+
+
+@lru_cache(maxsize=1)
+def find_panda_urdf() -> Path:
+    """Path of example-robot-data's panda.urdf; raises naming every place searched."""
+    searched = _candidate_share_dirs()
+    for share in searched:
+        urdf = share / _URDF_RELATIVE
+        if urdf.is_file():
+            return urdf
+    raise FileNotFoundError(
+        "Panda URDF of example-robot-data not found; searched "
+        + ", ".join(str(d / _URDF_RELATIVE) for d in searched)
+        + ". Install it with `pip install example-robot-data`."
+    )
+
+
+def share_dir_of(urdf: Path) -> Path:
+    """The `share` directory that `package://example-robot-data/...` mesh paths resolve in."""
+    return urdf.parents[4]
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """Position and velocity limits of the seven arm joints, read from the URDF."""
+
+    lower: np.ndarray
+    upper: np.ndarray
+    velocity: np.ndarray
+
+    def clamp_position(self, q: np.ndarray) -> np.ndarray:
+        return np.clip(q, self.lower, self.upper)
+
+    def scale_velocity(self, qdot: np.ndarray) -> tuple[np.ndarray, float]:
+        """Scale qdot uniformly (keeping its direction) to within the velocity limits.
+
+        Returns the scaled velocity and the factor applied (1.0 when within limits).
+        """
+        ratio = float(np.max(np.abs(qdot) / self.velocity))
+        if ratio <= 1.0:
+            return qdot, 1.0
+        return qdot / ratio, 1.0 / ratio
+
+
+@lru_cache(maxsize=1)
+def joint_limits() -> JointLimits:
+    model = _arm_model()
+    idx = [model.getJointId(name) for name in ARM_JOINTS]
+    q_idx = [model.joints[i].idx_q for i in idx]
+    v_idx = [model.joints[i].idx_v for i in idx]
+    return JointLimits(
+        lower=np.array(model.lowerPositionLimit[q_idx]),
+        upper=np.array(model.upperPositionLimit[q_idx]),
+        velocity=np.array(model.velocityLimit[v_idx]),
+    )
+
+
+@lru_cache(maxsize=1)
+def _arm_model():
+    """Pinocchio model of the arm alone: the finger joints are locked (open)."""
+    import pinocchio as pin
+
+    full = pin.buildModelFromUrdf(str(find_panda_urdf()))
+    lock = [full.getJointId(name) for name in FINGER_JOINTS]
+    return pin.buildReducedModel(full, lock, pin.neutral(full))
+
+
+class PandaKinematics:
+    """Forward kinematics, Jacobian and damped least-squares IK of the Panda hand.
+
+    Jacobians are expressed in the base frame at the hand origin
+    (LOCAL_WORLD_ALIGNED): rows are (vx, vy, vz, wx, wy, wz).
+    """
+
+    def __init__(self, frame: str = HAND_FRAME) -> None:
+        import pinocchio as pin
+
+        self._pin = pin
+        self.model = _arm_model()
+        self.data = self.model.createData()
+        if not self.model.existFrame(frame):
+            raise ValueError(f"frame {frame!r} is not in the Panda model")
+        self.frame_id = self.model.getFrameId(frame)
+        self.limits = joint_limits()
+
+    def forward(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Position (3,) and rotation matrix (3, 3) of the frame in the base frame."""
+        pin = self._pin
+        pin.framesForwardKinematics(self.model, self.data, np.asarray(q, dtype=float))
+        pose = self.data.oMf[self.frame_id]
+        return pose.translation.copy(), pose.rotation.copy()
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        """6x7 frame Jacobian, base-aligned axes."""
+        pin = self._pin
+        return pin.computeFrameJacobian(
+            self.model, self.data, np.asarray(q, dtype=float), self.frame_id,
+            pin.ReferenceFrame.LOCAL_WORLD_ALIGNED,
+        )
+
+    def pose_error(self, q: np.ndarray, position: np.ndarray, rotation: np.ndarray) -> np.ndarray:
+        """6-D error (position, rotation as a log-map vector) from the frame to a target."""
+        pin = self._pin
+        p, r = self.forward(q)
+        return np.concatenate([position - p, r @ pin.log3(r.T @ rotation)])
+
+    def ik(
+        self,
+        position: np.ndarray,
+        rotation: np.ndarray,
+        q_seed: np.ndarray,
+        q_rest: np.ndarray = READY_POSE,
+        damping: float = 1e-4,
+        null_gain: float = 0.05,
+        tolerance: float = 1e-6,
+        max_iterations: int = 200,
+    ) -> tuple[np.ndarray, float]:
+        """Damped least-squares IK from a seed, pulled towards q_rest in the null space.
+
+        Returns the joint solution and the norm of the final 6-D pose error.
+        """
+        q = np.array(q_seed, dtype=float)
+        err = self.pose_error(q, position, rotation)
+        for _ in range(max_iterations):
+            if np.linalg.norm(err) < tolerance:
+                break
+            jac = self.jacobian(q)
+            jjt = jac @ jac.T + damping * np.eye(6)
+            pinv = jac.T @ np.linalg.inv(jjt)
+            null = np.eye(7) - pinv @ jac
+            q = self.limits.clamp_position(q + pinv @ err + null @ (null_gain * (q_rest - q)))
+            err = self.pose_error(q, position, rotation)
+        return q, float(np.linalg.norm(err))
+
+    def manipulability(self, q: np.ndarray) -> float:
+        """Yoshikawa's measure sqrt(det(J J^T)); near 0 at a singularity."""
+        jac = self.jacobian(q)
+        return float(np.sqrt(max(np.linalg.det(jac @ jac.T), 0.0)))

@@ -1,0 +1,36 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "actionmap_teleop"
+
+EXECUTABLES = {
+    "sim_robot": "actionmap_teleop.nodes.sim_robot:main",
+    "mode_switch": "actionmap_teleop.nodes.mode_switch:main",
+    "joy_input": "actionmap_teleop.nodes.joy_input:main",
+    "mapper": "actionmap_teleop.nodes.mapper:main",
+    "joy_player": "actionmap_teleop.nodes.joy_player:main",
+    "joy_script": "actionmap_teleop.nodes.joy_script:main",
+    "joystick": "actionmap_teleop.nodes.joystick:main",
+    "teleop": "actionmap_teleop.nodes.teleop:main",
+}
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test", "test.*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/config", glob("config/*.yaml")),
+        (f"share/{PACKAGE}/models", [p for p in glob("models/*") if not p.endswith(".md")]),
+        (f"share/{PACKAGE}/bags/demo_joy", glob("bags/demo_joy/*")),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="actionmap_teleop developers",
+    maintainer_email="actionmap-teleop@example.org",
+    description="Joystick teleoperation of a 7-DOF arm through learned action maps.",
+    license="MIT",
+    entry_points={"console_scripts": [f"{name} = {target}" for name, target in EXECUTABLES.items()]},
+)
