@@ -1,0 +1,64 @@
+"""Resolved-rate control: a hand twist to joint velocities with damped least squares.
+
+qdot = J^T (J J^T + lambda^2 I)^-1 twist, with J the base-aligned Jacobian of
+`panda_hand` from `PandaKinematics`. Near a singularity the plain pseudo-inverse
+asks for huge joint speeds; the damping grows there (Nakamura's variable damping on
+the manipulability w = sqrt(det J J^T)) so the hand slows down in the ill-conditioned
+directions instead. The result is then scaled uniformly to the joint velocity limits,
+which keeps the hand's direction of motion.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from actionmap_teleop.robot.panda import JointLimits, PandaKinematics
+
+
+@dataclass(frozen=True)
+class ResolveInfo:
+    manipulability: float
+    damping: float  # lambda^2 actually used
+    limit_scale: float  # 1.0 unless the joint velocity limits scaled qdot down
+
+
+def adaptive_damping(
+    manipulability: float, damping: float, singularity_threshold: float, singularity_damping: float
+) -> float:
+    """lambda^2: `damping` away from singularities, rising smoothly by up to
+    `singularity_damping` as the manipulability falls from the threshold to 0."""
+    if singularity_threshold <= 0.0 or manipulability >= singularity_threshold:
+        return damping
+    ratio = 1.0 - manipulability / singularity_threshold
+    return damping + singularity_damping * ratio * ratio
+
+
+def joint_velocity_from_twist(
+    kin: PandaKinematics,
+    q: np.ndarray,
+    twist: np.ndarray,
+    damping: float = 1e-4,
+    singularity_threshold: float = 0.02,
+    singularity_damping: float = 0.05,
+    limits: JointLimits | None = None,
+) -> tuple[np.ndarray, ResolveInfo]:
+    """Joint velocities (7,) that move the hand with `twist` (6,) at configuration q.
+
+    `limits` defaults to the kinematics' own; a non-finite q or twist gives zero.
+    """
+    limits = limits if limits is not None else kin.limits
+    q = np.asarray(q, dtype=float)
+    twist = np.asarray(twist, dtype=float)
+    if q.shape != (7,) or twist.shape != (6,) or not (np.all(np.isfinite(q)) and np.all(np.isfinite(twist))):
+        return np.zeros(7), ResolveInfo(0.0, damping, 1.0)
+    jac = kin.jacobian(q)
+    w = kin.manipulability(q)
+    lam2 = adaptive_damping(w, damping, singularity_threshold, singularity_damping)
+    # Solve rather than invert: J J^T + lambda^2 I is symmetric positive definite.
+    qdot = jac.T @ np.linalg.solve(jac @ jac.T + lam2 * np.eye(6), twist)
+    qdot, scale = limits.scale_velocity(qdot)
+    if not np.all(np.isfinite(qdot)):
+        return np.zeros(7), ResolveInfo(w, lam2, 0.0)
+    return qdot, ResolveInfo(w, lam2, scale)

@@ -1,0 +1,273 @@
+"""Mode-switching baseline: a 2-axis stick drives two Cartesian DOFs of the hand at a time.
+
+Subscribes  /joy (sensor_msgs/Joy), /joint_states (sensor_msgs/JointState).
+Publishes   joint velocities (std_msgs/Float64MultiArray, 7 values, rad/s, ARM_JOINTS
+            order) on the velocity controller's command topic at `rate_hz`, and the
+            current mode (std_msgs/String: xy, xz, yz, yaw_pitch, pitch_roll, yaw_roll)
+            latched (transient local), on every change and once a second.
+Calls       the reset service (std_srvs/Trigger) on the reset button, asynchronously.
+
+Buttons act on press edges: `next_mode_button` / `previous_mode_button` cycle through
+the six modes (wrapping around), `reset_button` resets the robot. After a reset the
+node holds still until the stick has been centred, so a stick that is still deflected
+does not drive the freshly reset robot away. `enable_button` (-1: none) is a deadman.
+The stick-to-twist mapping of each mode is documented in `actionmap_teleop.cartesian.modes`.
+
+Stopping: when the joystick input goes stale (no Joy for `input_timeout` s, by arrival
+on the node clock), the joint state goes stale (`joint_state_timeout`), a message is
+invalid, or the deadman is released, the node publishes one zero command and then
+nothing until input is fresh again. The joy driver must therefore repeat its message
+while the stick is held (joy's `autorepeat_rate`, 20 Hz by default).
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from sensor_msgs.msg import JointState, Joy
+from std_msgs.msg import Float64MultiArray, String
+from std_srvs.srv import Trigger
+
+from actionmap_teleop.cartesian import (
+    Mode,
+    Scales,
+    joint_velocity_from_twist,
+    next_mode,
+    twist_from_axes,
+)
+from actionmap_teleop.joy.mapping import apply_deadzone, button_held, pick_axes
+from actionmap_teleop.robot.panda import ARM_JOINTS, PandaKinematics
+from actionmap_teleop.ros import topics
+from actionmap_teleop.ros.messages import pick_joints, velocity_command
+from actionmap_teleop.ros.params import Param, declare_parameters
+from actionmap_teleop.ros.runner import run_node
+
+NODE_NAME = "mode_switch"
+RESET_TIMEOUT_S = 5.0  # a reset call unanswered this long is given up (the sim may have died)
+
+# Latched so a late subscriber (a GUI, a logger) learns the current mode at once.
+MODE_QOS = QoSProfile(
+    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
+
+_INDEX = (-1, 63)
+PARAMS = [
+    Param("joy_topic", str, "sensor_msgs/Joy input", read_only=True),
+    Param("joint_state_topic", str, "sensor_msgs/JointState input", read_only=True),
+    Param("command_topic", str, "joint velocity command output (Float64MultiArray)", read_only=True),
+    Param("mode_topic", str, "current mode output (std_msgs/String, latched)", read_only=True),
+    Param("reset_service", str, "std_srvs/Trigger service that resets the robot", read_only=True),
+    Param("axis_horizontal", int, "Joy axis of stick left/right (left = +1); -1 disables", _INDEX),
+    Param("axis_vertical", int, "Joy axis of stick forward/back (forward = +1); -1 disables", _INDEX),
+    Param("deadzone", float, "dead zone on each axis; the rest is rescaled to [0, 1]", (0.0, 0.95)),
+    Param("scale_linear", float, "hand speed at full deflection in translation modes, m/s", (0.0, 1.0)),
+    Param("scale_angular", float, "hand angular speed at full deflection in rotation modes, rad/s",
+          (0.0, 3.0)),
+    Param("enable_button", int, "deadman button that must be held to move; -1: none", _INDEX),
+    Param("next_mode_button", int, "button that switches to the next mode; -1 disables", _INDEX),
+    Param("previous_mode_button", int, "button that switches to the previous mode; -1 disables", _INDEX),
+    Param("reset_button", int, "button that calls the reset service; -1 disables", _INDEX),
+    Param("initial_mode", str, "mode at start: xy, xz, yz, yaw_pitch, pitch_roll or yaw_roll",
+          read_only=True),
+    Param("rate_hz", float, "command publishing rate", (1.0, 1000.0), read_only=True),
+    Param("input_timeout", float, "Joy older than this (s, by arrival) stops the robot", (0.01, 5.0)),
+    Param("joint_state_timeout", float, "joint state older than this (s) stops the robot", (0.01, 5.0)),
+    Param("damping", float, "damped least-squares lambda^2 away from singularities", (0.0, 1.0)),
+    Param("singularity_threshold", float, "manipulability below which the damping rises", (0.0, 1.0)),
+    Param("singularity_damping", float, "extra lambda^2 reached at manipulability 0", (0.0, 10.0)),
+]
+
+
+class ModeSwitchNode(Node):
+    def __init__(self, *, context=None, overrides: dict | None = None) -> None:
+        super().__init__(NODE_NAME, context=context)
+        p = declare_parameters(self, PARAMS, "mode_switch.yaml", overrides)
+        self._p = p
+        self._mode = Mode.from_label(p["initial_mode"])
+        names = ("next_mode_button", "previous_mode_button", "reset_button", "enable_button")
+        buttons = [p[k] for k in names]
+        used = [b for b in buttons if b >= 0]
+        if len(used) != len(set(used)):
+            raise ValueError(f"next/previous/reset/enable buttons must differ, got {buttons}")
+
+        self._kin = PandaKinematics()
+        self._q: np.ndarray | None = None
+        self._q_time = None  # arrival times on the node clock
+        self._joy_time = None
+        self._h = self._v = 0.0
+        self._enabled = False
+        self._prev_buttons: list[int] | None = None
+        self._zero_sent = True  # nothing was commanded yet, so nothing to stop
+        self._hold_after_reset = False
+        self._reset_future = None
+
+        self._cmd_pub = self.create_publisher(Float64MultiArray, p["command_topic"], topics.CONTROL_QOS)
+        self._mode_pub = self.create_publisher(String, p["mode_topic"], MODE_QOS)
+        self._reset_client = self.create_client(Trigger, p["reset_service"])
+        self.create_subscription(Joy, p["joy_topic"], self._on_joy, 10)
+        # Best effort matches any publisher's reliability; only the newest state matters.
+        self.create_subscription(JointState, p["joint_state_topic"], self._on_joint_state,
+                                 qos_profile_sensor_data)
+        self.create_timer(1.0 / p["rate_hz"], self._on_tick)
+        self.create_timer(1.0, self._publish_mode)
+        self._publish_mode()
+        self.get_logger().info(
+            f"mode {self._mode.label}; next={p['next_mode_button']} previous={p['previous_mode_button']} "
+            f"reset={p['reset_button']} enable={p['enable_button']}"
+        )
+
+    @property
+    def mode(self) -> Mode:
+        return self._mode
+
+    def _param(self, name: str):
+        # Tunable parameters are read live so `ros2 param set` takes effect.
+        return self.get_parameter(name).value
+
+    # --- input -----------------------------------------------------------------------------
+
+    def _on_joy(self, msg: Joy) -> None:
+        try:
+            axes = pick_axes(msg.axes, (self._param("axis_horizontal"), self._param("axis_vertical")))
+        except ValueError as err:  # joy.mapping's JoyInputError: too few axes, NaN/Inf
+            self.get_logger().warn(f"{err}: stopping", throttle_duration_sec=1.0)
+            self._joy_time = None
+            return
+        stick = apply_deadzone(np.clip(axes, -1.0, 1.0), self._param("deadzone"))
+        self._h, self._v = float(stick[0]), float(stick[1])
+        self._joy_time = self.get_clock().now()
+
+        buttons = list(msg.buttons)
+        pressed = self._pressed_edges(buttons)
+        self._prev_buttons = buttons
+        enable = self._param("enable_button")
+        self._enabled = enable < 0 or button_held(buttons, enable)
+
+        if self._hold_after_reset and self._h == 0.0 and self._v == 0.0 and not self._reset_pending():
+            self._hold_after_reset = False
+        if self._param("reset_button") in pressed:
+            self._request_reset()
+        step = int(self._param("next_mode_button") in pressed)
+        step -= int(self._param("previous_mode_button") in pressed)
+        if step:
+            self._mode = next_mode(self._mode, step)
+            self.get_logger().info(f"mode {self._mode.label}")
+            self._publish_mode()
+
+    def _pressed_edges(self, buttons: list[int]) -> set[int]:
+        """Buttons that went down since the last message; none on the first message,
+        so a button already held when the node starts does not fire."""
+        if self._prev_buttons is None:
+            return set()
+        prev = self._prev_buttons
+        return {i for i, b in enumerate(buttons) if b and not (i < len(prev) and prev[i])}
+
+    def _on_joint_state(self, msg: JointState) -> None:
+        q = pick_joints(msg, ARM_JOINTS)
+        if q is None:
+            self.get_logger().warn(
+                "joint state lacks an arm joint or has a non-finite position: stopping",
+                throttle_duration_sec=1.0,
+            )
+            self._q_time = None
+            return
+        self._q = q
+        self._q_time = self.get_clock().now()
+
+    # --- reset -----------------------------------------------------------------------------
+
+    def _reset_pending(self) -> bool:
+        if self._reset_future is None:
+            return False
+        if (self.get_clock().now() - self._reset_sent).nanoseconds * 1e-9 > RESET_TIMEOUT_S:
+            self.get_logger().error(f"reset call unanswered after {RESET_TIMEOUT_S:g} s: giving up")
+            self._reset_future.cancel()
+            self._reset_future = None
+            return False
+        return True
+
+    def _request_reset(self) -> None:
+        if self._reset_pending():
+            return  # one reset at a time; the pending one will do
+        if not self._reset_client.service_is_ready():
+            self.get_logger().warn(f"reset service {self._p['reset_service']} is not available",
+                                   throttle_duration_sec=1.0)
+            return
+        self._hold_after_reset = True
+        self._stop()
+        self._reset_sent = self.get_clock().now()
+        self._reset_future = self._reset_client.call_async(Trigger.Request())
+        self._reset_future.add_done_callback(self._on_reset_done)
+
+    def _on_reset_done(self, future) -> None:
+        if future is not self._reset_future:
+            return  # a call given up on
+        self._reset_future = None
+        if future.cancelled():
+            return
+        try:
+            result = future.result()
+        except Exception as err:  # noqa: BLE001 - any failure of the call is only logged
+            self.get_logger().error(f"reset failed: {err}")
+            return
+        if result is not None and result.success:
+            self.get_logger().info("robot reset; centre the stick to move again")
+        else:
+            self.get_logger().error(f"reset refused: {getattr(result, 'message', 'no response')}")
+
+    # --- output ----------------------------------------------------------------------------
+
+    def _inactive_reason(self) -> str | None:
+        now = self.get_clock().now()
+
+        def stale(stamp, timeout: float) -> bool:
+            return stamp is None or (now - stamp).nanoseconds * 1e-9 > timeout
+
+        if stale(self._joy_time, self._param("input_timeout")):
+            return "joystick input stale or invalid"
+        if stale(self._q_time, self._param("joint_state_timeout")) or self._q is None:
+            return "joint state stale or invalid"
+        if not self._enabled:
+            return "enable button released"
+        if self._hold_after_reset:
+            return "holding after reset until the stick is centred"
+        return None
+
+    def _on_tick(self) -> None:
+        reason = self._inactive_reason()
+        if reason is not None:
+            if not self._zero_sent:
+                self.get_logger().info(f"stopping: {reason}")
+                self._stop()
+            return
+        scales = Scales(self._param("scale_linear"), self._param("scale_angular"))
+        twist = twist_from_axes(self._mode, self._h, self._v, scales)
+        qdot, info = joint_velocity_from_twist(
+            self._kin, self._q, twist, self._param("damping"),
+            self._param("singularity_threshold"), self._param("singularity_damping"),
+        )
+        if info.manipulability < self._param("singularity_threshold") and np.any(twist):
+            self.get_logger().warn(
+                f"near a singularity (manipulability {info.manipulability:.3f}): slowing down",
+                throttle_duration_sec=1.0,
+            )
+        self._cmd_pub.publish(velocity_command(qdot))
+        self._zero_sent = False
+
+    def _stop(self) -> None:
+        self._cmd_pub.publish(velocity_command(np.zeros(len(ARM_JOINTS))))
+        self._zero_sent = True
+
+    def _publish_mode(self) -> None:
+        self._mode_pub.publish(String(data=self._mode.label))
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(ModeSwitchNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,44 @@
+# Mode-switching baseline preset: Logitech Extreme 3D Pro, the user study's joystick.
+# Use with --ros-args --params-file config/mode_switch_extreme3d.yaml.
+# joy_linux reports the Logitech Extreme 3D Pro as: axes 0 = stick left/right (left +1),
+# 1 = stick forward/back (forward +1), 2 = twist, 3 = throttle slider, 4/5 = hat;
+# buttons 0 = trigger, 1 = thumb, 2-5 = top buttons labelled 3-6, 6-11 = base buttons 7-12.
+# Index -1 disables an axis or button (teleop_twist_joy's convention). The trigger is left
+# free (a deadman with enable_button: 0, or the gripper in other nodes).
+#
+# What the stick does in each mode (base frame, REP 103: x forward, y left, z up):
+#   xy:         forward -> +x,      left -> +y
+#   xz:         forward -> +z (up), left -> -x (right -> forward; seen from the robot's right)
+#   yz:         forward -> +z (up), left -> +y (seen from behind the robot)
+#   yaw_pitch:  left -> +yaw (CCW from above), forward -> +pitch (hand tips forward like the stick)
+#   pitch_roll: forward -> +pitch,  left -> -roll (hand tips left like the stick)
+#   yaw_roll:   left -> +yaw,       forward -> +roll
+# Rotations are about the base axes at the hand (yaw = z, pitch = y, roll = x); the hand's
+# position is held. Buttons act on press; after a reset the node waits for a centred stick.
+mode_switch:
+  ros__parameters:
+    joy_topic: /joy
+    joint_state_topic: /joint_states
+    command_topic: /forward_velocity_controller/commands
+    mode_topic: /mode_switch/mode
+    reset_service: /reset
+
+    axis_horizontal: 0        # stick left/right
+    axis_vertical: 1          # stick forward/back
+    enable_button: -1         # deadman; -1: none
+    next_mode_button: 1       # thumb button
+    previous_mode_button: 2   # top button labelled 3
+    reset_button: 6           # base button labelled 7: out of the way of the fingers
+
+    deadzone: 0.1
+    scale_linear: 0.1         # m/s at full deflection
+    scale_angular: 0.5        # rad/s at full deflection
+
+    initial_mode: xy
+    rate_hz: 100.0
+    input_timeout: 0.2        # s without Joy (joy's autorepeat_rate must be above 1/this)
+    joint_state_timeout: 0.2  # s without /joint_states
+
+    damping: 0.0001               # lambda^2 of the damped least squares
+    singularity_threshold: 0.02   # manipulability (READY_POSE: 0.080) below which damping rises
+    singularity_damping: 0.05     # lambda^2 added at manipulability 0
