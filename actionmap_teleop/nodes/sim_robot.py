@@ -1,0 +1,173 @@
+"""`sim_robot`: the MuJoCo Panda (kinematic) driven by joint velocity commands.
+
+Subscribes to std_msgs/Float64MultiArray joint velocities (7 values, rad/s, ARM_JOINTS
+order; the ros2_control forward-command controller's interface) and std_msgs/Bool
+gripper commands (True = close). At `rate_hz` it integrates the newest command over
+dt = 1 / rate_hz with `PandaSim` (velocity and position limits, collision refusal) and
+publishes sensor_msgs/JointState (arm + finger joints) and the hand pose
+(geometry_msgs/PoseStamped in panda_link0), both stamped with the node clock.
+
+Safety: no command within `command_timeout` -> zero velocity; a NaN/Inf or
+wrong-length command -> rejected (throttled warning) and zero velocity; the `reset`
+service (std_srvs/Trigger) returns to the home pose and discards the held command and
+any command received before the reset, so nothing sent before it moves the arm after it.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool, Float64MultiArray
+from std_srvs.srv import Trigger
+
+from actionmap_teleop.ros import topics
+from actionmap_teleop.ros.params import Param, declare_parameters
+from actionmap_teleop.ros.runner import run_node
+from actionmap_teleop.sim.panda_sim import JOINT_NAMES, PandaSim, StepResult
+from actionmap_teleop.sim.scene import load_scene
+
+BASE_FRAME = "panda_link0"
+
+PARAMS = [
+    Param("rate_hz", float, "integration and publishing rate; dt = 1 / rate_hz", (1.0, 1000.0), True),
+    Param("command_timeout", float, "halt when no valid command came within this (s)", (0.001, 10.0), True),
+    Param("home_pose", list, "the 7 arm joint angles (rad) of start-up and reset", None, True),
+    Param("finger_speed", float, "speed of each finger towards open/closed (m/s)", (0.001, 1.0), True),
+    Param("scene_file", str, "scene YAML (table, objects); empty = the package's config/scene.yaml",
+          None, True),
+    Param("viewer", bool, "show MuJoCo's passive viewer (needs a DISPLAY)", None, True),
+    Param("command_topic", str, "joint velocity commands in (std_msgs/Float64MultiArray)", None, True),
+    Param("joint_state_topic", str, "joint states out (sensor_msgs/JointState)", None, True),
+    Param("hand_pose_topic", str, "panda_hand pose out (geometry_msgs/PoseStamped)", None, True),
+    Param("gripper_topic", str, "gripper command in (std_msgs/Bool, True = close)", None, True),
+    Param("reset_service", str, "reset to the home pose (std_srvs/Trigger)", None, True),
+]
+
+
+class SimRobotNode(Node):
+    def __init__(self, *, context=None, overrides: dict | None = None) -> None:
+        super().__init__("sim_robot", context=context)
+        self.params = p = declare_parameters(self, PARAMS, "sim_robot.yaml", overrides)
+        home = np.array(p["home_pose"], dtype=float)
+        self.sim = PandaSim(load_scene(p["scene_file"]), home, p["finger_speed"])
+        self.dt = 1.0 / p["rate_hz"]
+        self.timeout_ns = int(p["command_timeout"] * 1e9)
+        self._lock = threading.Lock()  # the executor may be multi-threaded: reset vs tick vs commands
+        self._command: np.ndarray | None = None
+        self._command_ns = 0  # node-clock time the held command arrived
+        self._reset_wall_ns = 0  # commands received (DDS reception time) before this are discarded
+        self.state_pub = self.create_publisher(JointState, p["joint_state_topic"], topics.CONTROL_QOS)
+        self.pose_pub = self.create_publisher(PoseStamped, p["hand_pose_topic"], topics.CONTROL_QOS)
+        self.create_subscription(Float64MultiArray, p["command_topic"], self._on_command, topics.CONTROL_QOS)
+        self.create_subscription(Bool, p["gripper_topic"], self._on_gripper, topics.CONTROL_QOS)
+        self.create_service(Trigger, p["reset_service"], self._on_reset)
+        self.viewer = self._open_viewer() if p["viewer"] else None
+        self.timer = self.create_timer(self.dt, self._tick)
+        self._publish(self.sim.state())
+        self.get_logger().info(
+            f"Panda sim at {p['rate_hz']:g} Hz: {p['command_topic']} -> {p['joint_state_topic']}, "
+            f"{p['hand_pose_topic']}; gripper {p['gripper_topic']}; reset {p['reset_service']}; "
+            f"scene {p['scene_file'] or 'config/scene.yaml'}"
+        )
+
+    # --- inputs ----------------------------------------------------------------------------------
+    def _on_command(self, msg: Float64MultiArray, info: dict) -> None:
+        qdot, invalid = self.sim.validate(msg.data)
+        now = self.get_clock().now().nanoseconds
+        with self._lock:
+            received = info.get("received_timestamp") or 0
+            if received and received < self._reset_wall_ns:
+                return  # sent before a reset that has already been done
+            if invalid:
+                self._command = None  # halt now rather than keep the previous command
+                self.get_logger().warn(f"rejected velocity command: {invalid}", throttle_duration_sec=1.0)
+                return
+            self._command, self._command_ns = qdot, now
+
+    def _on_gripper(self, msg: Bool) -> None:
+        with self._lock:
+            self.sim.set_gripper(msg.data)
+
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        with self._lock:
+            self._command = None
+            self._reset_wall_ns = time.time_ns()
+            result = self.sim.reset()
+            self._publish(result)
+        response.success = True
+        response.message = "reset to the home pose " + np.array2string(self.sim.home, precision=4)
+        self.get_logger().info("reset to the home pose")
+        return response
+
+    # --- control loop ----------------------------------------------------------------------------
+    def _tick(self) -> None:
+        now = self.get_clock().now().nanoseconds
+        with self._lock:
+            fresh = self._command is not None and abs(now - self._command_ns) <= self.timeout_ns
+            if self._command is not None and not fresh:
+                self._command = None
+                self.get_logger().info(
+                    f"no joint velocity command for {self.params['command_timeout']:g} s: halting",
+                    throttle_duration_sec=1.0,
+                )
+            result = self.sim.step(self._command if fresh else np.zeros(7), self.dt)
+            self._publish(result)
+        self._report(result)
+        if self.viewer is not None and self.viewer.is_running():
+            self.viewer.sync()
+
+    def _report(self, r: StepResult) -> None:
+        log = self.get_logger()
+        if r.collision_refused:
+            log.warn(f"collision: {r.contact.describe()}; holding the safe pose", throttle_duration_sec=1.0)
+        if r.gripper_contact is not None:
+            log.warn(f"fingers blocked: {r.gripper_contact.describe()}", throttle_duration_sec=1.0)
+        if r.joint_limit:
+            log.warn("position limit reached at " + ", ".join(r.joint_limit), throttle_duration_sec=1.0)
+        if r.velocity_scaled:
+            log.info(f"command scaled by {r.velocity_scale:.3f} to the limits", throttle_duration_sec=1.0)
+
+    def _publish(self, r: StepResult) -> None:
+        stamp = self.get_clock().now().to_msg()
+        state = JointState()
+        state.header.stamp = stamp
+        state.name = list(JOINT_NAMES)
+        state.position = r.positions.tolist()
+        state.velocity = r.velocities.tolist()
+        self.state_pub.publish(state)
+        pose = PoseStamped()
+        pose.header.stamp = stamp
+        pose.header.frame_id = BASE_FRAME
+        pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = r.hand_position.tolist()
+        w, x, y, z = r.hand_quaternion.tolist()
+        o = pose.pose.orientation
+        o.w, o.x, o.y, o.z = w, x, y, z
+        self.pose_pub.publish(pose)
+
+    def _open_viewer(self):
+        if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
+            self.get_logger().warn("viewer requested but there is no DISPLAY: running without it")
+            return None
+        try:
+            import mujoco.viewer
+
+            return mujoco.viewer.launch_passive(self.sim.model, self.sim.data)
+        except Exception as err:  # noqa: BLE001 - a missing GL backend must not stop the sim
+            self.get_logger().warn(f"cannot open the MuJoCo viewer ({err}): running without it")
+            return None
+
+    def destroy_node(self) -> None:
+        if self.viewer is not None:
+            self.viewer.close()
+            self.viewer = None
+        super().destroy_node()
+
+
+def main(args=None) -> int:
+    return run_node(lambda: SimRobotNode(), args)

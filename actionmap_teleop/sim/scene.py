@@ -1,0 +1,277 @@
+"""The MuJoCo model of the user-study scene: the Panda from its URDF, on a table, with objects.
+
+The arm is example-robot-data's panda.urdf compiled by MuJoCo (its collision STL
+meshes; the DAE visuals are dropped because MuJoCo cannot read them). World = the
+robot base frame = `panda_link0`, standing on the table top at z = 0, so body poses
+read from MuJoCo are in the frame `PandaKinematics` uses. The objects (a blue box
+with a cup on it, a red container, a green bin) are static bodies described in
+`config/scene.yaml`.
+
+`build_model()` compiles (and caches) the model; `build_spec()` returns the uncompiled
+`mujoco.MjSpec` for code that wants to add to the scene before compiling.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import yaml
+
+from actionmap_teleop.resources import config_file
+from actionmap_teleop.robot.panda import find_panda_urdf, share_dir_of
+
+TABLE_BODY = "table"
+FLOOR_GEOM = "floor"
+HAND_BODY = "panda_hand"
+FINGER_BODIES: tuple[str, ...] = ("panda_leftfinger", "panda_rightfinger")
+ARM_BODIES: tuple[str, ...] = tuple(f"panda_link{i}" for i in range(9)) + (HAND_BODY,)
+ROBOT_BODIES: tuple[str, ...] = ARM_BODIES + FINGER_BODIES
+SHAPES = ("box", "cylinder", "container")
+_OBJECT_KEYS = {"name", "shape", "size", "xy", "stands_on", "rgba", "graspable", "wall"}
+_TABLE_KEYS = {"size", "center_xy", "height", "rgba"}
+_SCENE_KEYS = {"table", "objects"}
+
+
+def _check_keys(entry: dict, allowed: set[str], what: str) -> None:
+    """Unknown keys are typos (or `on:`, which YAML reads as True): refuse them."""
+    unknown = [k for k in entry if k not in allowed]
+    if unknown:
+        raise ValueError(f"scene: unknown key(s) {unknown} in {what}; allowed: {sorted(allowed)}")
+
+
+@dataclass(frozen=True)
+class SceneObject:
+    """One static object. `position` is its centre in the base frame; `size` full extents."""
+
+    name: str
+    shape: str
+    size: tuple[float, float, float]
+    position: tuple[float, float, float]
+    rgba: tuple[float, float, float, float]
+    graspable: bool = False
+    wall: float = 0.01  # containers only
+    stands_on: str | None = None  # the object below it; None = the table
+
+    @property
+    def top(self) -> float:
+        """Height of the object's top above the table (z in the base frame)."""
+        return self.position[2] + self.size[2] / 2
+
+
+@dataclass(frozen=True)
+class SceneConfig:
+    """The table and the objects; hashable, so compiled models can be cached by it."""
+
+    table_size: tuple[float, float, float]
+    table_center_xy: tuple[float, float]
+    table_height: float
+    table_rgba: tuple[float, float, float, float]
+    objects: tuple[SceneObject, ...]
+
+    def object(self, name: str) -> SceneObject:
+        for obj in self.objects:
+            if obj.name == name:
+                return obj
+        raise KeyError(f"no object {name!r} in the scene; have {[o.name for o in self.objects]}")
+
+
+def _floats(value, n: int, what: str) -> tuple[float, ...]:
+    out = tuple(float(v) for v in value)
+    if len(out) != n or not all(np.isfinite(out)):
+        raise ValueError(f"scene: {what} must be {n} finite numbers, got {value!r}")
+    return out
+
+
+def parse_scene(doc: dict) -> SceneConfig:
+    """A SceneConfig from the YAML document; raises ValueError naming a bad entry."""
+    _check_keys(doc, _SCENE_KEYS, "the scene")
+    table = doc.get("table") or {}
+    _check_keys(table, _TABLE_KEYS, "table")
+    table_size = _floats(table.get("size", (1.2, 1.6, 0.04)), 3, "table.size")
+    objects: list[SceneObject] = []
+    by_name: dict[str, SceneObject] = {}
+    for i, entry in enumerate(doc.get("objects") or []):
+        name = str(entry.get("name", f"object{i}"))
+        _check_keys(entry, _OBJECT_KEYS, f"object {name!r}")
+        shape = str(entry.get("shape", "box"))
+        if shape not in SHAPES:
+            raise ValueError(f"scene: object {name!r} has shape {shape!r}; use one of {SHAPES}")
+        if name in by_name or name == TABLE_BODY or name.startswith("panda_"):
+            raise ValueError(f"scene: object name {name!r} is taken")
+        size = _floats(entry["size"], 3, f"{name}.size")
+        if min(size) <= 0:
+            raise ValueError(f"scene: {name}.size must be positive, got {size}")
+        x, y = _floats(entry["xy"], 2, f"{name}.xy")
+        support = entry.get("stands_on")  # not `on`: YAML 1.1 reads that key as True
+        if support is None:
+            base = 0.0
+        elif support in by_name:  # supports must come first in the list
+            base = by_name[support].top
+        else:
+            raise ValueError(f"scene: {name} stands on {support!r}, which is not listed before it")
+        obj = SceneObject(
+            name=name,
+            shape=shape,
+            size=size,
+            position=(x, y, base + size[2] / 2),
+            rgba=_floats(entry.get("rgba", (0.6, 0.6, 0.6, 1.0)), 4, f"{name}.rgba"),
+            graspable=bool(entry.get("graspable", False)),
+            wall=float(entry.get("wall", 0.01)),
+            stands_on=support,
+        )
+        objects.append(obj)
+        by_name[name] = obj
+    return SceneConfig(
+        table_size=table_size,
+        table_center_xy=_floats(table.get("center_xy", (0.3, 0.0)), 2, "table.center_xy"),
+        table_height=float(table.get("height", 0.75)),
+        table_rgba=_floats(table.get("rgba", (0.55, 0.4, 0.28, 1.0)), 4, "table.rgba"),
+        objects=tuple(objects),
+    )
+
+
+def load_scene(path: str | Path | None = None) -> SceneConfig:
+    """The scene in `path`, or the package's config/scene.yaml when None or empty."""
+    path = Path(path) if path else config_file("scene.yaml")
+    return parse_scene(yaml.safe_load(path.read_text()) or {})
+
+
+def panda_mjcf_urdf(urdf: Path | None = None) -> str:
+    """panda.urdf as MuJoCo can compile it: absolute STL paths, no DAE visuals.
+
+    The <mujoco> extension keeps the fixed links (panda_link8, panda_hand, panda_hand_tcp)
+    as bodies so the hand pose can be read directly, and keeps mesh paths as written.
+    """
+    urdf = urdf or find_panda_urdf()
+    text = urdf.read_text()
+    text = re.sub(r"<visual>.*?</visual>", "", text, flags=re.DOTALL)
+    text = text.replace("package://", str(share_dir_of(urdf)) + "/")
+    extension = '<mujoco><compiler fusestatic="false" strippath="false"/></mujoco>'
+    return re.sub(r"(<robot\b[^>]*>)", r"\1" + extension, text, count=1)
+
+
+def _box(body, name: str, half: np.ndarray, pos=(0.0, 0.0, 0.0), material: str = "") -> None:
+    body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_BOX, size=half, pos=pos, material=material)
+
+
+def _add_object(spec: mujoco.MjSpec, obj: SceneObject) -> None:
+    spec.add_material(name=f"{obj.name}_mat", rgba=obj.rgba, specular=0.3, shininess=0.3)
+    body = spec.worldbody.add_body(name=obj.name, pos=obj.position)
+    mat = f"{obj.name}_mat"
+    sx, sy, sz = obj.size
+    if obj.shape == "box":
+        _box(body, obj.name, np.array(obj.size) / 2, material=mat)
+    elif obj.shape == "cylinder":
+        body.add_geom(
+            name=obj.name, type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[sx / 2, sz / 2, 0], material=mat
+        )
+    else:  # container: open at the top
+        w = obj.wall
+        _box(body, f"{obj.name}_floor", np.array([sx, sy, w]) / 2, (0, 0, (w - sz) / 2), mat)
+        for sign in (-1, 1):
+            x_wall, y_wall = np.array([w, sy, sz]) / 2, np.array([sx - 2 * w, w, sz]) / 2
+            _box(body, f"{obj.name}_wall_x{sign:+d}", x_wall, (sign * (sx - w) / 2, 0, 0), mat)
+            _box(body, f"{obj.name}_wall_y{sign:+d}", y_wall, (0, sign * (sy - w) / 2, 0), mat)
+
+
+def _add_looks(spec: mujoco.MjSpec) -> None:
+    """Lights, sky and materials: collision meshes alone render as a dark grey blob."""
+    spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
+    spec.visual.headlight.diffuse = [0.5, 0.5, 0.5]
+    spec.visual.headlight.specular = [0.1, 0.1, 0.1]
+    spec.add_texture(
+        name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+        rgb1=[0.6, 0.75, 0.9], rgb2=[0.1, 0.15, 0.25], width=256, height=256,
+    )
+    spec.add_texture(
+        name="checker", type=mujoco.mjtTexture.mjTEXTURE_2D, builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+        rgb1=[0.3, 0.32, 0.35], rgb2=[0.22, 0.24, 0.27], width=256, height=256,
+    )
+    floor = spec.add_material(name="floor_mat", texrepeat=[8, 8], reflectance=0.1)
+    floor.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "checker"
+    spec.add_material(name="panda_white", rgba=[0.92, 0.92, 0.95, 1], specular=0.5, shininess=0.5)
+    spec.add_material(name="panda_dark", rgba=[0.2, 0.2, 0.22, 1], specular=0.3, shininess=0.3)
+    for geom in spec.geoms:
+        body = geom.parent.name
+        if body in ROBOT_BODIES:
+            geom.material = "panda_dark" if body in FINGER_BODIES or body == "panda_link7" else "panda_white"
+    for pos, direction in (([1.5, -1.0, 2.5], [-0.5, 0.35, -1]), ([-1.0, 1.2, 2.0], [0.5, -0.5, -1])):
+        spec.worldbody.add_light(
+            type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL, pos=pos, dir=direction,
+            diffuse=[0.55, 0.55, 0.55], specular=[0.2, 0.2, 0.2], castshadow=True,
+        )
+
+
+def _name_robot_geoms(spec: mujoco.MjSpec) -> None:
+    """The URDF's collision geoms are unnamed: call them <link>_collision<k> for messages."""
+    count: dict[str, int] = {}
+    for geom in spec.geoms:
+        body = geom.parent.name
+        if not geom.name and body in ROBOT_BODIES:
+            geom.name = f"{body}_collision{count.get(body, 0)}"
+            count[body] = count.get(body, 0) + 1
+
+
+def build_spec(scene: SceneConfig | None = None, urdf: Path | None = None) -> mujoco.MjSpec:
+    """The uncompiled scene: the Panda on the table with the objects, lights and materials."""
+    scene = scene or load_scene()
+    spec = mujoco.MjSpec.from_string(panda_mjcf_urdf(urdf))
+    spec.modelname = "actionmap_teleop_scene"
+    spec.compiler.discardvisual = False  # URDF's default would drop the floor and the materials
+    _name_robot_geoms(spec)
+    tx, ty, tz = scene.table_size
+    cx, cy = scene.table_center_xy
+    spec.add_material(name="table_mat", rgba=scene.table_rgba, specular=0.2, shininess=0.2)
+    table = spec.worldbody.add_body(name=TABLE_BODY, pos=[cx, cy, -tz / 2])
+    _box(table, TABLE_BODY, np.array([tx, ty, tz]) / 2, material="table_mat")
+    _add_looks(spec)
+    # The floor is only for looks: nothing can reach under the table, and it must not collide.
+    spec.worldbody.add_geom(
+        name=FLOOR_GEOM, type=mujoco.mjtGeom.mjGEOM_PLANE, size=[3, 3, 0.1], pos=[0, 0, -scene.table_height],
+        material="floor_mat", contype=0, conaffinity=0,
+    )
+    for obj in scene.objects:
+        _add_object(spec, obj)
+    for body1, body2 in neighbour_pairs():
+        spec.add_exclude(bodyname1=body1, bodyname2=body2)
+    return spec
+
+
+def neighbour_pairs() -> list[tuple[str, str]]:
+    """Body pairs whose contacts never count: touching by construction, not collisions.
+
+    Consecutive links (their collision meshes overlap at every joint angle), link7 and
+    the hand (panda_link8 between them has no geometry), the hand and its fingers, the
+    two fingers (their pads touch when closed) and link0 standing on the table.
+    """
+    pairs = [(f"panda_link{i}", f"panda_link{i + 1}") for i in range(7)]
+    pairs += [("panda_link7", HAND_BODY), ("panda_link8", HAND_BODY)]
+    pairs += [(HAND_BODY, f) for f in FINGER_BODIES] + [FINGER_BODIES]
+    pairs += [("panda_link0", TABLE_BODY)]
+    return pairs
+
+
+def build_model(scene: SceneConfig | None = None) -> mujoco.MjModel:
+    """The compiled scene (None: config/scene.yaml), cached per SceneConfig. The model is
+    shared: give each user its own MjData and do not modify it (`copy.copy` for a private one)."""
+    return _compiled(scene or load_scene())
+
+
+@lru_cache(maxsize=4)
+def _compiled(scene: SceneConfig) -> mujoco.MjModel:
+    return build_spec(scene).compile()
+
+
+def body_name(model: mujoco.MjModel, body_id: int) -> str:
+    return mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, body_id) or f"body{body_id}"
+
+
+def geom_name(model: mujoco.MjModel, geom_id: int) -> str:
+    """The geom's name (`<body>/geom<i>` for an unnamed one)."""
+    name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, geom_id)
+    return name or f"{body_name(model, model.geom_bodyid[geom_id])}/geom{geom_id}"

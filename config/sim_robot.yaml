@@ -1,0 +1,15 @@
+# Parameters of the `sim_robot` node (descriptions and ranges: actionmap_teleop/nodes/sim_robot.py).
+# The scene itself (table, objects) is config/scene.yaml, a plain YAML file named by scene_file.
+sim_robot:
+  ros__parameters:
+    rate_hz: 100.0            # integration step dt = 1 / rate_hz
+    command_timeout: 0.2      # s without a valid command -> zero velocity
+    home_pose: [0.0, -0.785398, 0.0, -2.35619, 0.0, 1.5707, 0.785398]  # READY_POSE (rad)
+    finger_speed: 0.1         # m/s per finger: open (0.04 m) to closed (0.0) in 0.4 s
+    scene_file: ""            # empty = the package's config/scene.yaml
+    viewer: false             # MuJoCo passive viewer; needs a DISPLAY
+    command_topic: /forward_velocity_controller/commands
+    joint_state_topic: /joint_states
+    hand_pose_topic: /hand_pose
+    gripper_topic: /gripper/command
+    reset_service: /reset
