@@ -155,21 +155,31 @@ class PandaKinematics:
         null_gain: float = 0.05,
         tolerance: float = 1e-6,
         max_iterations: int = 200,
+        null_decay: float = 0.5,
     ) -> tuple[np.ndarray, float]:
         """Damped least-squares IK from a seed, pulled towards q_rest in the null space.
 
+        Stops as soon as the norm of the 6-D pose error is below `tolerance`. The pull
+        towards q_rest uses the exact null-space projector of J (so it does not fight the
+        task to first order) and its gain shrinks by `null_decay` every iteration: a
+        constant pull leaves a second-order task error that the damped step can never
+        remove (the old loop always ran all iterations and stalled near 4e-5).
         Returns the joint solution and the norm of the final 6-D pose error.
         """
         q = np.array(q_seed, dtype=float)
+        q_rest = np.asarray(q_rest, dtype=float)
         err = self.pose_error(q, position, rotation)
+        gain = null_gain
         for _ in range(max_iterations):
             if np.linalg.norm(err) < tolerance:
                 break
-            jac = self.jacobian(q)
-            jjt = jac @ jac.T + damping * np.eye(6)
-            pinv = jac.T @ np.linalg.inv(jjt)
-            null = np.eye(7) - pinv @ jac
-            q = self.limits.clamp_position(q + pinv @ err + null @ (null_gain * (q_rest - q)))
+            u, s, vt = np.linalg.svd(self.jacobian(q))  # vt: 7x7, s: 6 singular values
+            step = vt[:6].T @ ((s / (s * s + damping)) * (u.T @ err))
+            if gain > 0.0:
+                kernel = vt[6:]  # rows spanning the null space of J
+                step += kernel.T @ (kernel @ (gain * (q_rest - q)))
+                gain *= null_decay
+            q = self.limits.clamp_position(q + step)
             err = self.pose_error(q, position, rotation)
         return q, float(np.linalg.norm(err))
 
@@ -177,3 +187,18 @@ class PandaKinematics:
         """Yoshikawa's measure sqrt(det(J J^T)); near 0 at a singularity."""
         jac = self.jacobian(q)
         return float(np.sqrt(max(np.linalg.det(jac @ jac.T), 0.0)))
+
+
+def quaternion_to_rotation(quat_wxyz: np.ndarray) -> np.ndarray:
+    """Rotation matrices (..., 3, 3) of quaternions (..., 4), scalar first; normalised here."""
+    q = np.asarray(quat_wxyz, dtype=float)
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    w, x, y, z = np.moveaxis(q, -1, 0)
+    return np.stack(
+        [
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], axis=-1),
+            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=-1),
+            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=-1),
+        ],
+        axis=-2,
+    )
