@@ -34,6 +34,15 @@ def package_file(kind: str, name: str) -> Path:
     raise FileNotFoundError(f"{kind}/{name} not found; looked in " + ", ".join(map(str, candidates)))
 
 
+def package_dir(kind: str, name: str) -> Path:
+    """Path of an installed folder such as `bags/demo_joy` (a rosbag2 bag is a directory)."""
+    candidates = [d / kind / name for d in _share_dirs()]
+    for path in candidates:
+        if path.is_dir():
+            return path
+    raise FileNotFoundError(f"{kind}/{name}/ not found; looked in " + ", ".join(map(str, candidates)))
+
+
 def config_file(name: str) -> Path:
     return package_file("config", name)
 

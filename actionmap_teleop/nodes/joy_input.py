@@ -1,0 +1,94 @@
+"""`joy_input`: joystick (sensor_msgs/Joy) -> the n-D action the learned map takes.
+
+Subscribes  `joy_topic` (sensor_msgs/Joy), from the joy driver, `joystick`, `joy_player`
+            or `joy_script`.
+Publishes   `action_topic` (sensor_msgs/Joy with exactly n = len(axes) axes, buttons empty),
+            one message per Joy message received.
+
+Mapping (actionmap_teleop.joy.mapping, teleop_twist_joy's parameter style): component k is
+Joy axis `axes[k]` (-1: always 0), clamped to [-1, 1], through the dead zone with rescaling,
+negated if `invert[k]`, times `scale[k]`; then the vector's norm is clipped to
+`max_action_norm`. With the defaults the action is (axis 0, axis 1) = (left +1, up +1) as
+the joy driver reports the stick. If `enable_button` >= 0 and that button is not held,
+the action is zero.
+
+Stamp: the action carries the incoming Joy's header (stamp and frame_id) unchanged. The
+action is a function of that joystick sample, so its age is the sample's age: the mapper's
+staleness check then measures how old the operator's input really is, and a stalled or
+replayed-with-old-stamps source is caught there instead of being refreshed here.
+
+Bad input (a picked axis NaN/Inf, fewer axes than an index needs) gets a throttled warning
+and a zero action, still published: the mapper sees a fresh zero, not a silent stream.
+"""
+
+from __future__ import annotations
+
+from rclpy.node import Node
+from sensor_msgs.msg import Joy
+
+from actionmap_teleop.joy.mapping import JoyInputError, JoyMapping
+from actionmap_teleop.joy.msgs import JOY_QOS
+from actionmap_teleop.ros import topics
+from actionmap_teleop.ros.params import Param, declare_parameters
+from actionmap_teleop.ros.runner import run_node
+
+NODE_NAME = "joy_input"
+
+PARAMS = [
+    Param("joy_topic", str, "sensor_msgs/Joy input", read_only=True),
+    Param("action_topic", str, "action output (sensor_msgs/Joy with n axes)", read_only=True),
+    Param("axes", list, "Joy axis index of each action component; -1: component is 0", read_only=True),
+    Param("scale", list, "per-component factor (after the dead zone)", read_only=True),
+    Param("invert", list, "per-component sign flip", read_only=True),
+    Param(
+        "deadzone", float, "|v| <= deadzone -> 0, the rest rescaled to reach ±1", (0.0, 0.95), read_only=True
+    ),
+    Param("enable_button", int, "deadman button that must be held; -1: none", (-1, 63), read_only=True),
+    Param(
+        "max_action_norm", float, "the action vector's norm is clipped to this", (1e-6, 1e6), read_only=True
+    ),
+]
+
+
+class JoyInputNode(Node):
+    def __init__(self, *, context=None, overrides: dict | None = None) -> None:
+        super().__init__(NODE_NAME, context=context)
+        p = declare_parameters(self, PARAMS, f"{NODE_NAME}.yaml", overrides)
+        self.mapping = JoyMapping(
+            axes=tuple(int(i) for i in p["axes"]),
+            scale=tuple(float(s) for s in p["scale"]),
+            invert=tuple(bool(v) for v in p["invert"]),
+            deadzone=p["deadzone"],
+            max_norm=p["max_action_norm"],
+            enable_button=p["enable_button"],
+        )
+        self.rejected = 0  # Joy messages that could not be mapped
+        self.pub = self.create_publisher(Joy, p["action_topic"], topics.CONTROL_QOS)
+        # Depth 10 like the Joy publishers: every sample is mapped, none silently dropped.
+        self.create_subscription(Joy, p["joy_topic"], self._on_joy, JOY_QOS)
+        m = self.mapping
+        self.get_logger().info(
+            f"{p['joy_topic']} -> {p['action_topic']}: axes {list(m.axes)}, scale {list(m.scale)}, "
+            f"invert {list(m.invert)}, deadzone {m.deadzone:g}, max norm {m.max_norm:g}, "
+            f"enable button {m.enable_button}"
+        )
+
+    def _on_joy(self, msg: Joy) -> None:
+        try:
+            action = self.mapping.map(msg.axes, msg.buttons)
+        except JoyInputError as err:
+            self.rejected += 1
+            self.get_logger().warn(f"bad Joy input, sending zero action: {err}", throttle_duration_sec=1.0)
+            action = self.mapping.zero()
+        out = Joy()
+        out.header = msg.header
+        out.axes = [float(a) for a in action]
+        self.pub.publish(out)
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(JoyInputNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,139 @@
+"""`joy_player`: replays sensor_msgs/Joy from a rosbag2 bag with the recorded timing.
+
+    joy_player [--ros-args -p bag_path:=DIR -p rate:=2.0 -p loop:=true]
+
+Publishes   `topic` (sensor_msgs/Joy), the bag's messages on that topic.
+
+Message i goes out at start + (t_i - t_0) / rate, t being the bag's log times, on the
+node clock; late messages are sent at once rather than dropped (a button press must not
+be lost). Header stamps are replaced by the node clock's time at publishing: the recorded
+stamps are old, and the mapper rejects input older than its timeout.
+
+With `loop`, playback restarts one typical message interval after the last message.
+Otherwise, after the last message the player publishes one all-zero Joy (so nothing keeps
+moving), logs "finished", sets `finished` and completes the `done` future; the executable
+then exits, while an embedding process (teleop) watches `finished` itself.
+Playback waits until `wait_for_subscribers` subscriptions have matched, so the first
+messages are not lost to DDS discovery.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from rclpy.node import Node
+from rclpy.task import Future
+from sensor_msgs.msg import Joy
+
+from actionmap_teleop.joy.bag import read_joy_bag
+from actionmap_teleop.joy.msgs import JOY_QOS, make_joy, zero_joy
+from actionmap_teleop.resources import package_dir
+from actionmap_teleop.ros.params import Param, declare_parameters
+from actionmap_teleop.ros.runner import run_node
+
+NODE_NAME = "joy_player"
+DEFAULT_BAG = "demo_joy"  # bags/demo_joy, written by scripts/make_demo_joy_bag.py
+
+PARAMS = [
+    Param("bag_path", str, "rosbag2 bag directory; empty = the bundled bags/demo_joy", read_only=True),
+    Param("topic", str, "Joy topic read from the bag and published", read_only=True),
+    Param("loop", bool, "restart at the end instead of finishing", read_only=True),
+    Param("rate", float, "playback speed factor (2 = twice as fast)", (0.01, 100.0), read_only=True),
+    Param(
+        "wait_for_subscribers",
+        int,
+        "start once this many subscriptions matched; 0: at once",
+        (0, 100),
+        read_only=True,
+    ),
+    Param("frame_id", str, "header frame_id of the published messages", read_only=True),
+]
+
+_POLL_S = 0.01  # while waiting for subscribers
+
+
+class JoyPlayerNode(Node):
+    def __init__(
+        self, *, context=None, overrides: dict | None = None, shutdown_when_finished: bool = False
+    ) -> None:
+        super().__init__(NODE_NAME, context=context)
+        p = declare_parameters(self, PARAMS, f"{NODE_NAME}.yaml", overrides)
+        self.bag_path = Path(p["bag_path"]) if p["bag_path"] else package_dir("bags", DEFAULT_BAG)
+        self.samples = read_joy_bag(self.bag_path, p["topic"])
+        if not self.samples:
+            raise ValueError(f"bag {self.bag_path} has no messages on {p['topic']}")
+        t0 = self.samples[0].t_ns
+        # Due times relative to the start of a pass, already divided by the rate.
+        self._offsets = [int((s.t_ns - t0) / p["rate"]) for s in self.samples]
+        gaps = np.diff(self._offsets)
+        self._loop_gap = int(np.median(gaps)) if len(gaps) else int(0.02e9)
+        self.loop, self.frame_id = p["loop"], p["frame_id"]
+        self.wait_for = p["wait_for_subscribers"]
+        self._shutdown_when_finished = shutdown_when_finished
+
+        self.finished = False
+        self.done = Future()
+        self.published = 0  # messages published so far (all passes, without the final zero)
+        self.passes = 0  # completed passes
+        self._start_ns: int | None = None
+        self._i = 0
+        self._waiting_logged = False
+        self.pub = self.create_publisher(Joy, p["topic"], JOY_QOS)
+        self._timer = self.create_timer(_POLL_S, self._tick)
+        duration = (self.samples[-1].t_ns - t0) * 1e-9
+        self.get_logger().info(
+            f"playing {len(self.samples)} Joy messages ({duration:.1f} s) from {self.bag_path} on "
+            f"{p['topic']} at rate {p['rate']:g}{', looping' if self.loop else ''}"
+        )
+
+    def _tick(self) -> None:
+        if self.finished:
+            return
+        now = self.get_clock().now().nanoseconds
+        if self._start_ns is None:
+            if self.pub.get_subscription_count() < self.wait_for:
+                if not self._waiting_logged:
+                    self.get_logger().info(
+                        f"waiting for {self.wait_for} subscriber(s) on {self.pub.topic_name}"
+                    )
+                    self._waiting_logged = True
+                return
+            self._start_ns = now
+        while self._i < len(self.samples) and self._start_ns + self._offsets[self._i] <= now:
+            s = self.samples[self._i]
+            self.pub.publish(make_joy(self.get_clock().now().to_msg(), s.axes, s.buttons, self.frame_id))
+            self.published += 1
+            self._i += 1
+        if self._i == len(self.samples):
+            self.passes += 1
+            if not self.loop:
+                self._finish()
+                return
+            self._start_ns += self._offsets[-1] + self._loop_gap
+            self._i = 0
+        # Sleep until the next message is due: one timer, re-armed for each message.
+        delay = max(self._start_ns + self._offsets[self._i] - self.get_clock().now().nanoseconds, 100_000)
+        self._timer.timer_period_ns = delay
+        self._timer.reset()
+
+    def _finish(self) -> None:
+        last = self.samples[-1]
+        self.pub.publish(
+            zero_joy(self.get_clock().now().to_msg(), len(last.axes), len(last.buttons), self.frame_id)
+        )
+        self._timer.cancel()
+        self.finished = True
+        self.get_logger().info(f"finished: played {self.published} messages from {self.bag_path}")
+        self.done.set_result(True)
+        if self._shutdown_when_finished:
+            # Give the last messages a moment to leave before the process goes away.
+            self.create_timer(0.3, lambda: self.context.try_shutdown())
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(lambda: JoyPlayerNode(shutdown_when_finished=True), args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

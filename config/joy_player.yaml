@@ -1,0 +1,9 @@
+# Joy bag player (actionmap_teleop.nodes.joy_player).
+joy_player:
+  ros__parameters:
+    bag_path: ""              # empty: the bundled bags/demo_joy (scripts/make_demo_joy_bag.py)
+    topic: /joy               # read from the bag and published
+    loop: false
+    rate: 1.0                 # playback speed factor
+    wait_for_subscribers: 1   # start once the consumer (joy_input / mode_switch) is connected
+    frame_id: joy
