@@ -69,8 +69,10 @@ def test_norm_clipping_keeps_direction():
 
 def test_deadman():
     with joy_input(enable_button=2, deadzone=0.0) as (send, _):
-        assert list(send([0.5, 0.5], [0, 0, 1]).axes) == pytest.approx([0.5, 0.5])
-        assert list(send([0.5, 0.5], [1, 1, 0]).axes) == [0.0, 0.0]
+        held = send([0.5, 0.5], [0, 0, 1])
+        assert list(held.axes) == pytest.approx([0.5, 0.5]) and list(held.buttons) == [1]
+        released = send([0.5, 0.5], [1, 1, 0])
+        assert list(released.axes) == [0.0, 0.0] and list(released.buttons) == [0]
         assert list(send([0.5, 0.5], [1]).axes) == [0.0, 0.0]  # too few buttons: released
 
 

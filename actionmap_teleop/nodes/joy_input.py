@@ -2,8 +2,9 @@
 
 Subscribes  `joy_topic` (sensor_msgs/Joy), from the joy driver, `joystick`, `joy_player`
             or `joy_script`.
-Publishes   `action_topic` (sensor_msgs/Joy with exactly n = len(axes) axes, buttons empty),
-            one message per Joy message received.
+Publishes   `action_topic` (sensor_msgs/Joy with exactly n = len(axes) axes), one message
+            per Joy message received. Buttons are empty without a deadman; with one,
+            buttons = [1] while it is held and [0] when released (the mapper halts on 0).
 
 Mapping (actionmap_teleop.joy.mapping, teleop_twist_joy's parameter style): component k is
 Joy axis `axes[k]` (-1: always 0), clamped to [-1, 1], through the dead zone with rescaling,
@@ -26,7 +27,7 @@ from __future__ import annotations
 from rclpy.node import Node
 from sensor_msgs.msg import Joy
 
-from actionmap_teleop.joy.mapping import JoyInputError, JoyMapping
+from actionmap_teleop.joy.mapping import JoyInputError, JoyMapping, button_held
 from actionmap_teleop.joy.msgs import JOY_QOS
 from actionmap_teleop.ros import topics
 from actionmap_teleop.ros.params import Param, declare_parameters
@@ -83,6 +84,8 @@ class JoyInputNode(Node):
         out = Joy()
         out.header = msg.header
         out.axes = [float(a) for a in action]
+        if self.mapping.enable_button >= 0:
+            out.buttons = [int(button_held(msg.buttons, self.mapping.enable_button))]
         self.pub.publish(out)
 
 
