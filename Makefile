@@ -1,0 +1,22 @@
+# The two quick-start commands: `make demo` (set up + the live teleop loop) and `make test`.
+PYTHON ?= python3.11
+VENV := .venv
+STAMP := $(VENV)/.installed
+
+.PHONY: demo test lint clean
+
+$(STAMP): requirements.txt requirements-dev.txt setup.py package.xml
+	$(PYTHON) -m venv $(VENV)
+	$(VENV)/bin/pip install --quiet -r requirements-dev.txt
+	$(VENV)/bin/pip install --quiet --no-deps -e .
+	touch $@
+
+demo: $(STAMP)
+	$(VENV)/bin/teleop --map scn --plot out/teleop_scn.png
+
+test: $(STAMP)
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/python -m pytest -q
+
+clean:
+	rm -rf $(VENV) build install log out

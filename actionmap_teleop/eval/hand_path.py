@@ -1,0 +1,83 @@
+"""Recording the hand's path from `/hand_pose` (and the mode topic), summarising and plotting it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped
+from rclpy.node import Node
+from std_msgs.msg import String
+
+from actionmap_teleop.ros import topics
+
+
+def quaternion_to_rpy(w: float, x: float, y: float, z: float) -> np.ndarray:
+    """Roll, pitch, yaw (rad) of a unit quaternion, ZYX convention as in REP 103."""
+    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
+    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return np.array([roll, pitch, yaw])
+
+
+def path_length(points: np.ndarray) -> float:
+    return float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1))) if len(points) > 1 else 0.0
+
+
+class HandPathRecorder(Node):
+    def __init__(self, *, context=None) -> None:
+        super().__init__("hand_path_recorder", context=context)
+        self.times: list[float] = []
+        self.positions: list[np.ndarray] = []
+        self.quaternion = (1.0, 0.0, 0.0, 0.0)
+        self.modes: list[str] = []
+        self.create_subscription(PoseStamped, topics.HAND_POSE, self._on_pose, 10)
+        self.create_subscription(String, topics.MODE, self._on_mode, 10)
+
+    def _on_pose(self, msg: PoseStamped) -> None:
+        p, q = msg.pose.position, msg.pose.orientation
+        self.times.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
+        self.positions.append(np.array([p.x, p.y, p.z]))
+        self.quaternion = (q.w, q.x, q.y, q.z)
+
+    def _on_mode(self, msg: String) -> None:
+        if not self.modes or self.modes[-1] != msg.data:
+            self.modes.append(msg.data)
+
+    def summary(self, interface: str) -> dict:
+        points = np.array(self.positions) if self.positions else np.zeros((1, 3))
+        return {
+            "interface": interface,
+            "samples": len(self.positions),
+            "duration_s": (self.times[-1] - self.times[0]) if len(self.times) > 1 else 0.0,
+            "distance_m": path_length(points),
+            "modes": list(dict.fromkeys(self.modes)),
+            "final_position": points[-1].tolist(),
+            "final_rpy": quaternion_to_rpy(*self.quaternion).tolist(),
+        }
+
+    def plot(self, path: Path, title: str) -> None:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        points = np.array(self.positions) if self.positions else np.zeros((1, 3))
+        fig, axes = plt.subplots(1, 2, figsize=(10, 4.5))
+        for ax, (i, j), labels in zip(axes, [(1, 0), (0, 2)], [("y (m)", "x (m)"), ("x (m)", "z (m)")], strict=True):
+            ax.plot(points[:, i], points[:, j], lw=1.5)
+            ax.plot(points[0, i], points[0, j], "go", label="start")
+            ax.plot(points[-1, i], points[-1, j], "rs", label="end")
+            ax.set_xlabel(labels[0])
+            ax.set_ylabel(labels[1])
+            ax.set_aspect("equal", adjustable="datalim")
+            ax.grid(alpha=0.3)
+        axes[0].invert_xaxis()  # top view as seen from behind the robot: +y (left) on the left
+        axes[0].set_title("top view")
+        axes[1].set_title("side view")
+        axes[0].legend()
+        fig.suptitle(f"{title}: {path_length(points):.3f} m travelled")
+        fig.tight_layout()
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(path, dpi=100)
+        plt.close(fig)

@@ -1,0 +1,58 @@
+"""joy_input -> mapper -> sim_robot over real DDS: the joints move as f predicts, and back."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from mode_switch_support import Joystick
+from ros_graph import RosGraph
+from sim_probe import SimProbe
+
+from actionmap_teleop.maps.model_file import load_map
+from actionmap_teleop.nodes.joy_input import JoyInputNode
+from actionmap_teleop.nodes.mapper import MapperNode
+from actionmap_teleop.resources import model_file
+from actionmap_teleop.robot.panda import ARM_JOINTS, READY_POSE, joint_limits
+
+PUSH_S = 0.5
+
+
+def push(graph: RosGraph, probe: SimProbe, joy: Joystick, h: float, v: float, seconds: float) -> None:
+    joy.stick(h, v)
+    graph.spin_for(seconds)
+    joy.stick(0.0, 0.0)
+    assert graph.spin_until(lambda: np.allclose(probe.velocities()[:7], 0.0), timeout=2.0)
+
+
+@pytest.mark.parametrize("kind", ["scn", "scl", "ae"])
+def test_push_moves_as_predicted_and_reverse_returns(kind: str) -> None:
+    with RosGraph() as g:
+        probe = SimProbe(g)
+        g.add(JoyInputNode(context=g.context))
+        g.add(MapperNode(context=g.context, overrides={"default_model": f"{kind}.pt"}))
+        joy = Joystick(g.node("stick"))
+        g.spin_for(0.3)
+        start = probe.positions()[:7].copy()
+        np.testing.assert_allclose(start, READY_POSE, atol=1e-6)
+
+        push(g, probe, joy, 0.0, 1.0, PUSH_S)  # stick up
+        moved = probe.positions()[:7].copy()
+        action_map = load_map(model_file(f"{kind}.pt"), ARM_JOINTS)
+        predicted = action_map.joint_velocity(start, np.array([0.0, 1.0]))
+        if kind == "ae":
+            predicted -= action_map.joint_velocity(start, np.zeros(2))
+        predicted, _ = joint_limits().scale_velocity(predicted)
+        displacement = moved - start
+        cosine = displacement @ predicted / (np.linalg.norm(displacement) * np.linalg.norm(predicted))
+        assert np.linalg.norm(displacement) > 0.01, "the stick did not move the arm"
+        assert cosine > 0.9, f"joints moved at {math.degrees(math.acos(cosine)):.0f} deg from f's direction"
+
+        push(g, probe, joy, 0.0, -1.0, PUSH_S)  # the opposite, for the same time
+        back = probe.positions()[:7]
+        gap = np.linalg.norm(back - start)
+        # Soft reversibility (METHOD §5): the return gap is far below the distance travelled.
+        # The loop's timing is not exact (two unsynchronised 100 Hz timers), so the
+        # bound is relative to the excursion rather than the closed-form e^{TLν} one.
+        assert gap < 0.25 * np.linalg.norm(displacement), f"gap {gap:.4f} rad after reversing"
