@@ -1,0 +1,397 @@
+"""A trained action map as ONE TorchScript file: export it, load it back, validate everything.
+
+The file is `torch.jit.save` of `DeployedMap` (decoder + normalisation) with a JSON
+`metadata.json` as a TorchScript extra file. Loading uses torch.jit.load only (never
+torch.load or pickle of a file we did not write) and checks that the file is a
+TorchScript archive, the metadata is complete and well typed, every number is finite,
+the weights hash matches, the joint names match the robot, and a probe forward has the
+right shape. Every problem found is listed in one ModelFileError.
+
+Units. module(q, a_joy): q in rad (d,) or (B, d); a_joy the joystick action with
+‖a_joy‖ <= max_action_norm. Inside, a = a_joy · action_scale, where action_scale is the
+largest action the deployed decoder needed to reproduce the training data (the encoder's
+max ‖g(x, ẋ)‖ for AE/SCN; for SCL, whose columns are orthonormalised, max ‖f(x, g)‖ — see
+training.deployed_actions), so a full joystick deflection spans the demonstrated speeds.
+The output is joint motion per stride (rad per `stride` samples of `sample_period` s):
+rad/s = output / (stride · sample_period).
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import hashlib
+import json
+import math
+import warnings
+import zipfile
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import Tensor, nn
+
+from .. import __version__
+from ..robot.panda import ARM_JOINTS
+from .lipschitz import strip_power_vectors
+from .models import DECODERS, parameter_count
+
+FORMAT_VERSION = 1
+METADATA_NAME = "metadata.json"
+_DECODER_CLASS = {kind: cls.__name__ for kind, cls in DECODERS.items()}
+
+
+class ModelFileError(ValueError):
+    """A model file that must not be used; the message lists every problem, one a line."""
+
+    def __init__(self, path: Path | str, problems: Sequence[str]) -> None:
+        self.path = Path(path)
+        self.problems = list(problems)
+        super().__init__(f"invalid action-map file {self.path}:\n" + "\n".join(f"  - {p}" for p in problems))
+
+
+@dataclass(frozen=True)
+class MapMetadata:
+    kind: str  # "scn" | "scl" | "ae"
+    joint_names: list[str]
+    state_mean: list[float]  # rad, per joint: x_n = (q − mean) / std
+    state_std: list[float]
+    velocity_scale: float  # output = decoder output · velocity_scale (no shift: oddness survives)
+    action_dim: int
+    max_action_norm: float  # joystick actions are clipped to this norm
+    action_scale: float  # a = a_joy · action_scale (max training action norm)
+    sample_period: float  # s between samples of the training data
+    stride: int  # samples per finite difference: rad/s = output / (stride · sample_period)
+    lipschitz_target: float | None  # λ, None when training was unconstrained
+    lipschitz_bound: float  # L (lipschitz.lipschitz_bound, normalised units)
+    data_fingerprint: str
+    training: dict[str, Any] = field(default_factory=dict)  # free-form: epochs, seed, ...
+    library_version: str = ""  # filled by export_map
+    parameter_count: int = 0  # decoder parameters, filled by export_map
+    weights_sha256: str = ""  # filled by export_map
+    format_version: int = FORMAT_VERSION
+
+    def to_json(self) -> str:
+        return json.dumps(dataclasses.asdict(self), indent=2, sort_keys=True, allow_nan=False)
+
+
+class DeployedMap(nn.Module):
+    """forward(q, a_joy) -> joint motion per stride; q (d,) or (B, d), a_joy (n,) or (B, n)."""
+
+    def __init__(
+        self,
+        decoder: nn.Module,
+        state_mean: Tensor,
+        state_std: Tensor,
+        velocity_scale: float,
+        action_scale: float,
+    ) -> None:
+        super().__init__()
+        self.decoder = decoder
+        self.register_buffer("state_mean", state_mean.float().clone())
+        self.register_buffer("state_std", state_std.float().clone())
+        self.register_buffer("velocity_scale", torch.tensor(float(velocity_scale)))
+        self.register_buffer("action_scale", torch.tensor(float(action_scale)))
+
+    def forward(self, q: Tensor, a: Tensor) -> Tensor:
+        if q.dim() == 1:
+            return self.batched(q.unsqueeze(0), a.unsqueeze(0)).squeeze(0)
+        return self.batched(q, a)
+
+    def batched(self, q: Tensor, a: Tensor) -> Tensor:
+        x = (q.to(self.state_mean.dtype) - self.state_mean) / self.state_std
+        return self.decoder.deploy(x, a.to(x.dtype) * self.action_scale) * self.velocity_scale
+
+
+def weights_sha256(module: nn.Module) -> str:
+    """SHA-256 over the state_dict: names, dtypes, shapes and bytes, in sorted-name order."""
+    h = hashlib.sha256()
+    for name, t in sorted(module.state_dict().items()):
+        t = t.detach().cpu().contiguous()
+        h.update(f"{name}|{t.dtype}|{tuple(t.shape)}|".encode())
+        h.update(t.numpy().tobytes())
+    return h.hexdigest()
+
+
+def export_map(decoder: nn.Module, metadata: MapMetadata, path: Path | str) -> Path:
+    """Write decoder + normalisation as one TorchScript file, then load it back to check it."""
+    path = Path(path)
+    kind = getattr(decoder, "kind", None)
+    if kind != metadata.kind:
+        raise ValueError(f"decoder is of kind {kind!r} but metadata says {metadata.kind!r}")
+    deployed = copy.deepcopy(decoder).cpu().eval()
+    strip_power_vectors(deployed)
+    wrapper = DeployedMap(
+        deployed,
+        torch.tensor(metadata.state_mean),
+        torch.tensor(metadata.state_std),
+        metadata.velocity_scale,
+        metadata.action_scale,
+    )
+    for p in wrapper.parameters():
+        p.requires_grad_(False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        scripted = torch.jit.script(wrapper)
+        meta = dataclasses.replace(
+            metadata,
+            library_version=__version__,
+            parameter_count=parameter_count(deployed),
+            weights_sha256=weights_sha256(scripted),
+            format_version=FORMAT_VERSION,
+        )
+        path.parent.mkdir(parents=True, exist_ok=True)
+        torch.jit.save(scripted, str(path), _extra_files={METADATA_NAME: meta.to_json()})
+    try:
+        load_map(path, joint_names=None)
+    except ModelFileError:
+        path.unlink(missing_ok=True)
+        raise
+    return path
+
+
+class ActionMap:
+    """A loaded, validated map. Call it with numpy arrays: map(q (d,), a (n,)) -> (d,) per stride."""
+
+    def __init__(
+        self, module: torch.jit.ScriptModule, metadata: MapMetadata, path: Path | None = None
+    ) -> None:
+        self.module = module
+        self.metadata = metadata
+        self.path = path
+        self.state_dim = len(metadata.joint_names)
+        self.action_dim = metadata.action_dim
+        self._per_second = 1.0 / (metadata.stride * metadata.sample_period)
+        self._q = torch.zeros(self.state_dim)
+        self._a = torch.zeros(self.action_dim)
+
+    @property
+    def kind(self) -> str:
+        return self.metadata.kind
+
+    @property
+    def parameter_count(self) -> int:
+        return self.metadata.parameter_count
+
+    def clip_action(self, a: np.ndarray) -> np.ndarray:
+        """Rescale a to norm max_action_norm when it is longer (direction kept)."""
+        norm = float(np.linalg.norm(a))
+        limit = self.metadata.max_action_norm
+        return a * (limit / norm) if norm > limit else a
+
+    def __call__(self, q: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """Joint motion per stride (rad) for state q (rad) and joystick action a (clipped to the max norm)."""
+        q = np.asarray(q, dtype=np.float64)
+        a = np.asarray(a, dtype=np.float64)
+        if q.shape != (self.state_dim,) or a.shape != (self.action_dim,):
+            raise ValueError(
+                f"expected q of shape ({self.state_dim},) and a of shape ({self.action_dim},), "
+                f"got {q.shape} and {a.shape}"
+            )
+        if not (np.isfinite(q).all() and np.isfinite(a).all()):
+            raise ValueError("q and a must be finite")
+        self._q.copy_(torch.from_numpy(q))
+        self._a.copy_(torch.from_numpy(self.clip_action(a)))
+        with torch.inference_mode():
+            out = self.module(self._q, self._a)
+        return out.numpy().astype(np.float64)
+
+    def joint_velocity(self, q: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """The same motion in rad/s: per-stride output / (stride · sample_period)."""
+        return self(q, a) * self._per_second
+
+    def batch(self, q: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """Per-stride motion for (B, d) states and (B, n) actions (no clipping), for experiments."""
+        with torch.inference_mode():
+            out = self.module(
+                torch.as_tensor(q, dtype=torch.float32), torch.as_tensor(a, dtype=torch.float32)
+            )
+        return out.numpy().astype(np.float64)
+
+
+# ---------------------------------------------------------------- loading and validation
+
+
+def load_map(path: Path | str, joint_names: Sequence[str] | None = ARM_JOINTS) -> ActionMap:
+    """Load and validate a model file; joint_names=None skips the robot check."""
+    path = Path(path)
+    if not path.is_file():
+        raise ModelFileError(path, ["file does not exist" if not path.exists() else "not a regular file"])
+    problem = _archive_problem(path)
+    if problem:
+        raise ModelFileError(path, [problem])
+    extra = {METADATA_NAME: ""}
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)
+            module = torch.jit.load(str(path), map_location="cpu", _extra_files=extra)
+    except Exception as err:  # noqa: BLE001 - any failure to load means an unusable file
+        raise ModelFileError(path, [f"torch.jit.load failed: {str(err).splitlines()[0]}"]) from err
+    module.eval()
+
+    problems: list[str] = []
+    meta = _parse_metadata(extra[METADATA_NAME], problems)
+    _check_module(module, meta, problems)
+    if meta is not None and joint_names is not None and list(joint_names) != meta.joint_names:
+        problems.append(f"joint names {meta.joint_names} do not match the robot's {list(joint_names)}")
+    if problems:
+        raise ModelFileError(path, problems)
+    return ActionMap(module, meta, path)
+
+
+def _archive_problem(path: Path) -> str | None:
+    with path.open("rb") as f:
+        head = f.read(4)
+    if head[:1] == b"\x80":
+        return (
+            "this is a pickle file, not a TorchScript archive; pickles are never loaded (they can run code)"
+        )
+    if head != b"PK\x03\x04" or not zipfile.is_zipfile(path):
+        return "not a TorchScript archive (not a zip file)"
+    with zipfile.ZipFile(path) as z:
+        names = {n.split("/", 1)[-1] for n in z.namelist()}
+    if "constants.pkl" not in names or "code" not in {n.split("/", 1)[0] for n in names}:
+        if "data.pkl" in names:
+            return "this is a torch.save() checkpoint, not a TorchScript model; export maps with export_map"
+        return "zip file without TorchScript code/constants: not a TorchScript model"
+    return None
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool)
+
+
+def _is_int(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _parse_metadata(raw: bytes | str, problems: list[str]) -> MapMetadata | None:
+    """MapMetadata from the JSON, or None; appends one line per problem found."""
+    if not raw:
+        problems.append(f"metadata missing: no {METADATA_NAME} in the archive")
+        return None
+    try:
+        data = json.loads(raw)
+    except (ValueError, UnicodeDecodeError) as err:
+        problems.append(f"{METADATA_NAME} is not valid JSON: {err}")
+        return None
+    if not isinstance(data, dict):
+        problems.append(f"{METADATA_NAME} must hold a JSON object, got {type(data).__name__}")
+        return None
+    fields = {f.name for f in dataclasses.fields(MapMetadata)}
+    before = len(problems)
+    for name in sorted(fields - data.keys()):
+        problems.append(f"metadata field {name!r} missing")
+    for name in sorted(data.keys() - fields):
+        problems.append(f"unknown metadata field {name!r}")
+
+    def check(name: str, ok: bool, want: str) -> None:
+        if name in data and not ok:
+            problems.append(f"metadata {name!r} must be {want}, got {data[name]!r}")
+
+    def positive(name: str) -> bool:
+        v = data.get(name)
+        return _is_number(v) and math.isfinite(v) and v > 0
+
+    def finite_list(name: str) -> bool:
+        v = data.get(name)
+        return isinstance(v, list) and all(_is_number(e) and math.isfinite(e) for e in v)
+
+    names = data.get("joint_names")
+    names_ok = isinstance(names, list) and len(names) > 0 and all(isinstance(n, str) for n in names)
+    check("joint_names", names_ok and len(set(names)) == len(names), "a non-empty list of distinct strings")
+    check("kind", data.get("kind") in DECODERS, f"one of {sorted(DECODERS)}")
+    for name in ("state_mean", "state_std"):
+        check(name, finite_list(name), "a list of finite numbers")
+        if names_ok and finite_list(name) and len(data[name]) != len(names):
+            problems.append(f"metadata {name!r} has {len(data[name])} entries for {len(names)} joints")
+    if finite_list("state_std"):
+        check("state_std", all(v > 0 for v in data["state_std"]), "positive")
+    for name in ("velocity_scale", "max_action_norm", "action_scale", "sample_period"):
+        check(name, positive(name), "a finite number > 0")
+    for name in ("action_dim", "stride", "parameter_count"):
+        check(name, _is_int(data.get(name)) and data[name] > 0, "an integer > 0")
+    check(
+        "lipschitz_target",
+        data.get("lipschitz_target") is None or positive("lipschitz_target"),
+        "null or a finite number > 0",
+    )
+    lb = data.get("lipschitz_bound")
+    check("lipschitz_bound", _is_number(lb) and math.isfinite(lb) and lb >= 0, "a finite number >= 0")
+    for name in ("data_fingerprint", "library_version"):
+        check(name, isinstance(data.get(name), str), "a string")
+    sha = data.get("weights_sha256")
+    check(
+        "weights_sha256",
+        isinstance(sha, str) and len(sha) == 64 and all(c in "0123456789abcdef" for c in sha),
+        "64 lowercase hex digits",
+    )
+    check("training", isinstance(data.get("training"), dict), "a JSON object")
+    check("format_version", data.get("format_version") == FORMAT_VERSION, f"{FORMAT_VERSION}")
+    if len(problems) > before:
+        return None
+    return MapMetadata(**data)
+
+
+def _check_module(module: torch.jit.ScriptModule, meta: MapMetadata | None, problems: list[str]) -> None:
+    """Weights finite and hashed as recorded, buffers agree with the metadata, probe forward sane."""
+    state = module.state_dict()
+    for name, t in state.items():
+        if t.is_floating_point() and not bool(torch.isfinite(t).all()):
+            problems.append(f"weight {name!r} has non-finite values (NaN/Inf)")
+    decoder = getattr(module, "decoder", None)
+    if decoder is None or any(k not in state for k in ("state_mean", "state_std", "velocity_scale")):
+        problems.append("module is not an exported action map (no decoder / normalisation buffers)")
+        return
+    if meta is None:
+        return
+    if weights_sha256(module) != meta.weights_sha256:
+        problems.append(
+            "weights SHA-256 does not match metadata 'weights_sha256' (file altered or corrupted)"
+        )
+    if decoder.original_name != _DECODER_CLASS[meta.kind]:
+        problems.append(
+            f"decoder is {decoder.original_name}, metadata kind {meta.kind!r} needs "
+            f"{_DECODER_CLASS[meta.kind]}"
+        )
+    count = sum(p.numel() for p in decoder.parameters())
+    if count != meta.parameter_count:
+        problems.append(
+            f"decoder has {count} parameters, metadata 'parameter_count' says {meta.parameter_count}"
+        )
+    for name in ("state_mean", "state_std", "velocity_scale", "action_scale"):
+        recorded = torch.tensor(getattr(meta, name), dtype=torch.float64)
+        stored = state[name].double() if name in state else None
+        if (
+            stored is None
+            or stored.shape != recorded.shape
+            or not torch.allclose(stored, recorded, rtol=1e-6)
+        ):
+            problems.append(f"module buffer {name!r} does not agree with metadata")
+    d, n = len(meta.joint_names), meta.action_dim
+    for q, a, want in (
+        (torch.zeros(d), torch.zeros(n), (d,)),
+        (torch.tensor(meta.state_mean, dtype=torch.float32), torch.ones(n) / math.sqrt(n), (d,)),
+        (torch.zeros(2, d), torch.ones(2, n) / math.sqrt(n), (2, d)),
+    ):
+        try:
+            with torch.inference_mode():
+                out = module(q, a)
+        except Exception as err:  # noqa: BLE001 - any failure is a problem to report
+            problems.append(
+                f"probe forward with q{tuple(q.shape)}, a{tuple(a.shape)} failed: "
+                f"{str(err).strip().splitlines()[-1]}"
+            )
+            return
+        if tuple(out.shape) != want:
+            problems.append(
+                f"probe forward with q{tuple(q.shape)}, a{tuple(a.shape)} gave shape "
+                f"{tuple(out.shape)}, expected {want}"
+            )
+            return
+        if not bool(torch.isfinite(out).all()):
+            problems.append(f"probe forward with q{tuple(q.shape)}, a{tuple(a.shape)} gave non-finite values")
+            return

@@ -1,0 +1,240 @@
+"""Fit an action map on (x, ẋ) tuples: a short, plain training loop (METHOD.md §3–4).
+
+Adam, shuffled mini-batches drawn with torch.randperm from preallocated tensors (no
+DataLoader), optional odd regulariser, optional Lipschitz projection after every step,
+validation loss every epoch, the best-validation weights kept. Deterministic for a seed
+(and a fixed torch thread count).
+
+Data come in physical units (rad, and rad per stride for ẋ), e.g. the parts of a
+data.preprocess.split_tuples TupleSplit. The networks see x_n = (x − mean)/std and
+ẋ_n = ẋ / velocity_scale (data.preprocess.Normalisation, fitted on the training part; a
+scale only, so oddness survives the way back); the deployed wrapper undoes it.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+from torch import Tensor, nn
+
+from ..data.preprocess import MIN_STATE_STD, Normalisation
+from ..robot.panda import ARM_JOINTS
+from .lipschitz import lipschitz_bound, project_lipschitz_
+from .losses import map_loss
+from .model_file import MapMetadata
+from .models import MapConfig, SCLDecoder, build_map, parameter_count
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    epochs: int = 1000
+    batch_size: int = 256
+    lr: float = 1e-3
+    seed: int = 0
+    odd_loss: bool = False  # the "(Loss)" variants' regulariser
+    lipschitz: float | None = None  # λ: project the decoder after every step
+    # M for SCN's tensor-layer projection; None: √n, the most the encoder's tanh output can reach.
+    projection_action_norm: float | None = None
+    min_state_std: float = MIN_STATE_STD  # a joint that barely moves in the data is not blown up
+
+
+@dataclass(frozen=True)
+class EpochStats:
+    epoch: int  # 1-based
+    train_loss: float  # mean objective over the epoch's steps
+    val_loss: float  # objective on the validation split
+    val_reconstruction: float  # ½‖ẋ − f(x, g(x, ẋ))‖² on validation (normalised units)
+    best_val_loss: float
+    seconds: float  # since training started
+
+
+@dataclass
+class TrainResult:
+    kind: str
+    encoder: nn.Module  # best-validation weights
+    decoder: nn.Module
+    normalisation: Normalisation
+    config: TrainConfig
+    map_config: MapConfig
+    best_epoch: int
+    best_val_loss: float
+    action_scale: float  # largest deployed action of the training split (see deployed_actions)
+    encoder_action_norm: float  # max ‖g(x, ẋ)‖ over the training split
+    lipschitz_bound: float  # L of the trained decoder for ‖a‖ <= encoder_action_norm (normalised units)
+    history: list[EpochStats] = field(default_factory=list)
+
+    def joystick_actions(self, x: np.ndarray, xdot: np.ndarray) -> np.ndarray:
+        """The deployed-map actions for physical (x, ẋ), in joystick units (divided by action_scale)."""
+        n = self.normalisation
+        xn = (_as_f32(x) - _as_f32(n.state_mean)) / _as_f32(n.state_std)
+        return (
+            deployed_actions(self.encoder, self.decoder, xn, _as_f32(xdot) / n.velocity_scale)
+            .numpy()
+            .astype(np.float64)
+            / self.action_scale
+        )
+
+    def metadata(
+        self,
+        sample_period: float,
+        stride: int,
+        data_fingerprint: str,
+        joint_names: Sequence[str] = ARM_JOINTS,
+        max_action_norm: float = 1.0,
+    ) -> MapMetadata:
+        """Metadata for export_map (weights hash, parameter count and version are filled there)."""
+        n = self.normalisation
+        c = self.config
+        return MapMetadata(
+            kind=self.kind,
+            joint_names=list(joint_names),
+            state_mean=[float(v) for v in n.state_mean],
+            state_std=[float(v) for v in n.state_std],
+            velocity_scale=n.velocity_scale,
+            action_dim=self.map_config.action_dim,
+            max_action_norm=max_action_norm,
+            action_scale=self.action_scale,
+            sample_period=sample_period,
+            stride=stride,
+            lipschitz_target=c.lipschitz,
+            lipschitz_bound=self.lipschitz_bound,
+            data_fingerprint=data_fingerprint,
+            training={
+                "epochs": c.epochs,
+                "best_epoch": self.best_epoch,
+                "best_val_loss": self.best_val_loss,
+                "batch_size": c.batch_size,
+                "lr": c.lr,
+                "seed": c.seed,
+                "encoder_action_norm": self.encoder_action_norm,
+                "odd_loss": c.odd_loss,
+            },
+        )
+
+
+def _as_f32(a) -> Tensor:
+    return torch.as_tensor(np.asarray(a, dtype=np.float32))
+
+
+def train_map(
+    kind: str,
+    x_train: np.ndarray,
+    xdot_train: np.ndarray,
+    x_val: np.ndarray,
+    xdot_val: np.ndarray,
+    config: TrainConfig | None = None,
+    map_config: MapConfig | None = None,
+    on_epoch: Callable[[EpochStats], bool | None] | None = None,
+) -> TrainResult:
+    """Train an encoder/decoder pair of `kind` and return the best-validation one.
+
+    on_epoch is called after every epoch; returning False stops training early.
+    """
+    cfg = config or TrainConfig()
+    mcfg = map_config or MapConfig()
+    x_np, xdot_np = np.asarray(x_train, dtype=float), np.asarray(xdot_train, dtype=float)
+    if len(x_np) == 0 or len(np.asarray(x_val)) == 0:
+        raise ValueError("training and validation splits must be non-empty")
+    norm = Normalisation.fit(x_np, xdot_np, cfg.min_state_std)
+    mean, std = _as_f32(norm.state_mean), _as_f32(norm.state_std)
+    x = (_as_f32(x_np) - mean) / std
+    xdot = _as_f32(xdot_np) / norm.velocity_scale
+    xv = (_as_f32(x_val) - mean) / std
+    xdotv = _as_f32(xdot_val) / norm.velocity_scale
+
+    torch.manual_seed(cfg.seed)
+    encoder, decoder = build_map(kind, mcfg)
+    params = [*encoder.parameters(), *decoder.parameters()]
+    opt = torch.optim.Adam(params, lr=cfg.lr)
+    gen = torch.Generator().manual_seed(cfg.seed)
+    proj_m = cfg.projection_action_norm or math.sqrt(mcfg.action_dim)
+    if cfg.lipschitz is not None:
+        project_lipschitz_(decoder, cfg.lipschitz, proj_m)  # start inside the constraint set
+
+    n = x.shape[0]
+    best_val, best_epoch, best_state = math.inf, 0, None
+    history: list[EpochStats] = []
+    start = time.monotonic()
+    for epoch in range(1, cfg.epochs + 1):
+        encoder.train()
+        decoder.train()
+        perm = torch.randperm(n, generator=gen)
+        total, steps = 0.0, 0
+        for i in range(0, n, cfg.batch_size):
+            idx = perm[i : i + cfg.batch_size]
+            loss = map_loss(encoder, decoder, x[idx], xdot[idx], cfg.odd_loss).total
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            opt.step()
+            if cfg.lipschitz is not None:
+                project_lipschitz_(decoder, cfg.lipschitz, proj_m)
+            total += loss.item()
+            steps += 1
+        encoder.eval()
+        decoder.eval()
+        with torch.no_grad():
+            terms = map_loss(encoder, decoder, xv, xdotv, cfg.odd_loss)
+        val = float(terms.total)
+        if val < best_val:
+            best_val, best_epoch = val, epoch
+            best_state = (_copy_state(encoder), _copy_state(decoder))
+        stats = EpochStats(
+            epoch, total / steps, val, float(terms.reconstruction), best_val, time.monotonic() - start
+        )
+        history.append(stats)
+        if on_epoch is not None and on_epoch(stats) is False:
+            break
+
+    if best_state is not None:
+        encoder.load_state_dict(best_state[0])
+        decoder.load_state_dict(best_state[1])
+    encoder_norm = float(encoder(x, xdot).detach().norm(dim=1).max())
+    action_scale = float(deployed_actions(encoder, decoder, x, xdot).norm(dim=1).max())
+    return TrainResult(
+        kind=kind,
+        encoder=encoder,
+        decoder=decoder,
+        normalisation=norm,
+        config=cfg,
+        map_config=mcfg,
+        best_epoch=best_epoch,
+        best_val_loss=best_val,
+        action_scale=action_scale,
+        encoder_action_norm=encoder_norm,
+        lipschitz_bound=lipschitz_bound(decoder, encoder_norm),
+        history=history,
+    )
+
+
+@torch.no_grad()
+def deployed_actions(encoder: nn.Module, decoder: nn.Module, x: Tensor, xdot: Tensor) -> Tensor:
+    """The actions the *deployed* decoder needs to reproduce f(x, g(x, ẋ)) (normalised units).
+
+    AE/SCN deploy the trained decoder, so that is a = g(x, ẋ). SCL deploys Q(x) a' with
+    Q the Gram–Schmidt columns of h(x) = Q R; the trained output h a = Q (R a), so the
+    matching deployed action is a' = R a = Qᵀ h a, with ‖a'‖ = ‖f(x, a)‖. Taking the
+    joystick range from these keeps a full deflection at demonstrated speeds for SCL too.
+    """
+    a = encoder(x, xdot)
+    if isinstance(decoder, SCLDecoder):
+        return (decoder.deployed_matrix(x).transpose(1, 2) @ decoder(x, a).unsqueeze(-1)).squeeze(-1)
+    return a
+
+
+def _copy_state(module: nn.Module) -> dict[str, Tensor]:
+    return {k: v.detach().clone() for k, v in module.state_dict().items()}
+
+
+__all__ = [
+    "EpochStats",
+    "TrainConfig",
+    "TrainResult",
+    "deployed_actions",
+    "parameter_count",
+    "train_map",
+]
