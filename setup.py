@@ -13,6 +13,7 @@ EXECUTABLES = {
     "joy_script": "actionmap_teleop.nodes.joy_script:main",
     "joystick": "actionmap_teleop.nodes.joystick:main",
     "teleop": "actionmap_teleop.nodes.teleop:main",
+    "record_demo": "actionmap_teleop.nodes.record_demo:main",
 }
 
 setup(

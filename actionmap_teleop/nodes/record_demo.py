@@ -1,0 +1,329 @@
+"""`record_demo`: records joint-state demonstrations to rosbag2 bags, one bag per demo.
+
+    record_demo [--ros-args -p output_dir:=~/demos -p auto_segment:=true]
+
+Subscribes  `joint_state_topic` (sensor_msgs/JointState) of the sim or of a real arm,
+            e.g. one in gravity compensation moved by hand (kinesthetic teaching);
+            `joy_topic` (sensor_msgs/Joy) when `record_button` >= 0.
+Services    ~/start, ~/stop (std_srvs/Trigger): begin / end a demonstration.
+
+Segmentation: a demonstration starts on ~/start or a press of `record_button` (press
+edges toggle: press to start, press again to stop) and ends on ~/stop or the next press.
+With `auto_segment`, it also starts by itself when some joint moves faster than
+`start_speed` (rad/s, measured over 50 ms windows) and ends after `idle_timeout` s
+without such motion; an auto-started demo keeps the ~0.1 s before the motion (the start
+pose) and drops the trailing rest. A demo started by hand only ends by hand; after any
+stop, motion starts a new demo only once the arm has been at rest (so ~/stop mid-motion
+does not immediately start the next one).
+
+Files: each demonstration is its own bag directory `output_dir/demo_000`, `demo_001`, ...
+(rosbag2 version 9, sqlite3; `ros2 bag info` reads it), so one demo is one file set that
+can be deleted, copied or loaded (`actionmap_teleop.data.joint_bags`) on its own. The
+numbering continues after the highest demo_NNN already in `output_dir`; nothing is ever
+overwritten. Each bag holds the JointState messages as received (all joints, velocities,
+efforts), log time = arrival on the node clock, header stamps untouched.
+
+Writing: messages are buffered in memory while recording and written when the demo ends,
+on one writer thread, so the executor never waits for the disk (a 10-minute demo at
+100 Hz is 60 000 messages, a few seconds of serialisation). "saved demo_003: ..." is
+logged once the bag is complete, and `saved` lists it. On shutdown while recording, the
+current demo is saved and the node waits for pending writes before it is destroyed.
+The buffer grows with the demo (~1 kB a message: ~20 MB for 6 minutes at 100 Hz).
+
+Bad input: a message lacking one of `joint_names`, with a NaN/Inf position or with
+mismatched name/position lengths is skipped with a throttled warning and counted (per
+demo in the "saved" line; `skipped` in total).
+"""
+
+from __future__ import annotations
+
+import threading
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState, Joy
+from std_srvs.srv import Trigger
+
+from actionmap_teleop.data.joint_bags import MotionDetector, demo_name, next_demo_index
+from actionmap_teleop.joy.bag import JOINT_STATE_TYPE, stamp_ns, write_messages
+from actionmap_teleop.joy.msgs import JOY_QOS
+from actionmap_teleop.ros.params import Param, declare_parameters
+from actionmap_teleop.ros.runner import run_node
+
+NODE_NAME = "record_demo"
+SPEED_WINDOW = 0.05  # s over which auto-segmentation measures joint speed
+STALE_WARNING = 1.0  # s without a usable joint state while recording -> warn
+
+PARAMS = [
+    Param("output_dir", str, "directory of the demo_NNN bags ('~' expanded; created if missing)",
+          read_only=True),
+    Param("joint_state_topic", str, "joint states in (sensor_msgs/JointState)", read_only=True),
+    Param("joint_names", list, "joints a message must carry (finite) to be recorded", read_only=True),
+    Param("best_effort", bool, "subscribe best-effort (matches sensor-data publishers too)",
+          read_only=True),
+    Param("joy_topic", str, "Joy topic of the record button; empty: no button", read_only=True),
+    Param("record_button", int, "Joy button index that toggles recording; -1: none", (-1, 127),
+          read_only=True),
+    Param("auto_segment", bool, "start on motion, stop after idle_timeout at rest", read_only=True),
+    Param("start_speed", float, "auto_segment: a joint faster than this (rad/s) is motion",
+          (1e-4, 10.0), read_only=True),
+    Param("idle_timeout", float, "auto_segment: seconds without motion that end a demo",
+          (0.05, 3600.0), read_only=True),
+]
+
+
+@dataclass(frozen=True)
+class SavedDemo:
+    name: str
+    path: Path
+    samples: int
+    duration: float  # s, first to last sample (header stamps, else arrival)
+    skipped: int  # messages skipped while it was recorded
+
+
+@dataclass
+class _Segment:
+    index: int
+    name: str
+    trigger: str  # "start service", "button", "motion"
+    items: list  # (arrival ns, JointState, sample time ns)
+    skipped: int = 0
+    rest_index: int | None = None  # auto: where the current rest began (trim point)
+    started_ns: int = 0  # node clock
+
+
+def _rejection(msg: JointState, names: tuple[str, ...]) -> str | None:
+    """Why a message cannot be recorded, or None."""
+    if len(msg.position) != len(msg.name):
+        return f"{len(msg.name)} names but {len(msg.position)} positions"
+    index = {n: i for i, n in enumerate(msg.name)}
+    missing = [n for n in names if n not in index]
+    if missing:
+        return "missing joint(s) " + ", ".join(missing)
+    bad = [n for n in names if not np.isfinite(msg.position[index[n]])]
+    if bad:
+        return "non-finite position of " + ", ".join(bad)
+    return None
+
+
+class RecordDemoNode(Node):
+    def __init__(self, *, context=None, overrides: dict | None = None) -> None:
+        super().__init__(NODE_NAME, context=context)
+        self.params = p = declare_parameters(self, PARAMS, f"{NODE_NAME}.yaml", overrides)
+        self.output_dir = Path(p["output_dir"]).expanduser()
+        self.topic = p["joint_state_topic"]
+        self.joint_names = tuple(str(n) for n in p["joint_names"])
+        if not self.joint_names:
+            raise ValueError("record_demo: joint_names is empty")
+        self.auto = bool(p["auto_segment"])
+        self.start_speed = float(p["start_speed"])
+        self.idle_ns = int(p["idle_timeout"] * 1e9)
+        self.button = int(p["record_button"])
+
+        self._lock = threading.Lock()
+        self._segment: _Segment | None = None
+        self._reserved: set[int] = set()  # indices being written
+        self._writer = ThreadPoolExecutor(max_workers=1, thread_name_prefix="record_demo_writer")
+        self._detector = MotionDetector(SPEED_WINDOW)
+        self._last_motion_ns = 0
+        self._last_valid_ns: int | None = None
+        self._button_prev: bool | None = None
+        self._armed = True  # auto: may start on motion (after any stop, only once at rest again)
+        self._closed = False
+        self.saved: list[SavedDemo] = []  # appended by the writer thread once a bag is complete
+        self.skipped = 0  # all skipped messages since start-up
+        self.received = 0
+
+        qos = QoSProfile(
+            history=HistoryPolicy.KEEP_LAST,
+            depth=100,  # a recorder wants every message: queue a burst rather than drop it
+            reliability=ReliabilityPolicy.BEST_EFFORT if p["best_effort"] else ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.VOLATILE,
+        )
+        self.create_subscription(JointState, self.topic, self._on_joint_state, qos)
+        has_button = bool(p["joy_topic"]) and self.button >= 0
+        if has_button:
+            self.create_subscription(Joy, p["joy_topic"], self._on_joy, JOY_QOS)
+        self.create_service(Trigger, "~/start", self._on_start)
+        self.create_service(Trigger, "~/stop", self._on_stop)
+        self.create_timer(0.05, self._tick)
+        button = f"button {self.button} on {p['joy_topic']}" if has_button else "none"
+        auto = (f"on (start above {self.start_speed:g} rad/s, stop after {p['idle_timeout']:g} s at rest)"
+                if self.auto else "off")
+        self.get_logger().info(
+            f"ready to record {self.topic} ({len(self.joint_names)} joints) to {self.output_dir}/demo_NNN; "
+            f"services {self.get_fully_qualified_name()}/start, /stop; record button: {button}; "
+            f"auto-segmentation: {auto}"
+        )
+
+    # --- public state --------------------------------------------------------------------------
+    @property
+    def recording(self) -> str | None:
+        """Name of the demo being recorded, or None."""
+        seg = self._segment
+        return seg.name if seg is not None else None
+
+    # --- segment control -------------------------------------------------------------------------
+    def start_demo(self, trigger: str, pre_roll: list | None = None) -> tuple[bool, str]:
+        with self._lock:
+            if self._closed:
+                return False, "shutting down"
+            if self._segment is not None:
+                return False, f"already recording {self._segment.name}"
+            try:
+                self.output_dir.mkdir(parents=True, exist_ok=True)
+            except OSError as err:
+                self.get_logger().error(f"cannot create {self.output_dir}: {err}")
+                return False, f"cannot create {self.output_dir}: {err}"
+            index = next_demo_index(self.output_dir, self._reserved)
+            self._reserved.add(index)
+            now = self._now()
+            self._segment = _Segment(index, demo_name(index), trigger, list(pre_roll or []), started_ns=now)
+            self._last_motion_ns = now
+        text = f"recording {demo_name(index)} ({trigger})"
+        self.get_logger().info(text)
+        return True, text
+
+    def stop_demo(self, reason: str, *, trim: bool = False) -> tuple[bool, str]:
+        with self._lock:
+            seg, self._segment = self._segment, None
+            if seg is None:
+                return False, "not recording"
+            self._armed = False  # a demo stopped mid-motion must not restart by itself at once
+            items = seg.items
+            if trim and seg.rest_index is not None:
+                items = items[: seg.rest_index]
+            if len(items) < 2:
+                self._reserved.discard(seg.index)
+                text = (f"discarded {seg.name}: {len(items)} sample(s), a demonstration needs at least 2 "
+                        f"(is anything publishing {self.topic}?)")
+                self.get_logger().warn(text)
+                return False, text
+            duration = (items[-1][2] - items[0][2]) * 1e-9
+            self._writer.submit(self._write, seg, items, duration)
+        text = f"stopped {seg.name} ({reason}): writing {len(items)} samples, {duration:.1f} s"
+        self.get_logger().info(text)
+        return True, text
+
+    def _write(self, seg: _Segment, items: list, duration: float) -> None:
+        path = self.output_dir / seg.name
+        try:
+            write_messages(path, ((self.topic, JOINT_STATE_TYPE, t, msg) for t, msg, _ in items))
+        except Exception as err:  # noqa: BLE001 - a failed write must be reported, not kill the thread
+            self.get_logger().error(f"failed to save {seg.name} to {path}: {err}")
+            return
+        finally:
+            with self._lock:
+                self._reserved.discard(seg.index)
+        skipped = f", {seg.skipped} message(s) skipped" if seg.skipped else ""
+        self.saved.append(SavedDemo(seg.name, path, len(items), duration, seg.skipped))
+        self.get_logger().info(f"saved {seg.name}: {len(items)} samples, {duration:.1f} s{skipped} -> {path}")
+
+    # --- callbacks -------------------------------------------------------------------------------
+    def _now(self) -> int:
+        return self.get_clock().now().nanoseconds
+
+    def _on_joint_state(self, msg: JointState) -> None:
+        now = self._now()
+        self.received += 1
+        why = _rejection(msg, self.joint_names)
+        if why is not None:
+            with self._lock:
+                self.skipped += 1
+                if self._segment is not None:
+                    self._segment.skipped += 1
+            self.get_logger().warn(
+                f"skipping a {self.topic} message: {why} ({self.skipped} skipped so far)",
+                throttle_duration_sec=1.0,
+            )
+            return
+        t_ns = stamp_ns(msg.header.stamp) or now  # an unstamped message is timed by its arrival
+        item = (now, msg, t_ns)
+        self._last_valid_ns = now
+        speed = None
+        if self.auto:
+            index = {n: i for i, n in enumerate(msg.name)}
+            q = np.array([msg.position[index[n]] for n in self.joint_names])
+            speed = self._detector.update(t_ns * 1e-9, q, item)
+        moving = speed is not None and speed > self.start_speed
+        with self._lock:
+            seg = self._segment
+            if seg is not None:
+                seg.items.append(item)
+                if seg.trigger == "motion" and speed is not None:
+                    if moving:
+                        seg.rest_index = None
+                    elif seg.rest_index is None:
+                        seg.rest_index = len(seg.items)  # rest began: keep up to this sample
+            if moving:
+                self._last_motion_ns = now
+            elif speed is not None:
+                self._armed = True
+            start = moving and seg is None and self._armed
+        if start:
+            # The pre-roll already holds this message: it is the demo's last sample so far.
+            self.start_demo("motion", self._detector.pre_roll())
+
+    def _on_joy(self, msg: Joy) -> None:
+        if self.button >= len(msg.buttons):
+            self.get_logger().warn(
+                f"record_button {self.button} but the Joy message has {len(msg.buttons)} buttons",
+                throttle_duration_sec=1.0,
+            )
+            return
+        pressed = bool(msg.buttons[self.button])
+        prev, self._button_prev = self._button_prev, pressed
+        if prev is None or not pressed or prev:
+            return  # only press edges count; a button already held at start-up is no press
+        if self._segment is None:
+            self.start_demo("button")
+        else:
+            self.stop_demo("button")
+
+    def _on_start(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        response.success, response.message = self.start_demo("start service")
+        return response
+
+    def _on_stop(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        response.success, response.message = self.stop_demo("stop service")
+        return response
+
+    def _tick(self) -> None:
+        now = self._now()
+        seg = self._segment
+        if seg is None:
+            return
+        if seg.trigger == "motion" and now - self._last_motion_ns > self.idle_ns:
+            self.stop_demo(f"{self.params['idle_timeout']:g} s at rest", trim=True)
+            return
+        last = max(self._last_valid_ns or 0, seg.started_ns)
+        if now - last > STALE_WARNING * 1e9:
+            self.get_logger().warn(
+                f"recording {seg.name} but no usable message on {self.topic} for {STALE_WARNING:g} s",
+                throttle_duration_sec=2.0,
+            )
+
+    # --- shutdown --------------------------------------------------------------------------------
+    def close(self) -> None:
+        """Save the demo being recorded and wait for every pending write (idempotent)."""
+        if self._segment is not None:
+            self.stop_demo("shutdown", trim=self._segment.trigger == "motion")
+        with self._lock:
+            self._closed = True
+        self._writer.shutdown(wait=True)
+
+    def destroy_node(self) -> None:
+        self.close()
+        super().destroy_node()
+
+
+def main(args=None) -> int:
+    return run_node(lambda: RecordDemoNode(), args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
