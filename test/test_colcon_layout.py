@@ -31,7 +31,8 @@ def install_dir(tmp_path_factory) -> Path:
     base = tmp_path_factory.mktemp("colcon")
     # Build from a copy so the checkout is not touched by setuptools' build files.
     src = base / "src" / PACKAGE
-    shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(".venv", ".git", "build", "install", "log", "out"))
+    skip = shutil.ignore_patterns(".venv", ".git", "build", "install", "log", "out")
+    shutil.copytree(ROOT, src, ignore=skip)
     subprocess.run(
         [colcon, "--log-base", str(base / "log"), "build", "--base-paths", str(base / "src"),
          "--build-base", str(base / "build"), "--install-base", str(base / "install")],

@@ -64,7 +64,8 @@ class HandPathRecorder(Node):
 
         points = np.array(self.positions) if self.positions else np.zeros((1, 3))
         fig, axes = plt.subplots(1, 2, figsize=(10, 4.5))
-        for ax, (i, j), labels in zip(axes, [(1, 0), (0, 2)], [("y (m)", "x (m)"), ("x (m)", "z (m)")], strict=True):
+        views = [((1, 0), ("y (m)", "x (m)")), ((0, 2), ("x (m)", "z (m)"))]
+        for ax, ((i, j), labels) in zip(axes, views, strict=True):
             ax.plot(points[:, i], points[:, j], lw=1.5)
             ax.plot(points[0, i], points[0, j], "go", label="start")
             ax.plot(points[-1, i], points[-1, j], "rs", label="end")
