@@ -1,10 +1,9 @@
 """Demonstrations -> (x, ẋ) tuples: EMA, stride, seeded 90/5/5 split, train-only statistics."""
 
-import os
-from pathlib import Path
 
 import numpy as np
 import pytest
+from shared_data import SHARED
 
 from actionmap_teleop.data.demos import Demonstrations
 from actionmap_teleop.data.preprocess import (
@@ -14,21 +13,6 @@ from actionmap_teleop.data.preprocess import (
     make_tuples,
     split_tuples,
 )
-
-REPO = Path(__file__).resolve().parents[1]
-
-
-def shared_robotasks9() -> Path | None:
-    """The shared copy of the data set: $ROBOTASKS9_DIR, <repo>/../shared or /work/shared."""
-    candidates = [os.environ.get("ROBOTASKS9_DIR"), REPO / ".." / "shared" / "datasets" / "robotasks9",
-                  "/work/shared/datasets/robotasks9"]
-    for c in candidates:
-        if c and (Path(c) / "pouring.npy").is_file():
-            return Path(c).resolve()
-    return None
-
-
-SHARED = shared_robotasks9()
 
 
 def demos_of(n=9, samples=120, dim=7, seed=0) -> Demonstrations:

@@ -1,10 +1,10 @@
 """Loading RoboTasks9 tasks in pose space: the shared files, small fixtures, and clear errors."""
 
-import os
 from pathlib import Path
 
 import numpy as np
 import pytest
+from shared_data import SHARED, needs_shared
 
 from actionmap_teleop.data.robotasks9 import (
     ALL_TASKS,
@@ -16,25 +16,6 @@ from actionmap_teleop.data.robotasks9 import (
     load_poses,
     load_task_array,
     zscore_poses,
-)
-
-REPO = Path(__file__).resolve().parents[1]
-
-
-def shared_robotasks9() -> Path | None:
-    """The shared copy of the data set: $ROBOTASKS9_DIR, <repo>/../shared or /work/shared."""
-    candidates = [os.environ.get("ROBOTASKS9_DIR"), REPO / ".." / "shared" / "datasets" / "robotasks9",
-                  "/work/shared/datasets/robotasks9"]
-    for c in candidates:
-        if c and (Path(c) / "pouring.npy").is_file():
-            return Path(c).resolve()
-    return None
-
-
-SHARED = shared_robotasks9()
-needs_shared = pytest.mark.skipif(
-    SHARED is None,
-    reason="RoboTasks9 not found (set ROBOTASKS9_DIR or provide <repo>/../shared/datasets/robotasks9)",
 )
 
 
