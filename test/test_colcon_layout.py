@@ -66,8 +66,9 @@ def test_every_executable_in_lib(install_dir: Path) -> None:
 def test_sourced_install_finds_its_share_directory(install_dir: Path) -> None:
     """After `source install/setup.bash`, the package finds its config through the ament index."""
     script = (
-        f"source {install_dir}/setup.bash && cd / && python -c "
+        f"source {install_dir}/setup.bash && cd / && {sys.executable} -c "
         "'from actionmap_teleop.resources import config_file; print(config_file(\"sim_robot.yaml\"))'"
     )
-    out = subprocess.run(["bash", "-c", script], capture_output=True, text=True, timeout=60, check=True)
+    out = subprocess.run(["bash", "-c", script], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == str(install_dir / PACKAGE / "share" / PACKAGE / "config" / "sim_robot.yaml")
