@@ -1,0 +1,326 @@
+"""`study`: runs the user-study protocol with one participant (METHOD.md §6).
+
+    study --participant N [--study-dir study] [--seed S] [--joy joystick|bag|script]
+          [--participant-input FILE] [--trial-seconds S] [--resume] [--show-schedule]
+
+Mode switching first, then the data-driven maps in the participant's balanced, randomised,
+single-blind order (shown only as "interface A/B/C"); per interface two training and two
+testing trials; a reset to the home pose at any time (type r + Enter; e + Enter ends a
+trial early); every trial recorded to a bag with the task monitor's events and outcome; a
+questionnaire (NASA-TLX, Likert) after each interface. Results go to
+STUDY_DIR/participant_<N>/ (see actionmap_teleop.study.layout).
+
+`StudyNode` is the session's own node in each trial's graph: it records the topics to a
+buffer (written to the trial's bag afterwards), listens to the task monitor's events and
+outcome, starts the monitor's trial when the countdown starts (its reset-trial service)
+and ends it when the time is up (its end-trial service, which publishes the outcome). A
+participant's reset is the sim's /reset: the monitor sees it, counts it and scores the
+attempt after the last reset (actionmap_teleop.task.monitor). Protocol defaults (maps,
+trial counts and durations, seed) and the topic/service names are parameters in
+config/study.yaml.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from geometry_msgs.msg import PoseStamped
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState, Joy
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+
+from actionmap_teleop.joy.msgs import JOY_QOS
+from actionmap_teleop.ros.params import Param, declare_parameters
+
+NODE_NAME = "study"
+
+PARAMS = [
+    Param("maps", list, "data-driven maps, randomised and blinded per participant", read_only=True),
+    Param("baseline", str, "interface of the first block (not blinded); empty: none", read_only=True),
+    Param("training_trials", int, "training trials per interface", (0, 20), True),
+    Param("training_s", float, "duration of a training trial (s)", (1.0, 3600.0), True),
+    Param("testing_trials", int, "testing trials per interface", (0, 20), True),
+    Param("testing_s", float, "duration of a testing trial (s)", (1.0, 3600.0), True),
+    Param("seed", int, "randomisation seed of the study (same seed: same schedules)", None, True),
+    Param("joy_topic", str, "recorded: joystick input (sensor_msgs/Joy)", read_only=True),
+    Param("joint_state_topic", str, "recorded: robot joint states (sensor_msgs/JointState)", read_only=True),
+    Param("hand_pose_topic", str, "recorded: hand pose (geometry_msgs/PoseStamped)", read_only=True),
+    Param("mode_topic", str, "recorded: mode-switching mode (std_msgs/String)", read_only=True),
+    Param("events_topic", str, "recorded: task monitor events (std_msgs/String, JSON)", read_only=True),
+    Param("outcome_topic", str, "recorded: trial outcome (std_msgs/String, JSON)", read_only=True),
+    Param(
+        "end_trial_service", str, "task monitor: end the trial, publish the outcome (Trigger)", read_only=True
+    ),
+    Param(
+        "reset_trial_service",
+        str,
+        "task monitor: start a new trial, at the countdown's start (Trigger)",
+        read_only=True,
+    ),
+    Param(
+        "robot_reset_service",
+        str,
+        "reset to the home pose, any time in a trial: the sim's (Trigger)",
+        read_only=True,
+    ),
+    Param("service_timeout", float, "wait this long for a service to appear (s)", (0.0, 60.0), True),
+    Param(
+        "outcome_timeout", float, "wait this long for the outcome after ending a trial (s)", (0.0, 60.0), True
+    ),
+]
+
+# Recording keeps every message (the bag is the record), so queues are deep; reliable and
+# volatile match the publishers' profiles (CONTROL_QOS, JOY_QOS) and latched ones alike.
+RECORD_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=100,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+LATCHED_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+
+
+def parse_json_message(text: str) -> dict[str, Any] | None:
+    """The JSON object in a std_msgs/String, or None (not JSON, or not an object)."""
+    try:
+        doc = json.loads(text)
+    except (json.JSONDecodeError, TypeError):
+        return None
+    return doc if isinstance(doc, dict) else None
+
+
+class StudyNode(Node):
+    """Recorder and task-monitor client of one trial."""
+
+    def __init__(self, *, context=None, overrides: dict | None = None) -> None:
+        super().__init__(NODE_NAME, context=context)
+        self.params = p = declare_parameters(self, PARAMS, f"{NODE_NAME}.yaml", overrides)
+        self.recording = False
+        self.messages: list[tuple[str, str, int, Any]] = []
+        self.events: list[dict[str, Any]] = []
+        self.outcome: dict[str, Any] | None = None
+        self.outcomes_received = 0
+        self.resets = 0
+        self._pending: list = []  # service futures, kept so their results can be read
+        record = [
+            (Joy, p["joy_topic"], "sensor_msgs/msg/Joy", JOY_QOS),
+            (JointState, p["joint_state_topic"], "sensor_msgs/msg/JointState", RECORD_QOS),
+            (PoseStamped, p["hand_pose_topic"], "geometry_msgs/msg/PoseStamped", RECORD_QOS),
+            (String, p["mode_topic"], "std_msgs/msg/String", LATCHED_QOS),
+        ]
+        for msg_type, topic, type_name, qos in record:
+            self.create_subscription(msg_type, topic, self._recorder(topic, type_name), qos)
+        self.create_subscription(String, p["events_topic"], self._on_event, RECORD_QOS)
+        self.create_subscription(String, p["outcome_topic"], self._on_outcome, RECORD_QOS)
+        self.end_client = self.create_client(Trigger, p["end_trial_service"])
+        self.reset_trial_client = self.create_client(Trigger, p["reset_trial_service"])
+        self.robot_reset_client = self.create_client(Trigger, p["robot_reset_service"])
+
+    # --- recording -------------------------------------------------------------------------------
+    def start(self) -> None:
+        self.messages, self.events, self.outcome = [], [], None
+        self.outcomes_received = self.resets = 0
+        self.recording = True
+
+    def stop(self) -> list[tuple[str, str, int, Any]]:
+        self.recording = False
+        return self.messages
+
+    def _now_ns(self) -> int:
+        return self.get_clock().now().nanoseconds
+
+    def _recorder(self, topic: str, type_name: str):
+        def on_message(msg) -> None:
+            if self.recording:
+                self.messages.append((topic, type_name, self._now_ns(), msg))
+
+        return on_message
+
+    def _on_event(self, msg: String) -> None:
+        if not self.recording:
+            return
+        self.messages.append((self.params["events_topic"], "std_msgs/msg/String", self._now_ns(), msg))
+        doc = parse_json_message(msg.data)
+        if doc is None:
+            self.get_logger().warn(
+                f"task event is not a JSON object: {msg.data[:80]!r}", throttle_duration_sec=1.0
+            )
+            doc = {"raw": msg.data}
+        self.events.append(doc)
+
+    def _on_outcome(self, msg: String) -> None:
+        if not self.recording:
+            return
+        self.messages.append((self.params["outcome_topic"], "std_msgs/msg/String", self._now_ns(), msg))
+        doc = parse_json_message(msg.data)
+        if doc is None:
+            self.get_logger().warn(
+                f"trial outcome is not a JSON object: {msg.data[:80]!r}; ignored", throttle_duration_sec=1.0
+            )
+            return
+        self.outcome = doc
+        self.outcomes_received += 1
+
+    # --- services --------------------------------------------------------------------------------
+    def monitor_available(self) -> bool:
+        return self.end_client.service_is_ready()
+
+    def request_reset(self) -> bool:
+        """Ask the robot to go back to the home pose (the task monitor counts it as a reset)."""
+        if not self.robot_reset_client.service_is_ready():
+            self.get_logger().warn(
+                f"reset requested but {self.robot_reset_client.srv_name} is not available",
+                throttle_duration_sec=1.0,
+            )
+            return False
+        self._pending.append(self.robot_reset_client.call_async(Trigger.Request()))
+        self.resets += 1
+        return True
+
+    def request_start(self) -> bool:
+        """Start the task monitor's trial now (so its clock matches the countdown); False if it has none."""
+        if not self.reset_trial_client.service_is_ready():
+            return False
+        self._pending.append(self.reset_trial_client.call_async(Trigger.Request()))
+        return True
+
+    def request_end(self):
+        """Ask the task monitor to end the trial (it then publishes the outcome); the future or None."""
+        if not self.end_client.service_is_ready():
+            return None
+        future = self.end_client.call_async(Trigger.Request())
+        self._pending.append(future)
+        return future
+
+
+def wait_until(executor, condition, timeout: float) -> bool:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if condition():
+            return True
+        executor.spin_once(timeout_sec=0.02)
+    return condition()
+
+
+# --- the command ---------------------------------------------------------------------------------
+
+
+def parse_args(argv: list[str]) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog="study", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--participant", type=int, required=True, help="participant id (1, 2, ...)")
+    parser.add_argument(
+        "--study-dir", type=Path, default=Path("study"), help="study folder (default: ./study)"
+    )
+    parser.add_argument("--seed", type=int, help="randomisation seed (default: config/study.yaml)")
+    parser.add_argument("--maps", help="comma-separated data-driven maps (default: config/study.yaml)")
+    parser.add_argument("--no-baseline", action="store_true", help="skip the mode-switching block")
+    parser.add_argument("--training-trials", type=int, help="training trials per interface")
+    parser.add_argument("--testing-trials", type=int, help="testing trials per interface")
+    parser.add_argument("--trial-seconds", type=float, help="make every trial this long (dry runs, tests)")
+    parser.add_argument(
+        "--model",
+        action="append",
+        default=[],
+        metavar="MAP=FILE",
+        help="use this model file for a map (repeatable), e.g. scn=my_scn.pt",
+    )
+    parser.add_argument("--allow-list", help="trusted digests of --model files (manifest JSON or sha256sum)")
+    parser.add_argument(
+        "--joy",
+        choices=("joystick", "bag", "script"),
+        default="joystick",
+        help="joystick source (default: the live joystick)",
+    )
+    parser.add_argument("--joy-file", help="bag folder (--joy bag) or script file (--joy script)")
+    parser.add_argument("--joy-dev", help="joystick device (--joy joystick), e.g. /dev/input/js0")
+    parser.add_argument(
+        "--task-monitor",
+        choices=("internal", "external", "none"),
+        default="internal",
+        help="run the task monitor in this process, use one running elsewhere, or none",
+    )
+    parser.add_argument(
+        "--participant-input",
+        type=Path,
+        help="scripted answers (YAML/JSON) instead of asking on the terminal",
+    )
+    parser.add_argument("--no-wait", action="store_true", help="do not wait for Enter before each trial")
+    parser.add_argument("--resume", action="store_true", help="continue an interrupted session")
+    parser.add_argument(
+        "--show-schedule",
+        action="store_true",
+        help="print the schedule with the true interfaces (experimenter only) and exit",
+    )
+    parser.add_argument("--domain-id", type=int, help="ROS domain id of the trial graphs")
+    return parser.parse_args(argv)
+
+
+def _models(pairs: list[str]) -> dict[str, str]:
+    out = {}
+    for pair in pairs:
+        name, sep, path = pair.partition("=")
+        if not sep or not name or not path:
+            raise ValueError(f"--model expects MAP=FILE, got {pair!r}")
+        out[name] = path
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(sys.argv[1:] if argv is None else argv)
+    from actionmap_teleop.study.protocol import make_schedule
+    from actionmap_teleop.study.questionnaire import ScriptedInput
+    from actionmap_teleop.study.session import SessionOptions, protocol_from_config, run_session
+
+    try:
+        protocol = protocol_from_config(
+            seed=args.seed,
+            maps=args.maps.split(",") if args.maps else None,
+            baseline="" if args.no_baseline else None,
+            training_trials=args.training_trials,
+            testing_trials=args.testing_trials,
+        )
+        if args.show_schedule:
+            schedule = make_schedule(args.participant, protocol)
+            print(json.dumps(schedule.to_json()["blind"]), " order:", " -> ".join(schedule.order))
+            for t in schedule.trials:
+                print(
+                    f"{t.number:2d}  {t.display_name:15s} {t.interface:15s} {t.phase:8s} {t.duration_s:g} s"
+                )
+            return 0
+        options = SessionOptions(
+            study_dir=args.study_dir,
+            participant=args.participant,
+            protocol=protocol,
+            trial_seconds=args.trial_seconds,
+            joy=args.joy,
+            joy_file=args.joy_file,
+            joy_dev=args.joy_dev,
+            task_monitor=args.task_monitor,
+            models=_models(args.model),
+            allow_list=args.allow_list,
+            scripted=ScriptedInput.load(args.participant_input) if args.participant_input else None,
+            wait_for_enter=not args.no_wait and args.participant_input is None,
+            resume=args.resume,
+            domain_id=args.domain_id,
+        )
+        result = run_session(options)
+    except KeyboardInterrupt:
+        print("\nstudy: interrupted; continue later with --resume", file=sys.stderr)
+        return 130
+    except (ValueError, FileNotFoundError, FileExistsError, KeyError) as err:
+        print(f"study: {err}", file=sys.stderr)
+        return 1
+    print(f"study: participant {args.participant} done: {result.folder.root}")
+    return 0

@@ -1,0 +1,23 @@
+# The user-study session (actionmap_teleop.nodes.study; protocol: METHOD.md §6).
+# The protocol defaults below are also read by the `study` command before any node starts;
+# its --seed/--maps/--training-trials/--testing-trials/--trial-seconds flags override them.
+study:
+  ros__parameters:
+    maps: [scn, scl, ae]          # data-driven maps: balanced, randomised, shown as interface A/B/C
+    baseline: mode_switching      # first block, not blinded; "" for none
+    training_trials: 2
+    training_s: 120.0             # 2 min
+    testing_trials: 2
+    testing_s: 180.0              # 3 min
+    seed: 20260101                # the study's randomisation seed: keep it fixed for the whole study
+    joy_topic: /joy
+    joint_state_topic: /joint_states
+    hand_pose_topic: /hand_pose
+    mode_topic: /mode_switch/mode
+    events_topic: /task/events    # task monitor events (std_msgs/String, JSON)
+    outcome_topic: /task/outcome  # trial outcome (std_msgs/String, JSON)
+    end_trial_service: /task/end_trial
+    reset_trial_service: /task_monitor/reset_trial
+    robot_reset_service: /reset   # the sim's reset, used when the monitor offers none
+    service_timeout: 2.0          # s to wait for the task monitor's services to appear
+    outcome_timeout: 3.0          # s to wait for the outcome after ending a trial
