@@ -5,8 +5,12 @@
 # so the table top is z = 0 and every x, y below is in the base frame (metres).
 # Sizes are full extents (not MuJoCo's half-sizes). An object stands on the table
 # unless `stands_on:` names the object it stands on; its z follows from the heights.
-# All objects are static for now; `graspable: true` marks the ones the fingers may
-# touch without the arm's step being refused (see PandaSim).
+# Objects are static except a `graspable: true` one (a cylinder: the cup), which is a
+# free body the gripper can pick up, carry, tilt and drop (actionmap_teleop/sim/cup.py);
+# the fingers may touch it without the arm's step being refused (see PandaSim). Its
+# `wall` is the wall and floor thickness; `contents` is what it holds: `count` small
+# spheres of `radius` standing for a fill level `fill` (of the inner depth) that pours
+# out like a liquid when the cup tilts, and lands wherever it falls.
 table:
   size: [1.2, 1.6, 0.04]      # x, y, thickness
   center_xy: [0.3, 0.0]       # the base stands 0.3 m from the table's back edge
@@ -24,6 +28,8 @@ objects:
     xy: [0.5, -0.25]
     stands_on: blue_box
     graspable: true
+    wall: 0.004
+    contents: {count: 20, fill: 0.6, radius: 0.006, rgba: [0.45, 0.25, 0.1, 1.0]}
     rgba: [0.95, 0.95, 0.9, 1.0]
   - name: red_container
     shape: container          # open top: a floor and four walls of thickness `wall`

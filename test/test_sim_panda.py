@@ -152,10 +152,16 @@ def test_fingers_on_the_cup_do_not_refuse_the_arm_but_the_palm_does(kin):
     sim.set_gripper(True)
     for _ in range(50):
         r = sim.step(np.zeros(7), DT)
-    np.testing.assert_array_equal(r.fingers, [FINGER_CLOSED, FINGER_CLOSED])
+    # Closing around the cup stops at its surface and holds it (sim/cup.py: a weld grasp).
+    np.testing.assert_allclose(r.fingers, [cup.size[0] / 2] * 2)
+    assert sim.held == "cup"
     touching = sim.contacts(r.q, include_ignored=True)
     assert {"cup"} <= {c.body1 for c in touching} | {c.body2 for c in touching}, "fingers never met the cup"
     assert sim.contacts(r.q) == []
+    sim.set_gripper(False)
+    for _ in range(10):
+        r = sim.step(np.zeros(7), DT)
+    assert sim.held is None and sim.cups["cup"].location == "blue_box"  # let go where it stood
     r = sim.step(cartesian(kin, sim.q, [0, 0.05, 0.0, 0, 0, 0]), DT)  # fingers drag through the cup
     assert not r.collision_refused
     for _ in range(100):  # down: the palm lands on the cup top

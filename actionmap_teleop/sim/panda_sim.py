@@ -5,10 +5,20 @@ MuJoCo's forward kinematics and collision detection only. A step that would put 
 robot in contact with itself or the scene is refused and the arm keeps its last safe
 pose, so the state is collision-free at all times (the home pose is checked too).
 
-Which contacts count: every contact MuJoCo reports (the model already excludes
-neighbouring links, link0 on the table and the fingers touching each other), except
-a finger touching a `graspable` object (the cup): the objects are static, and the
-fingers must be able to close on them. The palm (panda_hand) touching the cup counts.
+Which contacts count: those MuJoCo reports (the model already excludes neighbouring
+links, link0 on the table and the fingers touching each other) that involve the robot
+or the cup it holds, except a finger touching a `graspable` object (the cup: the
+fingers must be able to close on it) and the hand touching the cup it holds. The palm
+(panda_hand) touching a cup it does not hold counts; so does a held cup pressing more
+than HELD_TOLERANCE (2 mm) into the scene or touching the arm's links. Contacts
+between objects (the cup standing on the box) do not concern the arm. A step that
+only keeps or reduces the penetration of an unheld cup is allowed, so a cup that
+landed on a link cannot freeze the arm.
+
+The cup (actionmap_teleop/sim/cup.py): a weld grasp when the fingers close around it,
+a straight-down fall when released, contents that pour like a liquid when it tilts
+and land where they fall. `task_snapshot(t)` is what the task monitor scores; reset
+puts the cup back, full, and counts the reset (`resets`).
 
 The arm and the fingers are checked separately, so a blocked finger never freezes the
 arm and vice versa: first the arm moves with the fingers where they are, then the
@@ -23,15 +33,20 @@ import mujoco
 import numpy as np
 
 from actionmap_teleop.robot.panda import ARM_JOINTS, FINGER_JOINTS, READY_POSE, JointLimits, joint_limits
+from actionmap_teleop.sim.cup import HELD_TOLERANCE, Cup
 from actionmap_teleop.sim.scene import (
     FINGER_BODIES,
     HAND_BODY,
+    ROBOT_BODIES,
     SceneConfig,
     body_name,
     build_model,
     geom_name,
     load_scene,
 )
+from actionmap_teleop.task.snapshot import TaskSnapshot
+
+GRIP_BODY = "panda_hand_tcp"  # the grip point, between the fingertips
 
 FINGER_OPEN = 0.04
 FINGER_CLOSED = 0.0
@@ -74,6 +89,8 @@ class StepResult:
     collision_refused: bool = False
     contact: Contact | None = None  # why the arm step was refused
     gripper_contact: Contact | None = None  # why the finger step was refused (fingers held)
+    grasped: str | None = None  # the cup the gripper welded to the hand this step
+    released: str | None = None  # the cup it let go of this step
     invalid_command: str | None = None  # why the command was replaced by zero
     reasons: tuple[str, ...] = field(default=())
 
@@ -123,11 +140,20 @@ class PandaSim:
         self._hand = self.model.body(HAND_BODY).id
         self._fingers = {self.model.body(n).id for n in FINGER_BODIES}
         self._graspable = {self.model.body(o.name).id for o in self.scene.objects if o.graspable}
+        self._grip = self.model.body(GRIP_BODY).id
+        self._robot = {self.model.body(n).id for n in ROBOT_BODIES}
+        self.cups: dict[str, Cup] = {o.name: Cup(o, self.scene) for o in self.scene.objects if o.graspable}
+        self._cup_qpos = {n: int(self.model.joint(f"{n}_free").qposadr[0]) for n in self.cups}
+        self._cup_body = {n: self.model.body(n).id for n in self.cups}
+        self._mocap = {n: np.array([self.model.body(f"{n}_content{i}").mocapid[0] for i in range(c.count)],
+                                   dtype=int) for n, c in self.cups.items()}
+        self._held: Cup | None = None
         self._q = READY_POSE.copy()  # until the home pose is checked
         self._f = np.full(2, FINGER_OPEN)
         self._closed = False
         self.home = self.check_home(home)
         self.reset()
+        self.resets = 0  # reset() calls after construction
 
     # --- state -----------------------------------------------------------------------------------
     @property
@@ -144,8 +170,23 @@ class PandaSim:
         return self._closed
 
     def set_gripper(self, closed: bool) -> None:
-        """Fingers move towards closed (0.0) or open (0.04) on the following steps."""
+        """Fingers move towards closed (0.0) or open (0.04) on the following steps; closing
+        around a cup stops at its surface and holds it, opening lets go at the next step."""
         self._closed = bool(closed)
+
+    @property
+    def held(self) -> str | None:
+        """The name of the cup welded to the hand, if any."""
+        return self._held.name if self._held is not None else None
+
+    def task_snapshot(self, t: float, cup: str = "cup") -> TaskSnapshot:
+        """The cup's state for the task monitor (actionmap_teleop.task), stamped t."""
+        c = self.cups[cup]
+        return TaskSnapshot(
+            t=float(t), cup=cup, position=tuple(c.position.tolist()), quaternion=tuple(c.quaternion.tolist()),
+            tilt=c.tilt, held=c.held, location=c.location, clearance=c.clearance(), contents=c.contents(),
+            resets=self.resets,
+        )
 
     def check_home(self, home: np.ndarray) -> np.ndarray:
         """A valid home pose (7 finite values within the limits, collision-free) or ValueError."""
@@ -166,8 +207,13 @@ class PandaSim:
         self._q = self.home.copy()
         self._f = np.full(2, FINGER_OPEN)
         self._closed = False
+        self._held = None
+        for cup in self.cups.values():
+            cup.reset()
+        self.resets = getattr(self, "resets", -1) + 1
         self._set(self._q, self._f)
         mujoco.mj_kinematics(self.model, self.data)
+        self._sync_contents()
         return self._result(np.zeros(7), np.zeros(2), {})
 
     def hand_pose(self) -> tuple[np.ndarray, np.ndarray]:
@@ -182,13 +228,39 @@ class PandaSim:
     def _set(self, q: np.ndarray, f: np.ndarray) -> None:
         self.data.qpos[self._arm_qpos] = q
         self.data.qpos[self._finger_qpos] = f
+        for name, cup in self.cups.items():
+            self._set_cup(name, cup.position, cup.rotation)
 
-    def _counts(self, b1: int, b2: int) -> bool:
+    def _set_cup(self, name: str, position: np.ndarray, rotation: np.ndarray) -> None:
+        a = self._cup_qpos[name]
+        self.data.qpos[a:a + 3] = position
+        mujoco.mju_mat2Quat(self.data.qpos[a + 3:a + 7], np.ascontiguousarray(rotation).reshape(9))
+
+    def _sync_contents(self) -> None:
+        """Place the content spheres (mocap bodies: drawn only) where the cups' model has them."""
+        for name, cup in self.cups.items():
+            if cup.count:
+                self.data.mocap_pos[self._mocap[name]] = cup.particle_positions()
+
+    def _hand_pose_now(self) -> tuple[np.ndarray, np.ndarray]:
+        """panda_hand's position and rotation matrix at the configuration in data."""
+        return self.data.xpos[self._hand].copy(), self.data.xmat[self._hand].reshape(3, 3).copy()
+
+    def _grip_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Grip point and hand rotation at the configuration in data (after kinematics)."""
+        return self.data.xpos[self._grip].copy(), self.data.xmat[self._hand].reshape(3, 3).copy()
+
+    def _counts(self, b1: int, b2: int, dist: float = -1.0) -> bool:
         """Whether a contact between bodies b1, b2 is a collision (see the module docstring)."""
-        finger_on_graspable = (b1 in self._fingers and b2 in self._graspable) or (
-            b2 in self._fingers and b1 in self._graspable
-        )
-        return not finger_on_graspable
+        if (b1 in self._fingers and b2 in self._graspable) or (b2 in self._fingers and b1 in self._graspable):
+            return False
+        held = self._cup_body[self._held.name] if self._held is not None else None
+        if held in (b1, b2):
+            other = b2 if b1 == held else b1
+            if other == self._hand:
+                return False
+            return other in self._robot or dist < -HELD_TOLERANCE
+        return b1 in self._robot or b2 in self._robot
 
     def contacts(
         self, q: np.ndarray, fingers: np.ndarray | None = None, *, include_ignored: bool = False
@@ -202,6 +274,14 @@ class PandaSim:
         mujoco.mj_kinematics(self.model, self.data)
         return found
 
+    def _place_held(self) -> None:
+        """Move the held cup (in data only) to where the hand at data's configuration holds it."""
+        if self._held is not None:
+            hand_p = self.data.xpos[self._hand]
+            hand_r = self.data.xmat[self._hand].reshape(3, 3)
+            self._set_cup(self._held.name, *self._held.pose_in_hand(hand_p, hand_r))
+            mujoco.mj_kinematics(self.model, self.data)
+
     def first_contact(self, q: np.ndarray, fingers: np.ndarray | None = None) -> Contact | None:
         found = self.contacts(q, fingers)
         return found[0] if found else None
@@ -213,15 +293,18 @@ class PandaSim:
         m, d = self.model, self.data
         self._set(q, f)
         mujoco.mj_kinematics(m, d)
+        self._place_held()
         mujoco.mj_collision(m, d)
         found = []
-        for c in d.contact[: d.ncon]:
-            b1, b2 = int(m.geom_bodyid[c.geom1]), int(m.geom_bodyid[c.geom2])
-            if include_ignored or self._counts(b1, b2):
-                found.append(
-                    Contact(geom_name(m, c.geom1), geom_name(m, c.geom2), body_name(m, b1), body_name(m, b2),
-                            float(c.dist))
-                )
+        if d.ncon == 0:
+            return found
+        contacts = d.contact  # struct of arrays: far cheaper than one Python object per contact
+        geoms, dists = contacts.geom.copy(), contacts.dist.copy()
+        bodies = m.geom_bodyid[geoms]
+        for (g1, g2), (b1, b2), dist in zip(geoms.tolist(), bodies.tolist(), dists.tolist(), strict=True):
+            if include_ignored or self._counts(b1, b2, dist):
+                names = geom_name(m, g1), geom_name(m, g2), body_name(m, b1), body_name(m, b2)
+                found.append(Contact(*names, dist))
                 if first:
                     break
         return found
@@ -259,24 +342,75 @@ class PandaSim:
 
         q_old, f_old = self._q, self._f
         if np.any(q_new != q_old):
-            hit = self._detect(q_new, f_old)
+            hit = self._blocking(self._detect(q_new, f_old, first=False), q_old, f_old)
             if hit:
                 info.update(collision_refused=True, contact=hit[0])
                 q_new = q_old
             self._q = q_new
 
+        self._step_gripper(f_old, dt, info)
+        self._set(self._q, self._f)
+        mujoco.mj_kinematics(self.model, self.data)
+        if self._held is not None:
+            self._held.follow(*self._hand_pose_now())
+        for cup in self.cups.values():
+            cup.step(dt)
+        self._set(self._q, self._f)
+        mujoco.mj_kinematics(self.model, self.data)
+        self._sync_contents()
+        return self._result((self._q - q_old) / dt, (self._f - f_old) / dt, info)
+
+    def _blocking(self, hits: list[Contact], q_old: np.ndarray, f_old: np.ndarray) -> list[Contact]:
+        """The contacts that refuse a step: all of them, unless each is with an unheld cup and
+        was at least as deep before the step (moving out of a cup that landed on the arm)."""
+        cups = set(self.cups)
+        if not hits or any({h.body1, h.body2}.isdisjoint(cups) or self.held in (h.body1, h.body2)
+                           for h in hits):
+            return hits
+        def deepest(contacts: list[Contact]) -> dict[tuple[str, str], float]:
+            out: dict[tuple[str, str], float] = {}
+            for c in contacts:
+                out[(c.geom1, c.geom2)] = min(out.get((c.geom1, c.geom2), np.inf), c.distance)
+            return out
+
+        before, after = deepest(self._detect(q_old, f_old, first=False)), deepest(hits)
+        deeper = {pair for pair, dist in after.items() if dist < before.get(pair, np.inf) - 1e-9}
+        return [h for h in hits if (h.geom1, h.geom2) in deeper]
+
+    def _step_gripper(self, f_old: np.ndarray, dt: float, info: dict) -> None:
+        """Move the fingers on the new arm pose; grasp (weld) or release a cup (module docstring)."""
+        if not self._closed and self._held is not None:
+            info["released"] = self._held.name
+            self._held.detach()
+            self._held = None
+        stop = None  # a cup the closing fingers stop at
+        if self._closed:
+            if self._held is not None:
+                stop = self._held
+            else:
+                self._set(self._q, f_old)
+                mujoco.mj_kinematics(self.model, self.data)
+                grip, hand_r = self._grip_pose()
+                for cup in self.cups.values():
+                    if np.all(f_old >= cup.radius - 1e-9) and cup.between_fingers(grip, hand_r):
+                        stop = cup
+                        break
         goal = FINGER_CLOSED if self._closed else FINGER_OPEN
         f_new = f_old + np.clip(goal - f_old, -self.finger_speed * dt, self.finger_speed * dt)
+        if stop is not None:
+            f_new = np.maximum(f_new, stop.radius)
         if np.any(f_new != f_old):
             hit = self._detect(self._q, f_new)
             if hit:
                 info["gripper_contact"] = hit[0]
                 f_new = f_old
             self._f = f_new
-
-        self._set(self._q, self._f)
-        mujoco.mj_kinematics(self.model, self.data)
-        return self._result((self._q - q_old) / dt, (self._f - f_old) / dt, info)
+        if stop is not None and self._held is None and np.all(self._f <= stop.radius + 1e-9):
+            self._set(self._q, self._f)
+            mujoco.mj_kinematics(self.model, self.data)
+            stop.attach(*self._hand_pose_now())
+            self._held = stop
+            info["grasped"] = stop.name
 
     def _result(self, qdot: np.ndarray, fdot: np.ndarray, info: dict) -> StepResult:
         position, quaternion = self.hand_pose()

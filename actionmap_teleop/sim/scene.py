@@ -4,8 +4,13 @@ The arm is example-robot-data's panda.urdf compiled by MuJoCo (its collision STL
 meshes; the DAE visuals are dropped because MuJoCo cannot read them). World = the
 robot base frame = `panda_link0`, standing on the table top at z = 0, so body poses
 read from MuJoCo are in the frame `PandaKinematics` uses. The objects (a blue box
-with a cup on it, a red container, a green bin) are static bodies described in
-`config/scene.yaml`.
+with a cup on it, a red container, a green bin) are described in `config/scene.yaml`.
+
+Static objects are bodies without joints. A `graspable` object (the cup, a cylinder) is
+a free body (a free joint named `<name>_free`) whose pose PandaSim sets: its collision
+cylinder is in geom group 3 (not drawn by default) and a hollow cup of the same size,
+without collisions, is what is drawn. Its `contents` (small spheres) are mocap bodies
+`<name>_content<i>` without collisions, placed by PandaSim (see actionmap_teleop/sim/cup.py).
 
 `build_model()` compiles (and caches) the model; `build_spec()` returns the uncompiled
 `mujoco.MjSpec` for code that wants to add to the scene before compiling.
@@ -32,7 +37,10 @@ FINGER_BODIES: tuple[str, ...] = ("panda_leftfinger", "panda_rightfinger")
 ARM_BODIES: tuple[str, ...] = tuple(f"panda_link{i}" for i in range(9)) + (HAND_BODY,)
 ROBOT_BODIES: tuple[str, ...] = ARM_BODIES + FINGER_BODIES
 SHAPES = ("box", "cylinder", "container")
-_OBJECT_KEYS = {"name", "shape", "size", "xy", "stands_on", "rgba", "graspable", "wall"}
+_OBJECT_KEYS = {"name", "shape", "size", "xy", "stands_on", "rgba", "graspable", "wall", "contents"}
+_CONTENTS_KEYS = {"count", "fill", "radius", "rgba"}
+HIDDEN_GROUP = 3  # geom group mujoco's default visual options do not draw
+CUP_WALL_SEGMENTS = 16
 _TABLE_KEYS = {"size", "center_xy", "height", "rgba"}
 _SCENE_KEYS = {"table", "objects"}
 
@@ -45,6 +53,17 @@ def _check_keys(entry: dict, allowed: set[str], what: str) -> None:
 
 
 @dataclass(frozen=True)
+class Contents:
+    """What a cup holds: `count` small spheres standing for a fill level (`fill` of the
+    cup's inner depth) that pours out as a liquid would (see sim/cup.py)."""
+
+    count: int = 20
+    fill: float = 0.6
+    radius: float = 0.006  # of each sphere (m); for the picture and where they land
+    rgba: tuple[float, float, float, float] = (0.45, 0.25, 0.1, 1.0)
+
+
+@dataclass(frozen=True)
 class SceneObject:
     """One static object. `position` is its centre in the base frame; `size` full extents."""
 
@@ -54,8 +73,9 @@ class SceneObject:
     position: tuple[float, float, float]
     rgba: tuple[float, float, float, float]
     graspable: bool = False
-    wall: float = 0.01  # containers only
+    wall: float = 0.01  # containers and cups: wall (and floor) thickness
     stands_on: str | None = None  # the object below it; None = the table
+    contents: Contents | None = None  # graspable cups only
 
     @property
     def top(self) -> float:
@@ -114,15 +134,23 @@ def parse_scene(doc: dict) -> SceneConfig:
             base = by_name[support].top
         else:
             raise ValueError(f"scene: {name} stands on {support!r}, which is not listed before it")
+        graspable = bool(entry.get("graspable", False))
+        if graspable and shape != "cylinder":
+            raise ValueError(f"scene: graspable object {name!r} must be a cylinder (a cup), not {shape!r}")
+        wall = float(entry.get("wall", 0.01))
+        if not (np.isfinite(wall) and 0 < wall < min(size) / 2):
+            raise ValueError(f"scene: {name}.wall must be in (0, {min(size) / 2:g}), got {wall}")
+        contents = _parse_contents(name, entry.get("contents"), graspable)
         obj = SceneObject(
             name=name,
             shape=shape,
             size=size,
             position=(x, y, base + size[2] / 2),
             rgba=_floats(entry.get("rgba", (0.6, 0.6, 0.6, 1.0)), 4, f"{name}.rgba"),
-            graspable=bool(entry.get("graspable", False)),
-            wall=float(entry.get("wall", 0.01)),
+            graspable=graspable,
+            wall=wall,
             stands_on=support,
+            contents=contents,
         )
         objects.append(obj)
         by_name[name] = obj
@@ -133,6 +161,30 @@ def parse_scene(doc: dict) -> SceneConfig:
         table_rgba=_floats(table.get("rgba", (0.55, 0.4, 0.28, 1.0)), 4, "table.rgba"),
         objects=tuple(objects),
     )
+
+
+def _parse_contents(name: str, entry, graspable: bool) -> Contents | None:
+    if entry is None:
+        return None
+    if not graspable:
+        raise ValueError(f"scene: only a graspable object (a cup) can have contents, not {name!r}")
+    if not isinstance(entry, dict):
+        raise ValueError(f"scene: {name}.contents must be a mapping with keys {sorted(_CONTENTS_KEYS)}")
+    _check_keys(entry, _CONTENTS_KEYS, f"{name}.contents")
+    default = Contents()
+    contents = Contents(
+        count=int(entry.get("count", default.count)),
+        fill=float(entry.get("fill", default.fill)),
+        radius=float(entry.get("radius", default.radius)),
+        rgba=_floats(entry.get("rgba", default.rgba), 4, f"{name}.contents.rgba"),
+    )
+    if not 1 <= contents.count <= 200:
+        raise ValueError(f"scene: {name}.contents.count must be in [1, 200], got {contents.count}")
+    if not 0.0 < contents.fill <= 1.0:
+        raise ValueError(f"scene: {name}.contents.fill must be in (0, 1], got {contents.fill}")
+    if not 0.0 < contents.radius <= 0.02:
+        raise ValueError(f"scene: {name}.contents.radius must be in (0, 0.02] m, got {contents.radius}")
+    return contents
 
 
 def load_scene(path: str | Path | None = None) -> SceneConfig:
@@ -159,10 +211,41 @@ def _box(body, name: str, half: np.ndarray, pos=(0.0, 0.0, 0.0), material: str =
     body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_BOX, size=half, pos=pos, material=material)
 
 
+def _add_cup(spec: mujoco.MjSpec, obj: SceneObject, mat: str) -> None:
+    """A free body: a hidden collision cylinder and a drawn hollow cup; its contents as mocap spheres."""
+    body = spec.worldbody.add_body(name=obj.name, pos=obj.position)
+    body.add_freejoint(name=f"{obj.name}_free")
+    radius, half_height = obj.size[0] / 2, obj.size[2] / 2
+    body.add_geom(name=obj.name, type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[radius, half_height, 0],
+                  material=mat, group=HIDDEN_GROUP, mass=0.2)
+    w = obj.wall
+    look = dict(contype=0, conaffinity=0, material=mat, mass=0.0)  # drawn, never in contact
+    body.add_geom(name=f"{obj.name}_floor_look", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                  size=[radius, w / 2, 0], pos=[0, 0, w / 2 - half_height], **look)
+    n = CUP_WALL_SEGMENTS
+    mid = radius - w / 2
+    for k in range(n):
+        a = 2 * np.pi * k / n
+        body.add_geom(name=f"{obj.name}_wall_look{k}", type=mujoco.mjtGeom.mjGEOM_BOX,
+                      size=[w / 2, mid * np.tan(np.pi / n) + 1e-4, half_height],
+                      pos=[mid * np.cos(a), mid * np.sin(a), 0], quat=[np.cos(a / 2), 0, 0, np.sin(a / 2)],
+                      **look)
+    if obj.contents is not None:
+        c = obj.contents
+        spec.add_material(name=f"{obj.name}_content_mat", rgba=c.rgba, specular=0.4, shininess=0.4)
+        for i in range(c.count):
+            part = spec.worldbody.add_body(name=f"{obj.name}_content{i}", pos=obj.position, mocap=True)
+            part.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[c.radius, 0, 0], contype=0, conaffinity=0,
+                          material=f"{obj.name}_content_mat")
+
+
 def _add_object(spec: mujoco.MjSpec, obj: SceneObject) -> None:
     spec.add_material(name=f"{obj.name}_mat", rgba=obj.rgba, specular=0.3, shininess=0.3)
-    body = spec.worldbody.add_body(name=obj.name, pos=obj.position)
     mat = f"{obj.name}_mat"
+    if obj.graspable:
+        _add_cup(spec, obj, mat)
+        return
+    body = spec.worldbody.add_body(name=obj.name, pos=obj.position)
     sx, sy, sz = obj.size
     if obj.shape == "box":
         _box(body, obj.name, np.array(obj.size) / 2, material=mat)
