@@ -1,0 +1,170 @@
+"""Trained maps of the experiments: what to train, and a cache in the output directory.
+
+Training is the cost of every experiment, so each trained map is stored once under
+<out>/runs/<data set>/<run>.{pt,json} and reused by every sub-command (and by a later,
+resumed run). A cached run is used only when its data fingerprint, variant, seed, epochs,
+λ and training-set cap all match; otherwise it is trained again. The .pt file holds only
+state dicts we wrote ourselves and is read with torch.load(weights_only=True).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+
+from ...data.preprocess import Normalisation
+from ...maps.models import MapConfig, build_map
+from ...maps.training import EpochStats, TrainConfig, TrainResult, train_map
+from .datasets import Dataset
+
+
+@dataclass(frozen=True)
+class Variant:
+    key: str  # CLI / file name
+    label: str  # table label
+    kind: str  # scn | scl | ae
+    odd_loss: bool
+
+
+VARIANTS: dict[str, Variant] = {
+    v.key: v
+    for v in (
+        Variant("scl", "SCL", "scl", False),
+        Variant("ae", "AE", "ae", False),
+        Variant("ae-loss", "AE (Loss)", "ae", True),
+        Variant("scn", "SCN", "scn", False),
+        Variant("scn-loss", "SCN (Loss)", "scn", True),
+    )
+}
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    dataset: str
+    variant: str
+    seed: int
+    epochs: int
+    lipschitz: float | None = None
+    max_train: int | None = None  # cap on training tuples (the quick run); None: all
+
+    @property
+    def name(self) -> str:
+        lam = "none" if self.lipschitz is None else f"{self.lipschitz:g}"
+        cap = "" if self.max_train is None else f"-n{self.max_train}"
+        return f"{self.variant}-lam{lam}-s{self.seed}-e{self.epochs}{cap}"
+
+    @property
+    def label(self) -> str:
+        base = VARIANTS[self.variant].label
+        return base if self.lipschitz is None else f"{base} λ={self.lipschitz:g}"
+
+    def files(self, out: Path) -> tuple[Path, Path]:
+        folder = out / "runs" / self.dataset.replace(":", "_")
+        return folder / f"{self.name}.pt", folder / f"{self.name}.json"
+
+
+@dataclass
+class TrainedRun:
+    spec: RunSpec
+    result: TrainResult
+    seconds: float  # training wall time (of the run that made the cache)
+    from_cache: bool
+
+
+def _training_part(spec: RunSpec, data: Dataset) -> tuple[np.ndarray, np.ndarray]:
+    tr = data.split.train
+    if spec.max_train is None or len(tr) <= spec.max_train:
+        return tr.x, tr.xdot
+    idx = np.sort(np.random.default_rng(spec.seed).choice(len(tr), spec.max_train, replace=False))
+    return tr.x[idx], tr.xdot[idx]
+
+
+def _record(spec: RunSpec, data: Dataset, r: TrainResult, seconds: float) -> dict:
+    return {
+        "spec": dataclasses.asdict(spec),
+        "fingerprint": data.split.fingerprint,
+        "normalisation": r.normalisation.to_dict(),
+        "config": dataclasses.asdict(r.config),
+        "map_config": dataclasses.asdict(r.map_config),
+        "best_epoch": r.best_epoch,
+        "best_val_loss": r.best_val_loss,
+        "action_scale": r.action_scale,
+        "encoder_action_norm": r.encoder_action_norm,
+        "lipschitz_bound": r.lipschitz_bound,
+        "history": [dataclasses.asdict(h) for h in r.history],
+        "seconds": seconds,
+    }
+
+
+def _save(path_pt: Path, path_json: Path, record: dict, r: TrainResult) -> None:
+    """Weights first, the JSON last (atomically): a JSON present means a complete run."""
+    path_pt.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path_pt.with_name(f".{path_pt.name}.{os.getpid()}.tmp")
+    torch.save({"encoder": _plain_state(r.encoder), "decoder": _plain_state(r.decoder)}, tmp)
+    os.replace(tmp, path_pt)
+    tmp = path_json.with_name(f".{path_json.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(record, indent=1))
+    os.replace(tmp, path_json)
+
+
+def _plain_state(module: nn.Module) -> dict:
+    """Persistent parameters and buffers only (the power-iteration vectors are not stored)."""
+    return {k: v.detach().clone() for k, v in module.state_dict().items()}
+
+
+def _load(spec: RunSpec, data: Dataset, out: Path) -> TrainedRun | None:
+    path_pt, path_json = spec.files(out)
+    if not (path_pt.is_file() and path_json.is_file()):
+        return None
+    try:
+        rec = json.loads(path_json.read_text())
+        if rec["spec"] != dataclasses.asdict(spec) or rec["fingerprint"] != data.split.fingerprint:
+            return None
+        mcfg = rec["map_config"]
+        mcfg["scn_hidden"] = tuple(mcfg["scn_hidden"])
+        map_config = MapConfig(**mcfg)
+        encoder, decoder = build_map(VARIANTS[spec.variant].kind, map_config)
+        state = torch.load(path_pt, weights_only=True)
+        encoder.load_state_dict(state["encoder"])
+        decoder.load_state_dict(state["decoder"])
+    except (OSError, ValueError, KeyError, RuntimeError, TypeError):
+        return None  # unreadable or foreign: train again
+    encoder.eval()
+    decoder.eval()
+    result = TrainResult(
+        kind=VARIANTS[spec.variant].kind, encoder=encoder, decoder=decoder,
+        normalisation=Normalisation.from_dict(rec["normalisation"]), config=TrainConfig(**rec["config"]),
+        map_config=map_config, best_epoch=rec["best_epoch"], best_val_loss=rec["best_val_loss"],
+        action_scale=rec["action_scale"], encoder_action_norm=rec["encoder_action_norm"],
+        lipschitz_bound=rec["lipschitz_bound"], history=[EpochStats(**h) for h in rec["history"]],
+    )
+    return TrainedRun(spec, result, rec["seconds"], True)
+
+
+def train_or_load(spec: RunSpec, data: Dataset, out: Path, on_epoch=None) -> TrainedRun:
+    """The cached run when it matches, else train it (maps.training.train_map) and cache it."""
+    cached = _load(spec, data, out)
+    if cached is not None:
+        return cached
+    v = VARIANTS[spec.variant]
+    x, xdot = _training_part(spec, data)
+    cfg = TrainConfig(epochs=spec.epochs, seed=spec.seed, odd_loss=v.odd_loss, lipschitz=spec.lipschitz)
+    map_config = MapConfig(state_dim=data.dim)
+    start = time.monotonic()
+    result = train_map(v.kind, x, xdot, data.split.val.x, data.split.val.xdot, config=cfg,
+                       map_config=map_config, on_epoch=on_epoch)
+    seconds = time.monotonic() - start
+    if getattr(result, "interrupted", False):  # Ctrl-C: not a finished run, never cached
+        raise KeyboardInterrupt(f"training of {spec.dataset} {spec.name} interrupted; rerun to resume")
+    result.encoder.eval()
+    result.decoder.eval()
+    _save(*spec.files(out), _record(spec, data, result, seconds), result)
+    return TrainedRun(spec, result, seconds, False)

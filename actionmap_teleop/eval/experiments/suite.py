@@ -1,0 +1,548 @@
+"""The experiments of the `evaluate` executable, as functions of one `Settings`.
+
+Each experiment lists the runs (trained maps) it needs, `Lab.ensure` trains the missing
+ones (cached in <out>/runs, see runs.py), and the experiment writes its tables (CSV +
+Markdown) and figures (PNG) into <out>. Units:
+
+* regression — MSE of ẋ per stride in the data set's units (pose: z-scored positions and
+  the quaternion as is; joints: rad), after undoing the networks' normalisation;
+* linearization, teleop-sim — the deployed map (SCL with Gram–Schmidt columns) in data
+  units, actions in joystick units (‖a‖ = 1 is a full deflection, = action_scale inside);
+* reversibility, lipschitz — the decoder in its own normalised units (z-scored states,
+  velocity / velocity_scale) with actions of norm ≤ 1 (network units), where the bound
+  L of maps.lipschitz is defined.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ...data.robotasks9 import REGRESSION_TASKS
+from ...maps.lipschitz import lipschitz_bound, max_jacobian_norm, max_output_norm
+from ...maps.losses import oddness_residual
+from ...maps.training import TrainResult
+from . import metrics, report
+from .datasets import DatasetCache, DataSizes
+from .runs import VARIANTS, RunSpec, TrainedRun, train_or_load
+
+GENERATED = ("planar", "cup")
+EXPERIMENTS = ("regression", "linearization", "teleop-sim", "reversibility", "lipschitz")
+
+
+@dataclass
+class Settings:
+    out: Path
+    robotasks: Path | None  # None: generated data only
+    tasks: tuple[str, ...] = REGRESSION_TASKS
+    maps: tuple[str, ...] = tuple(VARIANTS)
+    seeds: tuple[int, ...] = (0, 1, 2)
+    epochs: int = 1000
+    joint_space: bool = True  # the regression table in Panda joint space too
+    generated: tuple[str, ...] = GENERATED
+    max_train: int | None = None
+    sizes: DataSizes = field(default_factory=DataSizes)
+    seed: int = 0  # of every random draw in the experiments themselves
+    # reversibility (METHOD §5)
+    reversibility_maps: tuple[str, ...] = ("scn", "ae-loss")
+    lipschitz_targets: tuple[float, ...] = (1.0, 2.0)
+    nu: float = 0.001
+    durations: tuple[int, ...] = (10, 30, 100, 300, 1000, 3000)
+    trajectories: int = 20
+    segments: int = 10
+    ascent_states: int = 32
+    ascent_steps: int = 100
+    # linearization
+    lin_norms: tuple[float, ...] = tuple(float(v) for v in np.linspace(0.0, 1.5, 16))
+    lin_directions: int = 8
+    lin_states: int = 256
+    # simulated user
+    teleop_norms: tuple[float, ...] = (0.1, 0.25, 0.5, 0.75, 1.0)
+    candidates: int = 32
+    via_every: int = 30  # samples between via-points
+    slack: float = 1.5  # steps per via-point = slack · via_every / stride
+    final_steps: int = 30
+    progress: bool = True
+
+    @classmethod
+    def quick(cls, out: Path, robotasks: Path | None, **overrides) -> Settings:
+        """Few epochs, one seed, two tasks, few trajectories: a smoke run in well under a minute."""
+        base = dict(
+            tasks=REGRESSION_TASKS[:2], seeds=(0,), epochs=2, max_train=512,
+            sizes=DataSizes(cup_demos=2, cup_heldout=2, planar_demos=12, planar_heldout=3),
+            durations=(10, 100), trajectories=4, ascent_states=8, ascent_steps=5,
+            lin_norms=(0.0, 0.25, 0.5, 1.0, 1.5), lin_directions=4, lin_states=64,
+            teleop_norms=(0.5, 1.0), candidates=8, via_every=90, slack=1.0, final_steps=5,
+        )
+        base.update(overrides)
+        return cls(out=out, robotasks=robotasks, **base)
+
+    def to_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        d["out"], d["robotasks"] = str(self.out), (str(self.robotasks) if self.robotasks else None)
+        return d
+
+
+# ----------------------------------------------------------------------------- runs
+
+
+class Lab:
+    """Data sets and trained maps of one `evaluate` invocation (train once, reuse)."""
+
+    def __init__(self, settings: Settings) -> None:
+        self.s = settings
+        self.data = DatasetCache(settings.robotasks, settings.sizes)
+        self.runs: dict[RunSpec, TrainedRun] = {}
+        self.trained_seconds = 0.0
+        self.lipschitz: dict[RunSpec, dict] = {}  # lipschitz_figures, once per run
+
+    def spec(self, dataset: str, variant: str, seed: int, lipschitz: float | None = None) -> RunSpec:
+        return RunSpec(dataset, variant, seed, self.s.epochs, lipschitz, self.s.max_train)
+
+    def ensure(self, specs: Iterable[RunSpec]) -> None:
+        """Train (or load) every spec, with one progress bar over the epochs still to train."""
+        todo = [s for s in dict.fromkeys(specs) if s not in self.runs]
+        if not todo:
+            return
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(todo) * self.s.epochs, desc="training", unit="epoch",
+                   disable=not self.s.progress, dynamic_ncols=True)
+        for spec in todo:
+            bar.set_postfix_str(f"{spec.dataset} {spec.name}")
+
+            def on_epoch(stats, bar=bar):
+                bar.update(1)
+
+            run = train_or_load(spec, self.data(spec.dataset), self.s.out, on_epoch)
+            if run.from_cache:
+                bar.update(self.s.epochs)
+            else:
+                self.trained_seconds += run.seconds
+                bar.update(self.s.epochs - len(run.result.history))  # early stops
+            self.runs[spec] = run
+        bar.close()
+
+    def __getitem__(self, spec: RunSpec) -> TrainedRun:
+        self.ensure([spec])
+        return self.runs[spec]
+
+
+def _pose_tasks(s: Settings) -> list[str]:
+    return [f"pose:{t}" for t in s.tasks] if s.robotasks else []
+
+
+def _regression_sets(s: Settings) -> dict[str, list[str]]:
+    sets = {"pose": _pose_tasks(s)}
+    if s.robotasks and s.joint_space:
+        sets["joint"] = [f"joint:{t}" for t in s.tasks]
+    sets["generated"] = list(s.generated)
+    return {k: v for k, v in sets.items() if v}
+
+
+def plan(experiment: str, lab: Lab) -> list[RunSpec]:
+    """The runs an experiment needs."""
+    s = lab.s
+    first = s.seeds[0]
+    if experiment == "regression":
+        return [lab.spec(d, m, seed) for ds in _regression_sets(s).values() for d in ds
+                for m in s.maps for seed in s.seeds]
+    if experiment == "linearization":
+        return [lab.spec(d, m, first) for d in [*_pose_tasks(s), *s.generated] for m in s.maps]
+    if experiment == "teleop-sim":
+        return [lab.spec(d, m, first) for d in s.generated for m in s.maps]
+    if experiment == "reversibility":
+        return [lab.spec(d, m, first, lam) for d in s.generated for m in s.reversibility_maps
+                for lam in s.lipschitz_targets]
+    if experiment == "lipschitz":
+        return list(dict.fromkeys(r for e in EXPERIMENTS[:-1] for r in plan(e, lab)))
+    raise ValueError(f"unknown experiment {experiment!r}; expected one of {', '.join(EXPERIMENTS)}")
+
+
+# ----------------------------------------------------------------------------- helpers
+
+
+def _f32(a) -> torch.Tensor:
+    return torch.as_tensor(np.asarray(a, dtype=np.float32))
+
+
+def _normalised(r: TrainResult, x: np.ndarray, xdot: np.ndarray | None = None):
+    n = r.normalisation
+    xn = (_f32(x) - _f32(n.state_mean)) / _f32(n.state_std)
+    return xn if xdot is None else (xn, _f32(xdot) / n.velocity_scale)
+
+
+def deployed_fn(r: TrainResult) -> metrics.MapFn:
+    """The deployed map in data units: (x, joystick action) -> ẋ per stride (as model_file.DeployedMap)."""
+    n = r.normalisation
+    mean, std = _f32(n.state_mean), _f32(n.state_std)
+    vs, scale = float(n.velocity_scale), float(r.action_scale)
+    dec = r.decoder
+
+    def f(x: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
+        return dec.deploy((x - mean) / std, a * scale) * vs
+
+    return f
+
+
+def _subset(n: int, k: int, seed: int) -> np.ndarray:
+    return np.sort(np.random.default_rng(seed).choice(n, min(k, n), replace=False))
+
+
+def _mean_se(v: np.ndarray) -> tuple[float, float]:
+    v = np.asarray(v, float)
+    return float(v.mean()), float(v.std(ddof=1) / math.sqrt(len(v))) if len(v) > 1 else 0.0
+
+
+# ----------------------------------------------------------------------------- regression
+
+
+def reconstruction_mse(r: TrainResult, x: np.ndarray, xdot: np.ndarray) -> float:
+    """MSE of the reconstruction f(x, g(x, ẋ)) in data units (normalisation undone)."""
+    xn, xdn = _normalised(r, x, xdot)
+    with torch.no_grad():
+        pred = r.decoder(xn, r.encoder(xn, xdn)).numpy() * r.normalisation.velocity_scale
+    return metrics.regression_mse(pred, xdot)
+
+
+def run_regression(lab: Lab) -> dict:
+    s = lab.s
+    lab.ensure(plan("regression", lab))
+    rows, sections, out = [], [], {}
+    for space, sets in _regression_sets(s).items():
+        body = []
+        for d in sets:
+            data = lab.data(d)
+            cells = {}
+            for m in s.maps:
+                vals = []
+                for seed in s.seeds:
+                    run = lab[lab.spec(d, m, seed)]
+                    mse = reconstruction_mse(run.result, data.split.test.x, data.split.test.xdot)
+                    vals.append(math.log10(mse))
+                    rows.append(dict(space=space, dataset=d, map=VARIANTS[m].label, seed=seed, mse=mse,
+                                     log10_mse=math.log10(mse), best_epoch=run.result.best_epoch,
+                                     train_seconds=round(run.seconds, 2)))
+                cells[m] = (float(np.mean(vals)), float(np.std(vals, ddof=1)) if len(vals) > 1 else 0.0)
+            best = min(cells, key=lambda k: cells[k][0])
+            body.append([d.split(":")[-1]] + [
+                (f"**{c[0]:.3f} ± {c[1]:.3f}**" if m == best else f"{c[0]:.3f} ± {c[1]:.3f}")
+                for m, c in cells.items()])
+        units = lab.data(sets[0]).units
+        sections.append(f"## {space} space ({units})\n\n" + report.markdown_table(
+            ["task", *(VARIANTS[m].label for m in s.maps)], body))
+    note = (f"log10 test MSE of ẋ (per stride, data units), mean ± std over seeds {list(s.seeds)}, "
+            f"{s.epochs} epochs; best per task in bold. Test = 5 % of the task's tuples (split seed 0).")
+    out["csv"] = report.write_csv(s.out / "regression.csv", rows)
+    out["md"] = report.write_markdown(s.out / "regression.md", "Regression: log10 test MSE",
+                                      [note, *sections])
+    return out
+
+
+# ----------------------------------------------------------------------------- linearization
+
+
+def run_linearization(lab: Lab) -> dict:
+    s = lab.s
+    lab.ensure(plan("linearization", lab))
+    sets = [*_pose_tasks(s), *s.generated]
+    rows = []
+    fig, axes = report.grid(len(sets))
+    for ax, d in zip(axes, sets, strict=True):
+        data = lab.data(d)
+        x = _f32(data.split.test.x[_subset(len(data.split.test), s.lin_states, s.seed)])
+        for m in s.maps:
+            r = lab[lab.spec(d, m, s.seeds[0])].result
+            absolute, relative = metrics.linearization_error(
+                deployed_fn(r), x, s.lin_norms, r.map_config.action_dim, s.lin_directions, s.seed)
+            for norm, e_abs, e_rel in zip(s.lin_norms, absolute, relative, strict=True):
+                rows.append(dict(dataset=d, map=VARIANTS[m].label, action_norm=norm, error=e_abs,
+                                 relative_error=e_rel))
+            keep = np.asarray(s.lin_norms) > 0
+            ax.plot(np.asarray(s.lin_norms)[keep], np.maximum(relative[keep], 1e-9), marker=".",
+                    label=VARIANTS[m].label)
+        ax.axvline(1.0, color="gray", linestyle=":", linewidth=1)
+        ax.set(yscale="log", xlabel="‖a‖ (joystick units; 1 = full deflection)",
+               ylabel="relative Taylor error", title=d, ylim=(3e-10, 10))
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7)
+    fig.suptitle("‖f(x,a) − f(x,0) − J_a(x,0) a‖² / ‖f(x,a) − f(x,0)‖², mean over test states "
+                 "(exactly linear maps drawn at 1e-9)")
+    out = {"png": report.save(fig, s.out / "linearization.png")}
+    out["csv"] = report.write_csv(s.out / "linearization.csv", rows)
+    body = []
+    for d in sets:
+        for m in s.maps:
+            sel = [r for r in rows if r["dataset"] == d and r["map"] == VARIANTS[m].label]
+            at = {r["action_norm"]: r for r in sel}
+            full = min(at, key=lambda v: abs(v - 1.0))
+            body.append([d, VARIANTS[m].label, report.fmt(at[full]["error"]),
+                         report.fmt(at[full]["relative_error"]),
+                         report.fmt(max(r["relative_error"] for r in sel))])
+    title = "Linearization error of the first-order model"
+    out["md"] = report.write_markdown(s.out / "linearization.md", title, [
+        "Error of f(x, 0) + J_a(x, 0) a against the deployed map f(x, a), averaged over test states and "
+        f"{s.lin_directions} random directions; ‖a‖ in joystick units (1 = full deflection). "
+        "Absolute error in data units²; relative = divided by the mean ‖f(x, a) − f(x, 0)‖².",
+        report.markdown_table(["data set", "map", "error at ‖a‖=1", "relative at ‖a‖=1",
+                               f"max relative (‖a‖ ≤ {max(s.lin_norms):g})"], body),
+        "![linearization](linearization.png)"])
+    return out
+
+
+# ----------------------------------------------------------------------------- simulated user
+
+
+def simulated_user(r: TrainResult, demos: list[np.ndarray], norms: Iterable[float], s: Settings,
+                   stride: int, linear: bool = False) -> np.ndarray:
+    """Final distances (len(norms), demos) of the greedy user chasing via-points of each demo."""
+    norms = list(norms)
+    f = deployed_fn(r)
+    if linear:
+        f = metrics.linearised(f, r.map_config.action_dim)
+    vias = [metrics.via_point_schedule(d, s.via_every) for d in demos]
+    v_max = max(len(v) for v in vias)
+    targets = np.stack([np.concatenate([v, np.repeat(v[-1:], v_max - len(v), 0)]) for v in vias])
+    nb = len(demos)
+    x0 = _f32(np.stack([d[0] for d in demos])).repeat(len(norms), 1)
+    tg = _f32(targets).repeat(len(norms), 1, 1)
+    action_norms = torch.tensor(norms, dtype=torch.float32).repeat_interleave(nb)
+    steps = max(1, math.ceil(s.slack * s.via_every / stride))
+    final = metrics.greedy_user(f, x0, tg, steps, s.final_steps, action_norms, r.map_config.action_dim,
+                                s.candidates, 1.0, s.seed)
+    goals = _f32(np.stack([d[-1] for d in demos])).repeat(len(norms), 1)
+    return (final - goals).norm(dim=1).numpy().reshape(len(norms), nb)
+
+
+def run_teleop_sim(lab: Lab) -> dict:
+    s = lab.s
+    lab.ensure(plan("teleop-sim", lab))
+    rows, body = [], []
+    results: dict[tuple[str, str, str], list[tuple[float, float]]] = {}
+    for d in s.generated:
+        data = lab.data(d)
+        start = float(np.mean([np.linalg.norm(h[-1] - h[0]) for h in data.heldout]))
+        for m in s.maps:
+            r = lab[lab.spec(d, m, s.seeds[0])].result
+            best = {}
+            for model in ("map", "linearised"):
+                dist = simulated_user(r, data.heldout, s.teleop_norms, s, data.split.stride,
+                                      model == "linearised")
+                stats = [_mean_se(row) for row in dist]
+                results[(d, m, model)] = stats
+                for norm, (mean, se) in zip(s.teleop_norms, stats, strict=True):
+                    rows.append(dict(dataset=d, map=VARIANTS[m].label, model=model, action_norm=norm,
+                                     final_distance=mean, se=se, demos=len(data.heldout),
+                                     start_distance=start))
+                i = int(np.argmin([mean for mean, _ in stats]))
+                best[model] = (s.teleop_norms[i], *stats[i])
+            body.append([d, VARIANTS[m].label, report.fmt(start),
+                         f"{best['map'][1]:.3f} ± {best['map'][2]:.3f}", f"{best['map'][0]:g}",
+                         f"{best['linearised'][1]:.3f} ± {best['linearised'][2]:.3f}",
+                         f"{best['linearised'][0]:g}"])
+    out = {"csv": report.write_csv(s.out / "teleop_sim.csv", rows)}
+    # Model comparison: distance at each map's best norm, map and linearisation side by side.
+    fig, axes = report.grid(len(s.generated))
+    width = 0.38
+    for ax, d in zip(axes, s.generated, strict=True):
+        for j, model in enumerate(("map", "linearised")):
+            best = [min(results[(d, m, model)], key=lambda t: t[0]) for m in s.maps]
+            ax.bar(np.arange(len(s.maps)) + (j - 0.5) * width, [b[0] for b in best], width,
+                   yerr=[b[1] for b in best], capsize=3, label=model)
+        ax.set_xticks(np.arange(len(s.maps)), [VARIANTS[m].label for m in s.maps], rotation=30, fontsize=8)
+        ax.set(ylabel="final distance to goal (rad)", title=f"{d}: best action norm per map")
+        ax.grid(alpha=0.3, axis="y")
+    axes[0].legend(fontsize=8)
+    out["comparison_png"] = report.save(fig, s.out / "teleop_sim_models.png")
+    shown = [m for m in ("ae-loss", "scn") if m in s.maps] or list(s.maps[:2])
+    fig, axes = report.grid(len(s.generated))
+    for ax, d in zip(axes, s.generated, strict=True):
+        for m in shown:
+            for model, style in (("map", "-"), ("linearised", "--")):
+                st = np.array(results[(d, m, model)])
+                ax.errorbar(s.teleop_norms, st[:, 0], yerr=st[:, 1], linestyle=style, marker="o", capsize=2,
+                            label=f"{VARIANTS[m].label} ({model})")
+        ax.set(xlabel="action norm (joystick units)", ylabel="final distance to goal (rad)", title=d)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7)
+    out["norms_png"] = report.save(fig, s.out / "teleop_sim_norms.png")
+    out["md"] = report.write_markdown(s.out / "teleop_sim.md", "Simulated teleoperation (greedy user)", [
+        f"Greedy user (METHOD §6): {s.candidates} actions a ~ N(0, I) scaled to the action norm, plus the "
+        f"zero action, per step; the one that brings x + f(x, a) (one stride) closest to the current "
+        f"via-point is applied. Via-points every {s.via_every} samples along each held-out demo (generated "
+        f"with another seed than the training demos), {math.ceil(s.slack * s.via_every / 3)} steps each, "
+        f"then {s.final_steps} steps on the goal. Final joint-space distance to the demo's last state "
+        f"(rad), mean ± s.e. over held-out demos, at the best of the action norms {list(s.teleop_norms)}.",
+        report.markdown_table(["data set", "map", "start distance", "map: distance", "best norm",
+                               "linearised: distance", "best norm"], body),
+        "![models](teleop_sim_models.png)\n\n![norms](teleop_sim_norms.png)"])
+    return out
+
+
+# ----------------------------------------------------------------------------- Lipschitz figures
+
+
+def _lipschitz_file(run: TrainedRun, s: Settings) -> Path:
+    return run.spec.files(s.out)[1].with_suffix(".lipschitz.json")
+
+
+def lipschitz_figures(lab: Lab, spec: RunSpec) -> dict:
+    """λ, L (‖a‖ ≤ 1), max ‖∂f/∂x‖ and M (‖a‖ = 1) by gradient ascent, E — cached beside the run."""
+    s, run = lab.s, lab[spec]
+    if spec in lab.lipschitz:
+        return lab.lipschitz[spec]
+    key = {"ascent_states": s.ascent_states, "ascent_steps": s.ascent_steps, "seed": s.seed,
+           "fingerprint": lab.data(spec.dataset).split.fingerprint}
+    path = _lipschitz_file(run, s)
+    if run.from_cache and path.is_file():  # a retrained run invalidates them
+        try:
+            rec = json.loads(path.read_text())
+            if rec.get("key") == key:
+                lab.lipschitz[spec] = rec["values"]
+                return rec["values"]
+        except (OSError, ValueError):
+            pass
+    r, data = run.result, lab.data(spec.dataset)
+    xt = _normalised(r, data.split.test.x)
+    starts = xt[_subset(len(xt), s.ascent_states, s.seed)]
+    dec = r.decoder
+    n = r.map_config.action_dim
+    dirs = metrics.unit_directions(16, n, s.seed)
+    xs = xt.repeat_interleave(len(dirs), 0)
+    values = {
+        "lambda": spec.lipschitz,
+        "L_bound": lipschitz_bound(dec, 1.0),
+        "L_jacobian": max_jacobian_norm(dec, starts, 1.0, steps=s.ascent_steps, seed=s.seed),
+        "M": max_output_norm(dec, starts, 1.0, steps=s.ascent_steps, seed=s.seed, deployed=True),
+        "E": oddness_residual(dec, xs, dirs.repeat(len(xt), 1)),
+    }
+    path.write_text(json.dumps({"key": key, "values": values}, indent=1))
+    lab.lipschitz[spec] = values
+    return values
+
+
+def run_lipschitz(lab: Lab) -> dict:
+    s = lab.s
+    specs = plan("lipschitz", lab)
+    lab.ensure(specs)
+    rows = []
+    from tqdm import tqdm
+
+    for spec in tqdm(specs, desc="lipschitz", disable=not s.progress, dynamic_ncols=True):
+        v = lipschitz_figures(lab, spec)
+        rows.append(dict(dataset=spec.dataset, map=VARIANTS[spec.variant].label, seed=spec.seed, **v))
+    out = {"csv": report.write_csv(s.out / "lipschitz.csv", rows)}
+    body = [[r["dataset"], r["map"], r["seed"], report.fmt(r["lambda"]), report.fmt(r["L_bound"]),
+             report.fmt(r["L_jacobian"]), report.fmt(r["M"]), report.fmt(r["E"])] for r in rows]
+    out["md"] = report.write_markdown(s.out / "lipschitz.md", "Lipschitz figures of every trained map", [
+        "Decoder in normalised units. λ: per-layer target (– = unconstrained); L: the product bound of "
+        "maps.lipschitz.lipschitz_bound for ‖a‖ ≤ 1; max ‖∂f/∂x‖ by gradient ascent over states and "
+        f"‖a‖ ≤ 1 ({s.ascent_steps} steps from {s.ascent_states} test states; a lower estimate); M: largest "
+        "‖f(x, a)‖ found by gradient ascent, ‖a‖ = 1 (deployed decoder); E: max ‖f(x, −a) + f(x, a)‖ over "
+        "test states × 16 unit actions.",
+        report.markdown_table(["data set", "map", "seed", "λ", "L", "max ‖∂f/∂x‖", "M", "E"], body)])
+    return out
+
+
+# ----------------------------------------------------------------------------- reversibility
+
+
+def run_reversibility(lab: Lab) -> dict:
+    s = lab.s
+    specs = plan("reversibility", lab)
+    lab.ensure(specs)
+    rows, body = [], []
+    fig, axes = report.grid(len(specs), max_cols=4)
+    T = np.asarray(s.durations)
+    for ax, spec in zip(axes, specs, strict=True):
+        r, data = lab[spec].result, lab.data(spec.dataset)
+        v = lipschitz_figures(lab, spec)
+        xt = _normalised(r, data.split.test.x)
+        f = r.decoder.deploy
+        means, ses = [], []
+        for i, steps in enumerate(s.durations):
+            x0 = xt[_subset(len(xt), s.trajectories, s.seed + i)]
+            acts = metrics.random_action_sequences(len(x0), steps, r.map_config.action_dim, s.segments,
+                                                   s.seed + i)
+            gaps = metrics.reversibility_gap(f, x0, acts, s.nu).numpy()
+            mean, se = _mean_se(gaps)
+            means.append(mean)
+            ses.append(se)
+            row = dict(dataset=spec.dataset, map=VARIANTS[spec.variant].label, lam=spec.lipschitz, T=steps,
+                       gap_mean=mean, gap_se=se, gap_max=float(gaps.max()), **v)
+            for name, L in (("L", v["L_bound"]), ("Ljac", v["L_jacobian"])):
+                odd, with_e = metrics.reversibility_bounds(s.nu, v["M"], L, steps, v["E"])
+                row[f"bound_odd_{name}"], row[f"bound_E_{name}"] = float(odd), float(with_e)
+                its = float(odd) if v["E"] == 0 else float(with_e)
+                row[f"under_{name}"] = bool(gaps.max() <= its)
+            rows.append(row)
+        ax.errorbar(T, np.maximum(means, 1e-16), yerr=ses, marker="o", color="k", label="measured gap")
+        for name, L, color in (("L", v["L_bound"], "C0"), ("Ljac", v["L_jacobian"], "C1")):
+            odd, with_e = metrics.reversibility_bounds(s.nu, v["M"], L, T, v["E"])
+            ax.plot(T, odd, color=color, label=f"νM(e^{{TLν}}−1), L={'bound' if name == 'L' else 'max Jac'}")
+            if v["E"] > 0:
+                ax.plot(T, with_e, color=color, linestyle="--", label=f"(νM+E/L)(e^{{TLν}}−1), {name}")
+        ax.set(xscale="log", yscale="log", xlabel="T (steps)", ylabel="‖x(0) − x(2T)‖ (normalised)",
+               title=f"{spec.dataset}: {spec.label}")
+        ax.set_ylim(1e-12, 1e3)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=6)
+    for row in rows:
+        body.append([row["dataset"], row["map"], report.fmt(row["lam"]), row["T"],
+                     f"{report.fmt(row['gap_mean'])} ± {report.fmt(row['gap_se'])}",
+                     report.fmt(row["gap_max"]),
+                     report.fmt(row["bound_odd_L"]), report.fmt(row["bound_E_L"]),
+                     report.fmt(row["bound_odd_Ljac"]), report.fmt(row["bound_E_Ljac"]),
+                     report.fmt(row["under_L"]), report.fmt(row["under_Ljac"])])
+    out = {"csv": report.write_csv(s.out / "reversibility.csv", rows),
+           "png": report.save(fig, s.out / "reversibility.png")}
+    out["md"] = report.write_markdown(s.out / "reversibility.md", "Soft reversibility", [
+        f"Random unit actions (a new direction in each of {s.segments} equal parts), ν = {s.nu}, played "
+        f"for T steps and undone (a(T+k) = −a(T−1−k)); {s.trajectories} trajectories per T from random "
+        "test states; "
+        "decoder in normalised units. Bounds with L = the product bound and with L = the largest Jacobian "
+        "norm found by gradient ascent; M by gradient ascent on ‖f‖ with ‖a‖ = 1; E the oddness residual "
+        "(see lipschitz.md). 'under' compares the largest measured gap with its bound (the odd bound when "
+        "E = 0, else the one with E).",
+        report.markdown_table(["data set", "map", "λ", "T", "gap (mean ± s.e.)", "max gap", "νM(e^{TLν}−1)",
+                               "(νM+E/L)(…)", "same, L = max Jac", "(…), L = max Jac", "under (L)",
+                               "under (max Jac)"], body),
+        "![reversibility](reversibility.png)"])
+    return out
+
+
+# ----------------------------------------------------------------------------- all
+
+
+RUNNERS: dict[str, Callable[[Lab], dict]] = {
+    "regression": run_regression,
+    "linearization": run_linearization,
+    "teleop-sim": run_teleop_sim,
+    "reversibility": run_reversibility,
+    "lipschitz": run_lipschitz,
+}
+
+
+def run_experiments(settings: Settings, experiments: Iterable[str] = EXPERIMENTS) -> dict[str, dict]:
+    """Run the named experiments (training every map first, once), write settings.json; return the files."""
+    experiments = list(experiments)
+    start = time.monotonic()
+    settings.out.mkdir(parents=True, exist_ok=True)
+    torch.manual_seed(settings.seed)
+    lab = Lab(settings)
+    lab.ensure(r for e in experiments for r in plan(e, lab))
+    files = {e: RUNNERS[e](lab) for e in experiments}
+    info = {"settings": settings.to_dict(), "experiments": experiments,
+            "wall_seconds": round(time.monotonic() - start, 1),
+            "training_seconds_this_invocation": round(lab.trained_seconds, 1),
+            "runs": len(lab.runs), "torch_threads": torch.get_num_threads()}
+    (settings.out / "settings.json").write_text(json.dumps(info, indent=1))
+    return files

@@ -1,0 +1,23 @@
+"""`evaluate all --quick` on generated data only runs end to end, and a second call resumes from its cache."""
+
+import json
+
+import torch
+from eval_quick_support import check_tables, run_quick
+
+from actionmap_teleop.nodes.evaluate import main
+
+torch.set_num_threads(1)
+
+
+def test_evaluate_all_quick_on_generated_data_and_resume(tmp_path):
+    first = run_quick(tmp_path, "none")
+    check_tables(tmp_path, ["planar", "cup"])
+    assert first["runs"] == 18 and first["training_seconds_this_invocation"] > 0
+    before = (tmp_path / "regression.csv").read_text()
+    # A second call finds every map in the cache: nothing is trained, the table is the same.
+    assert main(["regression", "--quick", "--out", str(tmp_path), "--data", "none", "--threads", "1",
+                 "--no-progress"]) == 0
+    second = json.loads((tmp_path / "settings.json").read_text())
+    assert second["experiments"] == ["regression"] and second["training_seconds_this_invocation"] == 0
+    assert (tmp_path / "regression.csv").read_text() == before
