@@ -3,10 +3,16 @@ mapper:
   ros__parameters:
     model: ""                 # a TorchScript map file; empty = default_model from models/
     default_model: scn.pt
+    verify_model: true        # load only files whose SHA-256 is trusted; false = development only
+    model_manifest: ""        # empty = the bundled models/MANIFEST.json
+    model_allow_list: ""      # a file of extra trusted digests (manifest JSON or sha256sum lines)
     rate_hz: 100.0
     input_timeout: 0.2        # s, by header stamp, on the node's clock
+    zero_repeats: 3           # zeros sent on each transition to halted (one per period), then nothing
+    joint_limit_margin: 0.1   # rad: within this of a position limit the whole command slows
     speed_scale: 1.0
     zero_offset: true         # AE only: subtract f(x, 0) so a released stick is zero
     action_topic: /action
     joint_state_topic: /joint_states
     command_topic: /forward_velocity_controller/commands
+    robot_status_topic: /sim_robot/status

@@ -22,6 +22,7 @@ mode_switch:
     command_topic: /forward_velocity_controller/commands
     mode_topic: /mode_switch/mode
     reset_service: /reset
+    robot_status_topic: /sim_robot/status   # relays the sim's COLLISION_REFUSED
 
     axis_horizontal: 0        # stick left/right
     axis_vertical: 1          # stick forward/back
@@ -38,6 +39,8 @@ mode_switch:
     rate_hz: 100.0
     input_timeout: 0.2        # s without Joy (joy's autorepeat_rate must be above 1/this)
     joint_state_timeout: 0.2  # s without /joint_states
+    zero_repeats: 3           # zeros sent on each transition to halted (one per period), then nothing
+    joint_limit_margin: 0.1   # rad: within this of a position limit the whole command slows
 
     damping: 0.0001               # lambda^2 of the damped least squares
     singularity_threshold: 0.02   # manipulability (READY_POSE: 0.080) below which damping rises

@@ -13,3 +13,6 @@ sim_robot:
     hand_pose_topic: /hand_pose
     gripper_topic: /gripper/command
     reset_service: /reset
+    cup_object: cup           # the scene's cup whose task state is published ("" = none)
+    cup_state_topic: /cup_state  # std_msgs/String JSON (actionmap_teleop.task.snapshot), for task_monitor
+    cup_pose_topic: /cup_pose    # geometry_msgs/PoseStamped in panda_link0

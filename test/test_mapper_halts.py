@@ -1,4 +1,4 @@
-"""The mapper halts (one zero, then silence) on stale input, stale state or deadman release."""
+"""The mapper halts (three zeros, then silence) on stale input, stale state or deadman release."""
 
 from __future__ import annotations
 
@@ -10,6 +10,8 @@ from std_msgs.msg import Float64MultiArray
 from actionmap_teleop.nodes.mapper import MapperNode
 from actionmap_teleop.robot.panda import ARM_JOINTS, READY_POSE
 from actionmap_teleop.ros import topics
+
+ZERO_REPEATS = 3  # config/mapper.yaml: zeros sent on each transition to halted
 
 
 class Harness:
@@ -63,7 +65,9 @@ def _assert_halts(h: Harness, stop) -> None:
     after = h.after(t0)
     zero_index = next(i for i, c in enumerate(after) if np.allclose(c, 0.0))
     assert zero_index <= 0.2 / 0.01 + 5, "halted too late"
-    assert len(after) == zero_index + 1, "the mapper kept publishing after the zero"
+    # Zero ZERO_REPEATS times (config/mapper.yaml), one per period, then nothing.
+    assert len(after) == zero_index + ZERO_REPEATS, "the mapper kept publishing after the zeros"
+    assert all(np.all(c == 0.0) for c in after[zero_index:]), "a non-zero command among the zeros"
     assert all(np.all(np.isfinite(c)) for c in after)
 
 

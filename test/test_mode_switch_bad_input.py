@@ -1,4 +1,4 @@
-"""mode_switch stops on bad or missing input: one zero command, then silence; never NaN.
+"""mode_switch stops on bad or missing input: three zero commands, then silence; never NaN.
 
 The joint state comes from the test itself here (a fixed READY_POSE), so each bad
 message can be injected exactly; the sim-driven behaviour is in the other tests.
@@ -45,14 +45,20 @@ def moving(rec: Recorder, g: RosGraph) -> bool:
     return g.spin_until(lambda: bool(rec.commands) and any(rec.commands[-1][1]), timeout=5.0)
 
 
+ZERO_REPEATS = 3  # config/mode_switch.yaml: zeros sent on each transition to halted
+
+
 def stops_once(rec: Recorder, g: RosGraph) -> None:
-    """After a stop: the last command is all zeros and no command follows it for 0.5 s."""
+    """After a stop: exactly ZERO_REPEATS zero commands (one per period), then nothing for 0.5 s."""
     g.spin_until(lambda: bool(rec.commands) and not any(rec.commands[-1][1]), timeout=2.0)
     assert rec.commands and not any(rec.commands[-1][1]), "no zero command after the stop"
-    t_zero = rec.commands[-1][0]
     g.spin_for(0.5)
-    after = [c for (t, c) in rec.commands if t > t_zero]
-    assert after == [], f"{len(after)} commands after the zero"
+    run = 0
+    while run < len(rec.commands) and not any(rec.commands[-1 - run][1]):
+        run += 1
+    assert run == ZERO_REPEATS, f"{run} zeros at the end, expected {ZERO_REPEATS}"
+    t_first, t_last = rec.commands[-run][0], rec.commands[-1][0]
+    assert t_last - t_first < 0.2, f"the zeros were spread over {t_last - t_first:.3f} s"
 
 
 @pytest.fixture

@@ -1,4 +1,4 @@
-"""mode_switch stops when its input goes stale: one zero command, then silence.
+"""mode_switch stops when its input goes stale: three zero commands, then silence.
 
 With the real sim: the joystick stops publishing (the joy driver died), and later the
 sim stops publishing joint states (it is taken off the executor).
@@ -9,7 +9,8 @@ from __future__ import annotations
 import numpy as np
 from mode_switch_support import settle, sim_teleop
 
-QUIET_S = 0.6  # well beyond input_timeout (0.2 s): nothing may follow the zero
+QUIET_S = 0.6  # well beyond input_timeout (0.2 s): nothing may follow the zeros
+ZERO_REPEATS = 3  # config/mode_switch.yaml: zeros sent on each transition to halted
 
 
 def moving(g, rec) -> bool:
@@ -23,8 +24,10 @@ def one_zero_then_silence(g, rec, t0: float) -> None:
     assert after, "no command at all after the input went stale"
     nonzero = [c for c in after if any(c)]
     zeros = [c for c in after if not any(c)]
-    # Commands already in flight when the input stopped may be non-zero; then exactly one zero, last.
-    assert len(zeros) == 1 and not any(after[-1]), f"{len(zeros)} zeros, {len(nonzero)} moving commands"
+    # Commands already in flight when the input stopped may be non-zero; then exactly
+    # ZERO_REPEATS zeros (config/mode_switch.yaml), last.
+    assert len(zeros) == ZERO_REPEATS and not any(any(c) for c in after[-ZERO_REPEATS:]), \
+        f"{len(zeros)} zeros, {len(nonzero)} moving commands"
     assert len(nonzero) <= 40, f"{len(nonzero)} moving commands after the input stopped"
 
 

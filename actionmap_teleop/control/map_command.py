@@ -12,29 +12,36 @@ import numpy as np
 
 from actionmap_teleop.maps.model_file import ActionMap
 from actionmap_teleop.robot.panda import JointLimits, joint_limits
+from actionmap_teleop.safety.limits import safe_velocity
 
 
 @dataclass(frozen=True)
 class Command:
-    velocity: np.ndarray  # rad/s, within the joint velocity limits
-    scale: float  # < 1 when the limits scaled the command down
+    velocity: np.ndarray  # rad/s, within the joint velocity limits, not towards a near bound
+    scale: float  # < 1 when the velocity limits scaled the command down
+    limit_scale: float = 1.0  # < 1 when a near position limit scaled it (0: stopped at a bound)
+    joint_limit: tuple[str, ...] = ()  # the joints near a bound that set limit_scale
 
 
 class MapCommand:
-    """f(x, a) in rad/s, scaled by `speed_scale` and clamped to the limits by uniform scaling.
+    """f(x, a) in rad/s, scaled by `speed_scale`, then scaled uniformly to the limits.
 
-    For maps that are not odd by construction (AE), `zero_offset` subtracts f(x, 0) so
-    that a released stick commands exactly zero.
+    Velocity limits and position limits both scale the whole command (never one joint),
+    so the hand keeps its direction; see `actionmap_teleop.safety.limits`. For maps that
+    are not odd by construction (AE), `zero_offset` subtracts f(x, 0) so that a released
+    stick commands exactly zero.
     """
 
     def __init__(
         self, action_map: ActionMap, speed_scale: float = 1.0, zero_offset: bool = True,
-        limits: JointLimits | None = None,
+        limits: JointLimits | None = None, limit_margin: float = 0.1, dt: float = 0.01,
     ) -> None:
         self.map = action_map
         self.speed_scale = speed_scale
         self.subtract_zero = zero_offset and action_map.metadata.kind == "ae"
         self.limits = limits or joint_limits()
+        self.limit_margin = limit_margin
+        self.dt = dt
         self._zero_action = np.zeros(action_map.metadata.action_dim)
 
     def __call__(self, q: np.ndarray, a: np.ndarray) -> Command | None:
@@ -45,5 +52,6 @@ class MapCommand:
         qdot = self.speed_scale * qdot
         if not np.all(np.isfinite(qdot)):
             return None
-        velocity, scale = self.limits.scale_velocity(qdot)
-        return Command(velocity=velocity, scale=scale)
+        safe = safe_velocity(q, qdot, self.limits, self.limit_margin, self.dt)
+        return Command(velocity=safe.velocity, scale=safe.velocity_scale, limit_scale=safe.limit_scale,
+                       joint_limit=safe.limited_joints)

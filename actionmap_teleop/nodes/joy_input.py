@@ -64,9 +64,10 @@ class JoyInputNode(Node):
             enable_button=p["enable_button"],
         )
         self.rejected = 0  # Joy messages that could not be mapped
-        self.pub = self.create_publisher(Joy, p["action_topic"], topics.CONTROL_QOS)
-        # Depth 10 like the Joy publishers: every sample is mapped, none silently dropped.
-        self.create_subscription(Joy, p["joy_topic"], self._on_joy, JOY_QOS)
+        self.pub = topics.advertise(self, Joy, p["action_topic"], topics.CONTROL_QOS)
+        # Depth 10 like the Joy publishers: every sample is mapped, none silently dropped
+        # (under a flood the queue keeps the newest 10, so memory stays bounded).
+        topics.subscribe(self, Joy, p["joy_topic"], self._on_joy, JOY_QOS)
         m = self.mapping
         self.get_logger().info(
             f"{p['joy_topic']} -> {p['action_topic']}: axes {list(m.axes)}, scale {list(m.scale)}, "

@@ -1,16 +1,28 @@
 """`mapper`: a learned action map turning a 2-D action into joint velocities.
 
 Subscribes to the action (sensor_msgs/Joy with exactly n axes, from `joy_input`; a
-button 0 of 0 means the deadman is released) and to sensor_msgs/JointState, and at
-`rate_hz` publishes std_msgs/Float64MultiArray joint velocities (rad/s, the model's
-joint order) on the sim's command topic. It halts — publishes zero once, then
-nothing — when the action or the joint state is older than `input_timeout` by header
-stamp, when the deadman is released, or when the model returns a non-finite value.
+button 0 of 0 means the deadman is released), to sensor_msgs/JointState and to the
+sim's status, and at `rate_hz` publishes std_msgs/Float64MultiArray joint velocities
+(rad/s, the model's joint order) on the sim's command topic, and its status
+(diagnostic_msgs/DiagnosticStatus, "CODE: reason", see actionmap_teleop.ros.status) on
+`~/status`.
+
+It halts — publishes zero `zero_repeats` times (one per period), then nothing — when the
+action or the joint state is older than `input_timeout` by header stamp (a stamp from the
+future or from another clock counts as stale), when the deadman is released, when an
+input is non-finite or malformed, or when the model returns a non-finite value. Of
+several inputs only the latest to arrive is used. Near a position limit the whole
+command is scaled so no joint moves towards its bound (actionmap_teleop.safety.limits).
+
+The model file is loaded only after its SHA-256 is found in the bundled
+models/MANIFEST.json or in `model_allow_list` (actionmap_teleop.safety.model_check);
+`verify_model: false` skips that, with an error-level log line, for development only.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.node import Node
 from rclpy.time import Time
 from sensor_msgs.msg import JointState, Joy
@@ -21,21 +33,32 @@ from actionmap_teleop.maps.model_file import load_map
 from actionmap_teleop.resources import model_file
 from actionmap_teleop.robot.panda import ARM_JOINTS
 from actionmap_teleop.ros import topics
-from actionmap_teleop.ros.messages import is_fresh, pick_joints, velocity_command
+from actionmap_teleop.ros.messages import joint_problem, stamp_problem, velocity_command
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.runner import run_node
+from actionmap_teleop.ros.status import StatusCode, StatusPublisher, read_status
+from actionmap_teleop.safety.halt import ZeroLatch
+from actionmap_teleop.safety.model_check import check_model_file
 
 PARAMS = [
     Param("model", str, "TorchScript action-map file; empty = the bundled default_model"),
     Param("default_model", str, "bundled map (in models/) used when `model` is empty"),
+    Param("verify_model", bool, "load only models whose SHA-256 is in the manifest or allow list"),
+    Param("model_manifest", str, "manifest of trusted digests; empty = the bundled models/MANIFEST.json"),
+    Param("model_allow_list", str, "extra trusted digests (manifest JSON or sha256sum lines); empty = none"),
     Param("rate_hz", float, "control rate of the published joint velocities", (1.0, 1000.0)),
     Param("input_timeout", float, "halt when the action or joint state is older than this (s)", (0.01, 5.0)),
+    Param("zero_repeats", int, "zero commands sent on each transition to halted, one per period", (1, 100)),
+    Param("joint_limit_margin", float, "within this of a position limit (rad) the command slows", (0.0, 1.0)),
     Param("speed_scale", float, "multiplies the map's velocity before the limits", (0.0, 2.0)),
     Param("zero_offset", bool, "subtract f(x, 0) for maps not odd by construction (AE)"),
     Param("action_topic", str, "input action (sensor_msgs/Joy with n axes)"),
     Param("joint_state_topic", str, "robot joint states (sensor_msgs/JointState)"),
     Param("command_topic", str, "joint velocity commands (std_msgs/Float64MultiArray)"),
+    Param("robot_status_topic", str, "the robot's status (diagnostic_msgs/DiagnosticStatus)"),
 ]
+
+Halt = tuple[StatusCode, str]
 
 
 class MapperNode(Node):
@@ -43,17 +66,23 @@ class MapperNode(Node):
         super().__init__("mapper", context=context)
         self.params = p = declare_parameters(self, PARAMS, "mapper.yaml", overrides)
         path = p["model"] or str(model_file(p["default_model"]))
+        self._verify(path)
         self.map = load_map(path, joint_names=ARM_JOINTS)
-        self.command = MapCommand(self.map, p["speed_scale"], p["zero_offset"])
+        self.command = MapCommand(self.map, p["speed_scale"], p["zero_offset"],
+                                  limit_margin=p["joint_limit_margin"], dt=1.0 / p["rate_hz"])
         self.joints = list(self.map.metadata.joint_names)
         self.timeout = p["input_timeout"]
         self.action: Joy | None = None
         self.state: JointState | None = None
-        self.halted = True  # nothing moves before fresh input arrives
+        self.robot_status: tuple[StatusCode | None, str, Time] | None = None
+        self.latch = ZeroLatch(p["zero_repeats"])  # halted: nothing moves before fresh input
         self.halt_reason = "waiting for input"
-        self.pub = self.create_publisher(Float64MultiArray, p["command_topic"], topics.CONTROL_QOS)
-        self.create_subscription(Joy, p["action_topic"], self._on_action, topics.CONTROL_QOS)
-        self.create_subscription(JointState, p["joint_state_topic"], self._on_state, topics.CONTROL_QOS)
+        self.pub = topics.advertise(self, Float64MultiArray, p["command_topic"], topics.CONTROL_QOS)
+        self.status = StatusPublisher(self)
+        topics.subscribe(self, Joy, p["action_topic"], self._on_action, topics.CONTROL_QOS)
+        topics.subscribe(self, JointState, p["joint_state_topic"], self._on_state, topics.CONTROL_QOS)
+        topics.subscribe(self, DiagnosticStatus, p["robot_status_topic"], self._on_robot_status,
+                         topics.STATUS_QOS)
         self.timer = self.create_timer(1.0 / p["rate_hz"], self._tick)
         meta = self.map.metadata
         self.get_logger().info(
@@ -62,50 +91,98 @@ class MapperNode(Node):
             f"{p['joint_state_topic']} -> {p['command_topic']} at {p['rate_hz']:g} Hz"
         )
 
+    @property
+    def halted(self) -> bool:
+        return self.latch.halted
+
+    def _verify(self, path: str) -> None:
+        p = self.params
+        if not p["verify_model"]:
+            self.get_logger().error(
+                f"MODEL CHECK OFF (verify_model: false): loading {path} without checking its SHA-256. "
+                "A model file is code; do this only for development."
+            )
+            return
+        digest, source = check_model_file(path, p["model_manifest"] or None, p["model_allow_list"] or None)
+        self.get_logger().info(f"model {path} sha256 {digest[:16]}... trusted by {source}")
+
     def _on_action(self, msg: Joy) -> None:
-        self.action = msg
+        self.action = msg  # the latest to arrive wins; its stamp decides whether it is used
 
     def _on_state(self, msg: JointState) -> None:
         self.state = msg
 
-    def _inputs(self, now: Time) -> tuple[np.ndarray, np.ndarray] | str:
-        """(q, a) when both inputs are fresh and valid, else the reason to halt."""
-        if self.action is None or not is_fresh(now, self.action.header.stamp, self.timeout):
-            return "stale action input"
-        if self.state is None or not is_fresh(now, self.state.header.stamp, self.timeout):
-            return "stale joint state"
+    def _on_robot_status(self, msg: DiagnosticStatus) -> None:
+        code, reason = read_status(msg)
+        self.robot_status = (code, reason, self.get_clock().now())
+
+    def _inputs(self, now: Time) -> tuple[np.ndarray, np.ndarray] | Halt:
+        """(q, a) when both inputs are fresh and valid, else (code, reason) to halt."""
+        if self.action is None:
+            return StatusCode.STALE_INPUT, "no action received yet"
+        problem = stamp_problem(now, self.action.header.stamp, self.timeout, "action")
+        if problem:
+            return StatusCode.STALE_INPUT, problem
+        if self.state is None:
+            return StatusCode.STALE_STATE, "no joint state received yet"
+        problem = stamp_problem(now, self.state.header.stamp, self.timeout, "joint state")
+        if problem:
+            return StatusCode.STALE_STATE, problem
         if len(self.action.buttons) > 0 and self.action.buttons[0] == 0:
-            return "deadman released"
+            return StatusCode.DEADMAN_RELEASED, "deadman released"
         a = np.asarray(self.action.axes, dtype=float)
-        if a.shape != (self.map.metadata.action_dim,) or not np.all(np.isfinite(a)):
-            return f"invalid action {list(self.action.axes)}"
-        q = pick_joints(self.state, self.joints)
+        if a.shape != (self.map.metadata.action_dim,):
+            return StatusCode.INVALID_INPUT, f"action has {a.size} axes, the map takes {self.map.action_dim}"
+        if not np.all(np.isfinite(a)):
+            return StatusCode.NONFINITE_INPUT, f"non-finite action {a.tolist()}"
+        q, problem = joint_problem(self.state, self.joints)
         if q is None:
-            return "joint state misses a model joint or is not finite"
+            code = StatusCode.NONFINITE_INPUT if "non-finite" in problem else StatusCode.INVALID_INPUT
+            return code, problem
         return q, a
 
     def _tick(self) -> None:
         inputs = self._inputs(self.get_clock().now())
-        if isinstance(inputs, str):
-            self._halt(inputs)
+        if isinstance(inputs[0], StatusCode):
+            self._halt(*inputs)
             return
         command = self.command(*inputs)
         if command is None:
-            self._halt("the model returned a non-finite velocity")
+            self._halt(StatusCode.NONFINITE_MODEL_OUTPUT, "the model returned a non-finite velocity")
             return
-        if self.halted:
+        if self.latch.move():
             self.get_logger().info("input fresh: commanding motion")
-        self.halted = False
         self.pub.publish(velocity_command(command.velocity))
+        self._report_motion(command)
 
-    def _halt(self, reason: str) -> None:
-        """Publish zero once on the transition to halted, then nothing."""
-        if not self.halted:
+    def _report_motion(self, command) -> None:
+        robot = self.robot_status
+        if (robot is not None and robot[0] == StatusCode.COLLISION_REFUSED
+                and (self.get_clock().now() - robot[2]).nanoseconds * 1e-9 <= self.timeout):
+            self.status.publish(StatusCode.COLLISION_REFUSED, f"the robot refused the motion: {robot[1]}",
+                                halted=False)
+        elif command.limit_scale < 1.0:
+            self.get_logger().warn(f"near a position limit at {', '.join(command.joint_limit)}: "
+                                   f"command scaled by {command.limit_scale:.3f}", throttle_duration_sec=1.0)
+            self.status.publish(StatusCode.JOINT_LIMIT, "near the position limit of "
+                                + ", ".join(command.joint_limit), scale=f"{command.limit_scale:.4f}")
+        elif command.scale < 1.0:
+            self.status.publish(StatusCode.VELOCITY_SCALED, "command scaled to the joint velocity limits",
+                                scale=f"{command.scale:.4f}")
+        else:
+            self.status.publish(StatusCode.OK, "commanding motion")
+
+    def _halt(self, code: StatusCode, reason: str) -> None:
+        """Publish zero `zero_repeats` times on the transition to halted, then nothing."""
+        was_halted = self.latch.halted
+        if self.latch.halt():
             self.pub.publish(velocity_command(np.zeros(len(self.joints))))
+        if not was_halted:
             self.get_logger().warn(f"halted: {reason}")
         elif reason != self.halt_reason:
             self.get_logger().info(f"halted: {reason}", throttle_duration_sec=2.0)
-        self.halted, self.halt_reason = True, reason
+        self.halt_reason = reason
+        self.status.publish(code, reason)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -14,10 +14,17 @@ does not drive the freshly reset robot away. `enable_button` (-1: none) is a dea
 The stick-to-twist mapping of each mode is documented in `actionmap_teleop.cartesian.modes`.
 
 Stopping: when the joystick input goes stale (no Joy for `input_timeout` s, by arrival
-on the node clock), the joint state goes stale (`joint_state_timeout`), a message is
-invalid, or the deadman is released, the node publishes one zero command and then
-nothing until input is fresh again. The joy driver must therefore repeat its message
+on the node clock, or a Joy whose header stamp is further than that from the node clock:
+late, from the future or from another clock), the joint state goes stale
+(`joint_state_timeout`), a message is invalid, the DLS solve is not finite, or the
+deadman is released, the node publishes zero `zero_repeats` times (one per period) and
+then nothing until input is fresh again. The joy driver must therefore repeat its message
 while the stick is held (joy's `autorepeat_rate`, 20 Hz by default).
+
+Near a position limit the whole command is scaled so no joint moves towards its bound
+(actionmap_teleop.safety.limits). Every period the node publishes its status
+(diagnostic_msgs/DiagnosticStatus, "CODE: reason", actionmap_teleop.ros.status) on
+`~/status`, and it relays the sim's COLLISION_REFUSED from `robot_status_topic`.
 """
 
 from __future__ import annotations
@@ -25,8 +32,8 @@ from __future__ import annotations
 import sys
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState, Joy
 from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
@@ -41,17 +48,17 @@ from actionmap_teleop.cartesian import (
 from actionmap_teleop.joy.mapping import apply_deadzone, button_held, pick_axes
 from actionmap_teleop.robot.panda import ARM_JOINTS, PandaKinematics
 from actionmap_teleop.ros import topics
-from actionmap_teleop.ros.messages import pick_joints, velocity_command
+from actionmap_teleop.ros.messages import joint_problem, stamp_problem, velocity_command
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.runner import run_node
+from actionmap_teleop.ros.status import StatusCode, StatusPublisher, read_status
+from actionmap_teleop.safety.halt import ZeroLatch
+from actionmap_teleop.safety.limits import safe_velocity
 
 NODE_NAME = "mode_switch"
 RESET_TIMEOUT_S = 5.0  # a reset call unanswered this long is given up (the sim may have died)
 
-# Latched so a late subscriber (a GUI, a logger) learns the current mode at once.
-MODE_QOS = QoSProfile(
-    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
-)
+MODE_QOS = topics.MODE_QOS  # latched: a late subscriber (a GUI, a logger) learns the mode at once
 
 _INDEX = (-1, 63)
 PARAMS = [
@@ -78,6 +85,10 @@ PARAMS = [
     Param("damping", float, "damped least-squares lambda^2 away from singularities", (0.0, 1.0)),
     Param("singularity_threshold", float, "manipulability below which the damping rises", (0.0, 1.0)),
     Param("singularity_damping", float, "extra lambda^2 reached at manipulability 0", (0.0, 10.0)),
+    Param("zero_repeats", int, "zero commands sent on each transition to halted, one per period", (1, 100),
+          read_only=True),
+    Param("joint_limit_margin", float, "within this of a position limit (rad) the command slows", (0.0, 1.0)),
+    Param("robot_status_topic", str, "the robot's status (diagnostic_msgs/DiagnosticStatus)", read_only=True),
 ]
 
 
@@ -100,17 +111,23 @@ class ModeSwitchNode(Node):
         self._h = self._v = 0.0
         self._enabled = False
         self._prev_buttons: list[int] | None = None
-        self._zero_sent = True  # nothing was commanded yet, so nothing to stop
+        self._latch = ZeroLatch(p["zero_repeats"])  # halted: nothing was commanded yet
         self._hold_after_reset = False
         self._reset_future = None
+        self._joy_problem = (StatusCode.STALE_INPUT, "no joystick input yet")
+        self._q_problem = (StatusCode.STALE_STATE, "no joint state yet")
+        self._robot_status = None
+        self._dt = 1.0 / p["rate_hz"]
 
-        self._cmd_pub = self.create_publisher(Float64MultiArray, p["command_topic"], topics.CONTROL_QOS)
-        self._mode_pub = self.create_publisher(String, p["mode_topic"], MODE_QOS)
+        self._cmd_pub = topics.advertise(self, Float64MultiArray, p["command_topic"], topics.CONTROL_QOS)
+        self._mode_pub = topics.advertise(self, String, p["mode_topic"], MODE_QOS)
+        self.status = StatusPublisher(self)
         self._reset_client = self.create_client(Trigger, p["reset_service"])
-        self.create_subscription(Joy, p["joy_topic"], self._on_joy, 10)
+        topics.subscribe(self, Joy, p["joy_topic"], self._on_joy, topics.JOY_QOS)
         # Best effort matches any publisher's reliability; only the newest state matters.
-        self.create_subscription(JointState, p["joint_state_topic"], self._on_joint_state,
-                                 qos_profile_sensor_data)
+        topics.subscribe(self, JointState, p["joint_state_topic"], self._on_joint_state, topics.SENSOR_QOS)
+        topics.subscribe(self, DiagnosticStatus, p["robot_status_topic"], self._on_robot_status,
+                         topics.STATUS_QOS)
         self.create_timer(1.0 / p["rate_hz"], self._on_tick)
         self.create_timer(1.0, self._publish_mode)
         self._publish_mode()
@@ -130,15 +147,22 @@ class ModeSwitchNode(Node):
     # --- input -----------------------------------------------------------------------------
 
     def _on_joy(self, msg: Joy) -> None:
+        now = self.get_clock().now()
+        problem = stamp_problem(now, msg.header.stamp, self._param("input_timeout"), "Joy")
+        if problem:  # late, from the future or from another clock: untrusted, like no input
+            self.get_logger().warn(f"{problem}: stopping", throttle_duration_sec=1.0)
+            self._joy_time, self._joy_problem = None, (StatusCode.STALE_INPUT, problem)
+            return
         try:
             axes = pick_axes(msg.axes, (self._param("axis_horizontal"), self._param("axis_vertical")))
         except ValueError as err:  # joy.mapping's JoyInputError: too few axes, NaN/Inf
             self.get_logger().warn(f"{err}: stopping", throttle_duration_sec=1.0)
-            self._joy_time = None
+            code = StatusCode.INVALID_INPUT if "needs at least" in str(err) else StatusCode.NONFINITE_INPUT
+            self._joy_time, self._joy_problem = None, (code, str(err))
             return
         stick = apply_deadzone(np.clip(axes, -1.0, 1.0), self._param("deadzone"))
         self._h, self._v = float(stick[0]), float(stick[1])
-        self._joy_time = self.get_clock().now()
+        self._joy_time = now
 
         buttons = list(msg.buttons)
         pressed = self._pressed_edges(buttons)
@@ -166,16 +190,18 @@ class ModeSwitchNode(Node):
         return {i for i, b in enumerate(buttons) if b and not (i < len(prev) and prev[i])}
 
     def _on_joint_state(self, msg: JointState) -> None:
-        q = pick_joints(msg, ARM_JOINTS)
+        q, problem = joint_problem(msg, ARM_JOINTS)
         if q is None:
-            self.get_logger().warn(
-                "joint state lacks an arm joint or has a non-finite position: stopping",
-                throttle_duration_sec=1.0,
-            )
-            self._q_time = None
+            self.get_logger().warn(f"{problem}: stopping", throttle_duration_sec=1.0)
+            code = StatusCode.NONFINITE_INPUT if "non-finite" in problem else StatusCode.INVALID_INPUT
+            self._q_time, self._q_problem = None, (code, problem)
             return
         self._q = q
         self._q_time = self.get_clock().now()
+
+    def _on_robot_status(self, msg: DiagnosticStatus) -> None:
+        code, reason = read_status(msg)
+        self._robot_status = (code, reason, self.get_clock().now())
 
     # --- reset -----------------------------------------------------------------------------
 
@@ -220,28 +246,32 @@ class ModeSwitchNode(Node):
 
     # --- output ----------------------------------------------------------------------------
 
-    def _inactive_reason(self) -> str | None:
+    def _inactive_reason(self) -> tuple[StatusCode, str] | None:
         now = self.get_clock().now()
 
-        def stale(stamp, timeout: float) -> bool:
-            return stamp is None or (now - stamp).nanoseconds * 1e-9 > timeout
+        def age(stamp) -> float:
+            return (now - stamp).nanoseconds * 1e-9
 
-        if stale(self._joy_time, self._param("input_timeout")):
-            return "joystick input stale or invalid"
-        if stale(self._q_time, self._param("joint_state_timeout")) or self._q is None:
-            return "joint state stale or invalid"
+        timeout = self._param("input_timeout")
+        if self._joy_time is None:
+            return self._joy_problem
+        if age(self._joy_time) > timeout:
+            return StatusCode.STALE_INPUT, f"no Joy for {age(self._joy_time):.3f} s (limit {timeout:g})"
+        timeout = self._param("joint_state_timeout")
+        if self._q_time is None or self._q is None:
+            return self._q_problem
+        if age(self._q_time) > timeout:
+            return StatusCode.STALE_STATE, f"no joint state for {age(self._q_time):.3f} s (limit {timeout:g})"
         if not self._enabled:
-            return "enable button released"
+            return StatusCode.DEADMAN_RELEASED, "enable button released"
         if self._hold_after_reset:
-            return "holding after reset until the stick is centred"
+            return StatusCode.RESETTING, "reset pending, or holding until the stick is centred"
         return None
 
     def _on_tick(self) -> None:
-        reason = self._inactive_reason()
-        if reason is not None:
-            if not self._zero_sent:
-                self.get_logger().info(f"stopping: {reason}")
-                self._stop()
+        inactive = self._inactive_reason()
+        if inactive is not None:
+            self._halt(*inactive)
             return
         scales = Scales(self._param("scale_linear"), self._param("scale_angular"))
         twist = twist_from_axes(self._mode, self._h, self._v, scales)
@@ -249,17 +279,48 @@ class ModeSwitchNode(Node):
             self._kin, self._q, twist, self._param("damping"),
             self._param("singularity_threshold"), self._param("singularity_damping"),
         )
-        if info.manipulability < self._param("singularity_threshold") and np.any(twist):
+        if not np.all(np.isfinite(qdot)):
+            self._halt(StatusCode.NONFINITE_MODEL_OUTPUT, "the DLS solve returned a non-finite velocity")
+            return
+        safe = safe_velocity(self._q, qdot, self._kin.limits, self._param("joint_limit_margin"), self._dt)
+        if self._latch.move():
+            self.get_logger().info("input fresh: commanding motion")
+        self._cmd_pub.publish(velocity_command(safe.velocity))
+        singular = info.manipulability < self._param("singularity_threshold") and np.any(twist)
+        robot = self._robot_status
+        if robot is not None and robot[0] == StatusCode.COLLISION_REFUSED and \
+                (self.get_clock().now() - robot[2]).nanoseconds * 1e-9 <= self._param("input_timeout"):
+            self.status.publish(StatusCode.COLLISION_REFUSED, f"the robot refused the motion: {robot[1]}",
+                                halted=False)
+        elif safe.limit_scale < 1.0:
+            joints = ", ".join(safe.limited_joints)
+            self.get_logger().warn(f"near a position limit at {joints}: command scaled by "
+                                   f"{safe.limit_scale:.3f}", throttle_duration_sec=1.0)
+            self.status.publish(StatusCode.JOINT_LIMIT, f"near the position limit of {joints}",
+                                scale=f"{safe.limit_scale:.4f}")
+        elif singular:
             self.get_logger().warn(
                 f"near a singularity (manipulability {info.manipulability:.3f}): slowing down",
                 throttle_duration_sec=1.0,
             )
-        self._cmd_pub.publish(velocity_command(qdot))
-        self._zero_sent = False
+            self.status.publish(StatusCode.SINGULARITY_SLOWDOWN,
+                                f"manipulability {info.manipulability:.4f}: damping raised")
+        elif safe.velocity_scale < 1.0:
+            self.status.publish(StatusCode.VELOCITY_SCALED, "command scaled to the joint velocity limits",
+                                scale=f"{safe.velocity_scale:.4f}")
+        else:
+            self.status.publish(StatusCode.OK, f"commanding motion in mode {self._mode.label}")
+
+    def _halt(self, code: StatusCode, reason: str) -> None:
+        """Zero `zero_repeats` times (one per period) on the transition to halted, then nothing."""
+        if not self._latch.halted:
+            self.get_logger().info(f"stopping: {reason}")
+        self._stop()
+        self.status.publish(code, reason)
 
     def _stop(self) -> None:
-        self._cmd_pub.publish(velocity_command(np.zeros(len(ARM_JOINTS))))
-        self._zero_sent = True
+        if self._latch.halt():
+            self._cmd_pub.publish(velocity_command(np.zeros(len(ARM_JOINTS))))
 
     def _publish_mode(self) -> None:
         self._mode_pub.publish(String(data=self._mode.label))

@@ -10,7 +10,25 @@ publishes sensor_msgs/JointState (arm + finger joints) and the hand pose
 Safety: no command within `command_timeout` -> zero velocity; a NaN/Inf or
 wrong-length command -> rejected (throttled warning) and zero velocity; the `reset`
 service (std_srvs/Trigger) returns to the home pose and discards the held command and
-any command received before the reset, so nothing sent before it moves the arm after it.
+any command sent before the reset, so nothing sent before it moves the arm after it.
+
+Commands are dropped by age, not only by arrival: Float64MultiArray has no header, so the
+age is taken from the DDS source timestamp (the writer's wall clock when it published,
+from rclpy's message info; same machine or synchronised clocks). A command older than
+`command_timeout` by that stamp is never executed — also when it is taken late, after a
+burst or a pause of the executor. The plain 7-value ros2_control layout is unchanged.
+
+The task (sim/cup.py: a weld grasp, a straight-down fall, contents that pour), every
+tick and after a reset, with the joint state's stamp, for the task monitor: the
+`cup_object`'s state as a std_msgs/String JSON object on `cup_state_topic`
+(actionmap_teleop.task.snapshot.TaskSnapshot: t, cup, position, quaternion, tilt, held,
+location, clearance, contents fractions by place, `resets` = how many times /reset ran,
+the monitor counts them from it) and its pose as geometry_msgs/PoseStamped on
+`cup_pose_topic`. An empty `cup_object` (or a scene without it) publishes neither.
+
+Status: every tick, diagnostic_msgs/DiagnosticStatus on `~/status` ("CODE: reason", see
+actionmap_teleop.ros.status): COLLISION_REFUSED, JOINT_LIMIT, NONFINITE_INPUT /
+INVALID_INPUT (rejected command), COMMAND_TIMEOUT (no fresh command), VELOCITY_SCALED, OK.
 """
 
 from __future__ import annotations
@@ -22,13 +40,15 @@ import time
 import numpy as np
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Bool, Float64MultiArray
+from std_msgs.msg import Bool, Float64MultiArray, String
 from std_srvs.srv import Trigger
 
 from actionmap_teleop.ros import topics
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.runner import run_node
+from actionmap_teleop.ros.status import StatusCode, StatusPublisher
 from actionmap_teleop.sim.panda_sim import JOINT_NAMES, PandaSim, StepResult
 from actionmap_teleop.sim.scene import load_scene
 
@@ -47,7 +67,15 @@ PARAMS = [
     Param("hand_pose_topic", str, "panda_hand pose out (geometry_msgs/PoseStamped)", None, True),
     Param("gripper_topic", str, "gripper command in (std_msgs/Bool, True = close)", None, True),
     Param("reset_service", str, "reset to the home pose (std_srvs/Trigger)", None, True),
+    Param("cup_object", str, "the scene's cup whose state is published; empty: none", None, True),
+    Param("cup_state_topic", str, "the cup's task state out (std_msgs/String, JSON TaskSnapshot)",
+          None, True),
+    Param("cup_pose_topic", str, "the cup's pose out (geometry_msgs/PoseStamped)", None, True),
 ]
+# The task state: a short queue so the monitor sees every grasp/release transition.
+CUP_STATE_QOS = QoSProfile(
+    depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE
+)
 
 
 class SimRobotNode(Node):
@@ -61,12 +89,21 @@ class SimRobotNode(Node):
         self._lock = threading.Lock()  # the executor may be multi-threaded: reset vs tick vs commands
         self._command: np.ndarray | None = None
         self._command_ns = 0  # node-clock time the held command arrived
-        self._reset_wall_ns = 0  # commands received (DDS reception time) before this are discarded
-        self.state_pub = self.create_publisher(JointState, p["joint_state_topic"], topics.CONTROL_QOS)
-        self.pose_pub = self.create_publisher(PoseStamped, p["hand_pose_topic"], topics.CONTROL_QOS)
-        self.create_subscription(Float64MultiArray, p["command_topic"], self._on_command, topics.CONTROL_QOS)
-        self.create_subscription(Bool, p["gripper_topic"], self._on_gripper, topics.CONTROL_QOS)
+        self._command_src_ns = 0  # its DDS source timestamp (wall clock of the sender), 0: unknown
+        self._reset_wall_ns = 0  # commands sent (DDS source time) before this are discarded
+        self._invalid: str | None = None  # why the last command was rejected, until a valid one
+        self.state_pub = topics.advertise(self, JointState, p["joint_state_topic"], topics.CONTROL_QOS)
+        self.pose_pub = topics.advertise(self, PoseStamped, p["hand_pose_topic"], topics.CONTROL_QOS)
+        self.status = StatusPublisher(self)
+        topics.subscribe(self, Float64MultiArray, p["command_topic"], self._on_command, topics.CONTROL_QOS)
+        topics.subscribe(self, Bool, p["gripper_topic"], self._on_gripper, topics.CONTROL_QOS)
         self.create_service(Trigger, p["reset_service"], self._on_reset)
+        self.cup = p["cup_object"] if p["cup_object"] in self.sim.cups else ""
+        if p["cup_object"] and not self.cup:
+            self.get_logger().warn(f"no graspable {p['cup_object']!r} in the scene: no cup state published")
+        if self.cup:
+            self.cup_state_pub = topics.advertise(self, String, p["cup_state_topic"], CUP_STATE_QOS)
+            self.cup_pose_pub = topics.advertise(self, PoseStamped, p["cup_pose_topic"], topics.CONTROL_QOS)
         self.viewer = self._open_viewer() if p["viewer"] else None
         self.timer = self.create_timer(self.dt, self._tick)
         self._publish(self.sim.state())
@@ -81,14 +118,22 @@ class SimRobotNode(Node):
         qdot, invalid = self.sim.validate(msg.data)
         now = self.get_clock().now().nanoseconds
         with self._lock:
-            received = info.get("received_timestamp") or 0
-            if received and received < self._reset_wall_ns:
+            sent = info.get("source_timestamp") or info.get("received_timestamp") or 0
+            if sent and sent < self._reset_wall_ns:
                 return  # sent before a reset that has already been done
+            age = (time.time_ns() - sent) * 1e-9 if sent else 0.0
+            if age > self.timeout_ns * 1e-9:
+                self._command = None  # a late command is never executed, nor the one before it
+                self.get_logger().warn(
+                    f"dropped a velocity command {age:.3f} s old (its DDS source timestamp; "
+                    f"timeout {self.params['command_timeout']:g} s)", throttle_duration_sec=1.0)
+                return
             if invalid:
-                self._command = None  # halt now rather than keep the previous command
+                self._command, self._invalid = None, invalid  # halt now rather than keep the previous one
                 self.get_logger().warn(f"rejected velocity command: {invalid}", throttle_duration_sec=1.0)
                 return
-            self._command, self._command_ns = qdot, now
+            self._command, self._command_ns, self._command_src_ns = qdot, now, sent
+            self._invalid = None
 
     def _on_gripper(self, msg: Bool) -> None:
         with self._lock:
@@ -106,10 +151,16 @@ class SimRobotNode(Node):
         return response
 
     # --- control loop ----------------------------------------------------------------------------
+    def _fresh(self, now: int) -> bool:
+        """The held command is younger than the timeout by arrival (node clock) and by source stamp."""
+        if self._command is None or abs(now - self._command_ns) > self.timeout_ns:
+            return False
+        return not self._command_src_ns or time.time_ns() - self._command_src_ns <= self.timeout_ns
+
     def _tick(self) -> None:
         now = self.get_clock().now().nanoseconds
         with self._lock:
-            fresh = self._command is not None and abs(now - self._command_ns) <= self.timeout_ns
+            fresh = self._fresh(now)
             if self._command is not None and not fresh:
                 self._command = None
                 self.get_logger().info(
@@ -118,7 +169,9 @@ class SimRobotNode(Node):
                 )
             result = self.sim.step(self._command if fresh else np.zeros(7), self.dt)
             self._publish(result)
+            invalid = self._invalid
         self._report(result)
+        self._publish_status(result, fresh, invalid)
         if self.viewer is not None and self.viewer.is_running():
             self.viewer.sync()
 
@@ -132,6 +185,24 @@ class SimRobotNode(Node):
             log.warn("position limit reached at " + ", ".join(r.joint_limit), throttle_duration_sec=1.0)
         if r.velocity_scaled:
             log.info(f"command scaled by {r.velocity_scale:.3f} to the limits", throttle_duration_sec=1.0)
+
+    def _publish_status(self, r: StepResult, fresh: bool, invalid: str | None) -> None:
+        if r.collision_refused:
+            self.status.publish(StatusCode.COLLISION_REFUSED, r.contact.describe(), halted=False)
+        elif r.joint_limit:
+            self.status.publish(StatusCode.JOINT_LIMIT, "position limit at " + ", ".join(r.joint_limit),
+                                halted=False)
+        elif invalid:
+            code = StatusCode.NONFINITE_INPUT if "non-finite" in invalid else StatusCode.INVALID_INPUT
+            self.status.publish(code, f"rejected command: {invalid}")
+        elif not fresh:
+            limit = self.params["command_timeout"]
+            self.status.publish(StatusCode.COMMAND_TIMEOUT, f"no command younger than {limit:g} s: holding")
+        elif r.velocity_scaled:
+            self.status.publish(StatusCode.VELOCITY_SCALED, f"command scaled by {r.velocity_scale:.3f}",
+                                scale=f"{r.velocity_scale:.4f}")
+        else:
+            self.status.publish(StatusCode.OK, "executing the command")
 
     def _publish(self, r: StepResult) -> None:
         stamp = self.get_clock().now().to_msg()
@@ -149,6 +220,19 @@ class SimRobotNode(Node):
         o = pose.pose.orientation
         o.w, o.x, o.y, o.z = w, x, y, z
         self.pose_pub.publish(pose)
+        if self.cup:
+            self._publish_cup(stamp)
+
+    def _publish_cup(self, stamp) -> None:
+        snap = self.sim.task_snapshot(stamp.sec + stamp.nanosec * 1e-9, self.cup)
+        self.cup_state_pub.publish(String(data=snap.to_json()))
+        pose = PoseStamped()
+        pose.header.stamp = stamp
+        pose.header.frame_id = BASE_FRAME
+        pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = snap.position
+        o = pose.pose.orientation
+        o.w, o.x, o.y, o.z = snap.quaternion
+        self.cup_pose_pub.publish(pose)
 
     def _open_viewer(self):
         if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):

@@ -1,12 +1,16 @@
 """`teleop`: the whole live loop in one process (ROS 2 launch is not on PyPI).
 
-    teleop [--map scn|scl|ae|mode_switching] [--model FILE] [--bag DIR] [--duration S]
-           [--plot PNG] [--viewer]
+    teleop [--map scn|scl|ae|mode_switching] [--model FILE] [--allow-list FILE]
+           [--no-model-check] [--bag DIR] [--duration S] [--plot PNG] [--viewer]
 
 Starts the sim robot, the chosen interface (joy_input + mapper for a learned map, or
 mode_switch) and a Joy bag player on one executor. Headless, it runs until the bag
 ends, then prints a summary (distance the hand travelled, modes used, final pose) and
 writes a PNG of the hand path.
+
+Safety defaults: DDS discovery stays on this machine (ROS_AUTOMATIC_DISCOVERY_RANGE=
+LOCALHOST unless the user set it), and a map file is loaded only if its SHA-256 is in the
+bundled models/MANIFEST.json or in `--allow-list` (`--no-model-check`: development only).
 """
 
 from __future__ import annotations
@@ -27,6 +31,9 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="teleop", description=__doc__.split("\n\n")[0])
     parser.add_argument("--map", choices=INTERFACES, default="scn", help="interface (default: scn)")
     parser.add_argument("--model", help="a TorchScript map file instead of the bundled one")
+    parser.add_argument("--allow-list", help="trusted model digests (manifest JSON or sha256sum lines)")
+    parser.add_argument("--no-model-check", action="store_true",
+                        help="load the model without checking its SHA-256 (development only)")
     parser.add_argument("--bag", help="Joy bag to play (default: the bundled recording)")
     parser.add_argument("--duration", type=float, default=120.0, help="stop after this many seconds")
     parser.add_argument("--plot", type=Path, help="write the hand path to this PNG")
@@ -44,6 +51,10 @@ def _interface_nodes(args: argparse.Namespace, context) -> list:
 
     model = args.model or ""
     overrides = {"model": model} if model else {"default_model": f"{args.map}.pt"}
+    if getattr(args, "allow_list", None):
+        overrides["model_allow_list"] = args.allow_list
+    if getattr(args, "no_model_check", False):
+        overrides["verify_model"] = False
     return [JoyInputNode(context=context), MapperNode(context=context, overrides=overrides)]
 
 

@@ -25,15 +25,54 @@ def is_fresh(now: RclTime, stamp: Time, timeout: float) -> bool:
     return abs(stamp_age(now, stamp)) <= timeout
 
 
+# A stamp this far from now is not late, it is from another clock (sim time vs wall time,
+# a machine with an unsynchronised clock): say so, and treat it as stale like any other.
+OTHER_CLOCK_S = 600.0
+
+
+def stamp_problem(now: RclTime, stamp: Time, timeout: float, what: str = "input") -> str | None:
+    """None when the stamp is fresh (see is_fresh), else why not, for the log and status."""
+    age = stamp_age(now, stamp)
+    if abs(age) <= timeout:
+        return None
+    when = stamp.sec + stamp.nanosec * 1e-9
+    if stamp.sec == 0 and stamp.nanosec == 0:
+        return f"{what} is not stamped (stamp 0): its age is unknown"
+    if abs(age) > OTHER_CLOCK_S:
+        return (
+            f"{what} stamp {when:.3f} s is {age:+.0f} s off this node's clock "
+            f"({now.nanoseconds * 1e-9:.3f} s): another clock (sim time vs wall time?)"
+        )
+    if age < 0:
+        return f"{what} stamp is {-age:.3f} s in the future (limit {timeout:g} s)"
+    return f"{what} is {age:.3f} s old (timeout {timeout:g} s)"
+
+
 def pick_joints(msg: JointState, names: Sequence[str]) -> np.ndarray | None:
     """Positions of `names` in that order, or None if one is missing or non-finite."""
+    q, _ = joint_problem(msg, names)
+    return q
+
+
+def joint_problem(msg: JointState, names: Sequence[str]) -> tuple[np.ndarray | None, str | None]:
+    """(positions of `names` in that order, None) or (None, what is wrong with the message).
+
+    Extra and reordered joints are fine (picked by name); a missing, duplicated or
+    non-finite one is not, nor a position array that does not match the names.
+    """
     if len(msg.position) != len(msg.name):
-        return None
+        return None, f"joint state has {len(msg.name)} names but {len(msg.position)} positions"
     index = {n: i for i, n in enumerate(msg.name)}
-    if any(n not in index for n in names):
-        return None
+    missing = [n for n in names if n not in index]
+    if missing:
+        return None, "joint state lacks " + ", ".join(missing)
+    if len(index) != len(msg.name) and any(list(msg.name).count(n) > 1 for n in names):
+        return None, "joint state names a joint twice"
     q = np.array([msg.position[index[n]] for n in names], dtype=float)
-    return q if np.all(np.isfinite(q)) else None
+    if not np.all(np.isfinite(q)):
+        bad = [n for n, v in zip(names, q, strict=True) if not np.isfinite(v)]
+        return None, "non-finite joint position for " + ", ".join(bad)
+    return q, None
 
 
 def velocity_command(qdot: np.ndarray) -> Float64MultiArray:

@@ -1,0 +1,6 @@
+"""Safety checks of the live loop that need no ROS: limits, halting, model trust.
+
+- `limits`: joint-limit-aware scaling of a whole joint-velocity command.
+- `halt`: the zero-on-halt latch (zero repeated N times on each halt, then nothing).
+- `model_check`: SHA-256 of a model file against the bundled manifest or an allow list.
+"""

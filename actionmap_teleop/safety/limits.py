@@ -1,0 +1,56 @@
+"""Joint-velocity commands that respect the position limits without bending the motion.
+
+Near a position limit a joint may move away from its bound but not towards it. Rather
+than clip the offending joint (which changes the direction of the whole motion, so the
+hand drifts sideways), the whole command is scaled by one factor, like the velocity
+limits are: the hand slows down along its path and stops at the bound.
+
+Within `margin` (rad) of a bound, a joint moving towards it may go at most
+v_max * d / margin (d: distance to the bound; <= 0 at or beyond it, so 0 there), and
+never more than d / dt, so one control period cannot cross the bound.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from actionmap_teleop.robot.panda import ARM_JOINTS, JointLimits
+
+
+@dataclass(frozen=True)
+class SafeVelocity:
+    velocity: np.ndarray  # rad/s: within the velocity limits, not towards a near bound
+    velocity_scale: float  # < 1 when the velocity limits scaled the command
+    limit_scale: float  # < 1 when a near position limit scaled the command (0: stopped at a bound)
+    limited_joints: tuple[str, ...]  # the joints that set limit_scale
+
+
+def joint_limit_scale(
+    q: np.ndarray, qdot: np.ndarray, limits: JointLimits, margin: float, dt: float
+) -> tuple[float, np.ndarray]:
+    """(factor in [0, 1] for the whole command, indices of the joints that set it)."""
+    q, qdot = np.asarray(q, dtype=float), np.asarray(qdot, dtype=float)
+    d = np.where(qdot > 0, limits.upper - q, np.where(qdot < 0, q - limits.lower, np.inf))
+    d = np.maximum(d, 0.0)
+    ramp = np.clip(d / margin, 0.0, 1.0) if margin > 0 else np.where(d > 0, 1.0, 0.0)
+    allowed = np.minimum(limits.velocity * ramp, d / dt)
+    speed = np.abs(qdot)
+    over = speed > allowed
+    ratio = np.ones_like(speed)
+    ratio[over] = allowed[over] / speed[over]
+    scale = float(np.min(ratio)) if ratio.size else 1.0
+    return scale, np.flatnonzero(over)
+
+
+def safe_velocity(
+    q: np.ndarray, qdot: np.ndarray, limits: JointLimits, margin: float, dt: float
+) -> SafeVelocity:
+    """qdot scaled uniformly to the velocity limits, then uniformly away from near bounds."""
+    v, v_scale = limits.scale_velocity(np.asarray(qdot, dtype=float))
+    p_scale, joints = joint_limit_scale(q, v, limits, margin, dt)
+    if p_scale < 1.0:
+        v = v * p_scale
+    names = tuple(ARM_JOINTS[i] if i < len(ARM_JOINTS) else str(i) for i in joints)
+    return SafeVelocity(velocity=v, velocity_scale=v_scale, limit_scale=p_scale, limited_joints=names)
