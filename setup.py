@@ -14,6 +14,12 @@ EXECUTABLES = {
     "joystick": "actionmap_teleop.nodes.joystick:main",
     "teleop": "actionmap_teleop.nodes.teleop:main",
     "record_demo": "actionmap_teleop.nodes.record_demo:main",
+    "task_monitor": "actionmap_teleop.nodes.task_monitor:main",
+    "gripper_button": "actionmap_teleop.nodes.gripper_button:main",
+    "train": "actionmap_teleop.nodes.train:main",
+    "study": "actionmap_teleop.nodes.study:main",
+    "analyze": "actionmap_teleop.nodes.analyze:main",
+    "evaluate": "actionmap_teleop.nodes.evaluate:main",
 }
 
 setup(

@@ -1,9 +1,18 @@
-"""Fit an action map on (x, ẋ) tuples: a short, plain training loop (METHOD.md §3–4).
+"""Fit an action map on (x, ẋ) tuples: the training loop (METHOD.md §3–4).
 
-Adam, shuffled mini-batches drawn with torch.randperm from preallocated tensors (no
-DataLoader), optional odd regulariser, optional Lipschitz projection after every step,
-validation loss every epoch, the best-validation weights kept. Deterministic for a seed
-(and a fixed torch thread count).
+Adam, shuffled mini-batches (one torch.randperm per epoch, no DataLoader), optional odd
+regulariser, optional Lipschitz projection after every step, validation loss every
+epoch, the best-validation weights kept. Deterministic for a seed (and a fixed torch
+thread count). Ctrl-C (KeyboardInterrupt) ends training early and returns the best
+weights so far, with `interrupted` set.
+
+Two implementations of the same step, chosen by TrainConfig.loop:
+* "fast" (default): train.fused.FusedStep, a hand-written forward/backward writing into
+  one flat gradient buffer and one fused Adam kernel (several times faster; see
+  bench/bench_training.py);
+* "reference": the textbook loop, map_loss + loss.backward() + torch.optim.Adam, kept as
+  the definition the fast loop is tested against (test/test_train_fast_loop.py).
+Both draw the same permutations, so for a seed they visit the same mini-batches.
 
 Data come in physical units (rad, and rad per stride for ẋ), e.g. the parts of a
 data.preprocess.split_tuples TupleSplit. The networks see x_n = (x − mean)/std and
@@ -29,6 +38,8 @@ from .losses import map_loss
 from .model_file import MapMetadata
 from .models import MapConfig, SCLDecoder, build_map, parameter_count
 
+LOOPS = ("fast", "reference")
+
 
 @dataclass(frozen=True)
 class TrainConfig:
@@ -41,6 +52,7 @@ class TrainConfig:
     # M for SCN's tensor-layer projection; None: √n, the most the encoder's tanh output can reach.
     projection_action_norm: float | None = None
     min_state_std: float = MIN_STATE_STD  # a joint that barely moves in the data is not blown up
+    loop: str = "fast"  # "fast" (train.fused) or "reference" (autograd + torch.optim.Adam)
 
 
 @dataclass(frozen=True)
@@ -67,6 +79,7 @@ class TrainResult:
     encoder_action_norm: float  # max ‖g(x, ẋ)‖ over the training split
     lipschitz_bound: float  # L of the trained decoder for ‖a‖ <= encoder_action_norm (normalised units)
     history: list[EpochStats] = field(default_factory=list)
+    interrupted: bool = False  # stopped by KeyboardInterrupt (the best weights so far are kept)
 
     def joystick_actions(self, x: np.ndarray, xdot: np.ndarray) -> np.ndarray:
         """The deployed-map actions for physical (x, ẋ), in joystick units (divided by action_scale)."""
@@ -147,52 +160,47 @@ def train_map(
     xv = (_as_f32(x_val) - mean) / std
     xdotv = _as_f32(xdot_val) / norm.velocity_scale
 
+    if cfg.loop not in LOOPS:
+        raise ValueError(f"unknown training loop {cfg.loop!r}; expected one of {', '.join(LOOPS)}")
     torch.manual_seed(cfg.seed)
     encoder, decoder = build_map(kind, mcfg)
-    params = [*encoder.parameters(), *decoder.parameters()]
-    opt = torch.optim.Adam(params, lr=cfg.lr)
     gen = torch.Generator().manual_seed(cfg.seed)
     proj_m = cfg.projection_action_norm or math.sqrt(mcfg.action_dim)
     if cfg.lipschitz is not None:
         project_lipschitz_(decoder, cfg.lipschitz, proj_m)  # start inside the constraint set
 
+    def project() -> None:
+        if cfg.lipschitz is not None:
+            project_lipschitz_(decoder, cfg.lipschitz, proj_m)
+
+    loop = (_FastLoop if cfg.loop == "fast" else _ReferenceLoop)(encoder, decoder, x, xdot, cfg, project)
     n = x.shape[0]
     best_val, best_epoch, best_state = math.inf, 0, None
     history: list[EpochStats] = []
+    interrupted = False
     start = time.monotonic()
-    for epoch in range(1, cfg.epochs + 1):
-        encoder.train()
-        decoder.train()
-        perm = torch.randperm(n, generator=gen)
-        total, steps = 0.0, 0
-        for i in range(0, n, cfg.batch_size):
-            idx = perm[i : i + cfg.batch_size]
-            loss = map_loss(encoder, decoder, x[idx], xdot[idx], cfg.odd_loss).total
-            opt.zero_grad(set_to_none=True)
-            loss.backward()
-            opt.step()
-            if cfg.lipschitz is not None:
-                project_lipschitz_(decoder, cfg.lipschitz, proj_m)
-            total += loss.item()
-            steps += 1
-        encoder.eval()
-        decoder.eval()
-        with torch.no_grad():
-            terms = map_loss(encoder, decoder, xv, xdotv, cfg.odd_loss)
-        val = float(terms.total)
-        if val < best_val:
-            best_val, best_epoch = val, epoch
-            best_state = (_copy_state(encoder), _copy_state(decoder))
-        stats = EpochStats(
-            epoch, total / steps, val, float(terms.reconstruction), best_val, time.monotonic() - start
-        )
-        history.append(stats)
-        if on_epoch is not None and on_epoch(stats) is False:
-            break
-
-    if best_state is not None:
-        encoder.load_state_dict(best_state[0])
-        decoder.load_state_dict(best_state[1])
+    try:
+        for epoch in range(1, cfg.epochs + 1):
+            train_loss = loop.epoch(torch.randperm(n, generator=gen))
+            with torch.no_grad():
+                terms = map_loss(encoder, decoder, xv, xdotv, cfg.odd_loss)
+            val = float(terms.total)
+            if val < best_val:
+                best_val, best_epoch = val, epoch
+                best_state = loop.snapshot()
+            stats = EpochStats(
+                epoch, train_loss, val, float(terms.reconstruction), best_val, time.monotonic() - start
+            )
+            history.append(stats)
+            if on_epoch is not None and on_epoch(stats) is False:
+                break
+    except KeyboardInterrupt:
+        interrupted = True
+    if best_state is None:
+        loop.finish()
+        raise KeyboardInterrupt("training interrupted before the first epoch finished")
+    loop.restore(best_state)
+    loop.finish()
     encoder_norm = float(encoder(x, xdot).detach().norm(dim=1).max())
     action_scale = float(deployed_actions(encoder, decoder, x, xdot).norm(dim=1).max())
     return TrainResult(
@@ -208,7 +216,73 @@ def train_map(
         encoder_action_norm=encoder_norm,
         lipschitz_bound=lipschitz_bound(decoder, encoder_norm),
         history=history,
+        interrupted=interrupted,
     )
+
+
+class _ReferenceLoop:
+    """The textbook step: map_loss, loss.backward(), torch.optim.Adam, per mini-batch."""
+
+    def __init__(self, encoder, decoder, x: Tensor, xdot: Tensor, cfg: TrainConfig, project) -> None:
+        self.encoder, self.decoder, self.x, self.xdot, self.cfg, self.project = (
+            encoder, decoder, x, xdot, cfg, project)
+        self.opt = torch.optim.Adam([*encoder.parameters(), *decoder.parameters()], lr=cfg.lr)
+
+    def epoch(self, perm: Tensor) -> float:
+        total, steps = 0.0, 0
+        for i in range(0, perm.shape[0], self.cfg.batch_size):
+            idx = perm[i : i + self.cfg.batch_size]
+            loss = map_loss(self.encoder, self.decoder, self.x[idx], self.xdot[idx], self.cfg.odd_loss).total
+            self.opt.zero_grad(set_to_none=True)
+            loss.backward()
+            self.opt.step()
+            self.project()
+            total += loss.item()
+            steps += 1
+        return total / steps
+
+    def snapshot(self):
+        return _copy_state(self.encoder), _copy_state(self.decoder)
+
+    def restore(self, state) -> None:
+        self.encoder.load_state_dict(state[0])
+        self.decoder.load_state_dict(state[1])
+
+    def finish(self) -> None:
+        pass
+
+
+class _FastLoop:
+    """The same epoch with train.fused.FusedStep on contiguous slices of a shuffled copy."""
+
+    def __init__(self, encoder, decoder, x: Tensor, xdot: Tensor, cfg: TrainConfig, project) -> None:
+        from ..train.fused import FusedStep  # train/ builds on maps/: import here, not at module load
+
+        self.step = FusedStep(encoder, decoder, cfg.lr, cfg.odd_loss)
+        self.cfg, self.project = cfg, project
+        self.u = torch.cat([x, xdot], dim=1).contiguous()  # the encoder's input [x, ẋ]
+        self.u_shuffled = torch.empty_like(self.u)
+        self.d = x.shape[1]
+
+    def epoch(self, perm: Tensor) -> float:
+        u = torch.index_select(self.u, 0, perm, out=self.u_shuffled)
+        x, xdot = u[:, : self.d], u[:, self.d :]
+        bs, steps = self.cfg.batch_size, 0
+        for i in range(0, perm.shape[0], bs):
+            ub = u[i : i + bs]
+            self.step.step(ub, x[i : i + bs], xdot[i : i + bs])
+            self.project()
+            steps += 1
+        return self.step.take_loss_sum() / steps
+
+    def snapshot(self) -> Tensor:
+        return self.step.flat.snapshot()
+
+    def restore(self, state: Tensor) -> None:
+        self.step.flat.restore(state)
+
+    def finish(self) -> None:
+        self.step.flat.release()
 
 
 @torch.no_grad()
@@ -231,6 +305,7 @@ def _copy_state(module: nn.Module) -> dict[str, Tensor]:
 
 
 __all__ = [
+    "LOOPS",
     "EpochStats",
     "TrainConfig",
     "TrainResult",

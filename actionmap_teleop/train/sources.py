@@ -1,0 +1,140 @@
+"""Where training data come from: a small URI-like `--data` syntax, parsed and loaded.
+
+    robotasks9:<dir>/<task>        RoboTasks9 task in Panda joint space (poses -> IK, cached)
+    robotasks9-pose:<dir>/<task>   the same task in pose space (experiments only: a pose-space
+                                   map cannot drive the robot, so `train` refuses it)
+    bags:<path>                    rosbag2 JointState bags: one bag, or a folder of bags such as
+                                   record_demo's output (topic /joint_states, resampled to 100 Hz)
+    scripted-cup[:N[:seed]]        N scripted cup-task demos (default 20, seed 0), made here
+    npz:<file.npz>                 joint trajectories in a NumPy .npz: one (T_i, 7) array per
+                                   demo (in name order) and a scalar `sample_period` (s)
+
+Every loader returns a data.demos.Demonstrations, which already refuses empty data sets,
+NaN/Inf values and inconsistent joint counts with a message naming the culprit. Errors
+are raised as DataError (a ValueError) prefixed with the source text, so the CLI can
+print them as they are.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..data.demos import Demonstrations
+from ..robot.panda import ARM_JOINTS
+
+SCHEMES = ("robotasks9", "robotasks9-pose", "bags", "scripted-cup", "npz")
+SYNTAX = """\
+data sources (--data):
+  robotasks9:<dir>/<task>       RoboTasks9 task in Panda joint space (poses -> IK, cached),
+                                e.g. robotasks9:/data/robotasks9/pouring
+  robotasks9-pose:<dir>/<task>  pose space (Python API only: such maps cannot drive the robot)
+  bags:<path>                   a rosbag2 JointState bag or a folder of them (record_demo's
+                                output), topic /joint_states, resampled to 100 Hz
+  scripted-cup[:N[:seed]]       N scripted cup-task demos in our scene (default 20, seed 0)
+  npz:<file.npz>                one (T_i, 7) joint array per demo plus a scalar sample_period (s)"""
+
+
+class DataError(ValueError):
+    """Training data that cannot be used; the message says which source and why."""
+
+
+@dataclass(frozen=True)
+class DataSource:
+    text: str  # as given
+    scheme: str
+    path: Path | None = None  # dir (robotasks9), bag(s), or .npz file
+    task: str | None = None
+    n_demos: int = 20
+    seed: int = 0
+
+    @property
+    def joint_space(self) -> bool:
+        return self.scheme != "robotasks9-pose"
+
+
+def parse_source(text: str) -> DataSource:
+    """The DataSource a --data string names; DataError with the syntax when it names none."""
+    text = (text or "").strip()
+    scheme, sep, rest = text.partition(":")
+    if scheme == "scripted-cup":
+        m = re.fullmatch(r"(\d+)(?::(\d+))?", rest) if sep else None
+        if sep and m is None:
+            raise DataError(f"--data {text!r}: expected scripted-cup[:N[:seed]] with whole numbers\n{SYNTAX}")
+        n, seed = (int(m.group(1)), int(m.group(2) or 0)) if m else (20, 0)
+        if n < 1:
+            raise DataError(f"--data {text!r}: need at least one demo")
+        return DataSource(text, scheme, n_demos=n, seed=seed)
+    if scheme not in SCHEMES or not sep or not rest:
+        raise DataError(f"--data {text!r}: unknown data source\n{SYNTAX}")
+    path = Path(rest).expanduser()
+    if scheme in ("robotasks9", "robotasks9-pose"):
+        task = path.name[:-4] if path.name.endswith(".npy") else path.name
+        if not task or str(path.parent) in ("", "."):
+            raise DataError(
+                f"--data {text!r}: expected {scheme}:<dir>/<task>, e.g. {scheme}:/data/robotasks9/pouring")
+        return DataSource(text, scheme, path=path.parent, task=task)
+    return DataSource(text, scheme, path=path)
+
+
+_CACHE: dict[str, Demonstrations] = {}
+
+
+def load_source(source: DataSource | str) -> Demonstrations:
+    """Load the demonstrations (memoised per process: the scripted demos take seconds to make)."""
+    src = parse_source(source) if isinstance(source, str) else source
+    key = f"{src.scheme}|{src.path}|{src.task}|{src.n_demos}|{src.seed}"
+    if key not in _CACHE:
+        try:
+            _CACHE[key] = _load(src)
+        except DataError:
+            raise
+        except (ValueError, FileNotFoundError, OSError, RuntimeError) as err:
+            raise DataError(f"--data {src.text!r}: {err}") from err
+    return _CACHE[key]
+
+
+def _load(src: DataSource) -> Demonstrations:
+    if src.scheme == "robotasks9":
+        from ..data.robotasks9 import load_joints
+
+        return load_joints(src.path, src.task).demos
+    if src.scheme == "robotasks9-pose":
+        from ..data.robotasks9 import load_poses, zscore_poses
+
+        return zscore_poses(load_poses(src.path, src.task))[0]
+    if src.scheme == "bags":
+        from ..data.joint_bags import load_joint_state_bags
+
+        return load_joint_state_bags(src.path)
+    if src.scheme == "scripted-cup":
+        from ..data.scripted_demos import scripted_cup_demos
+
+        return scripted_cup_demos(src.n_demos, src.seed)
+    return _load_npz(src.path)
+
+
+def _load_npz(path: Path) -> Demonstrations:
+    if not path.is_file():
+        raise FileNotFoundError(f"{path} does not exist" if not path.exists() else f"{path} is not a file")
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+    except Exception as err:  # noqa: BLE001 - a truncated or foreign file: say so
+        raise ValueError(f"cannot read {path} as .npz: {err}") from err
+    period = arrays.pop("sample_period", None)
+    if period is None or np.ndim(period) != 0:
+        raise ValueError(f"{path} has no scalar 'sample_period' (seconds between samples)")
+    names = sorted(arrays, key=lambda k: [int(t) if t.isdigit() else t for t in re.split(r"(\d+)", k)])
+    trajectories = [arrays[k] for k in names]
+    if not trajectories:
+        raise ValueError(f"{path}: the data set is empty (no trajectories)")
+    demos = Demonstrations.from_arrays(trajectories, float(period), source=f"npz:{path}")
+    if demos.dim != len(ARM_JOINTS):
+        raise ValueError(f"{path}: trajectories have {demos.dim} columns; joint-space data need "
+                         f"{len(ARM_JOINTS)} ({', '.join(ARM_JOINTS)})")
+    return Demonstrations(demos.trajectories, demos.sample_period, ARM_JOINTS, demos.source,
+                          demos.fingerprint)

@@ -1,0 +1,117 @@
+#!/usr/bin/env python3
+"""Training speed: the fast loop `train` uses vs the textbook PyTorch loop, side by side.
+
+    python bench/bench_training.py [--data robotasks9-pose:<dir>/<task>] [--threads 1 2]
+                                   [--epochs 4] [--rounds 7] [--kind scn]
+
+Trains the same model (same initial weights, same mini-batches) with both loops on one
+RoboTasks9 task in pose space, alternating rounds of `--epochs` epochs so both see the same
+machine load (other processes share these cores: the load average is printed). Prints,
+per loop and thread count, the median (min–max) seconds per 1000 epochs, samples/s,
+achieved GFLOP/s (FLOPs of one step counted by torch.utils.flop_counter on the reference
+step, forward + backward) next to a measured large-matmul rate, and the speed-up (median
+of the per-round ratios). Only training epochs are timed (no validation).
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import os
+import statistics
+import time
+from pathlib import Path
+
+import torch
+from torch.utils.flop_counter import FlopCounterMode
+
+from actionmap_teleop.data.preprocess import Normalisation
+from actionmap_teleop.maps.losses import map_loss
+from actionmap_teleop.maps.models import build_map
+from actionmap_teleop.maps.training import TrainConfig, _FastLoop, _ReferenceLoop
+from actionmap_teleop.train.pipeline import prepare_data
+
+DEFAULT_DIR = Path(__file__).resolve().parents[2] / "shared" / "datasets" / "robotasks9"
+
+
+def matmul_gflops(n: int = 2048, reps: int = 10) -> float:
+    a, b = torch.randn(n, n), torch.randn(n, n)
+    torch.mm(a, b)
+    t0 = time.perf_counter()
+    for _ in range(reps):
+        torch.mm(a, b)
+    return 2 * n**3 * reps / (time.perf_counter() - t0) / 1e9
+
+
+def step_flops(kind: str, x: torch.Tensor, xdot: torch.Tensor, batch: int, odd: bool) -> int:
+    """FLOPs of one epoch of reference steps (matmuls, forward + backward), as torch counts them."""
+    enc, dec = build_map(kind)
+    total = 0
+    n = x.shape[0]
+    for size in [batch] * (n // batch) + ([n % batch] if n % batch else []):
+        with FlopCounterMode(display=False) as counter:
+            map_loss(enc, dec, x[:size], xdot[:size], odd).total.backward()
+        total += counter.get_total_flops()
+    return total
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--data", default=f"robotasks9-pose:{DEFAULT_DIR}/pouring")
+    parser.add_argument("--kind", default="scn", choices=("scn", "scl", "ae"))
+    parser.add_argument("--odd-loss", action="store_true")
+    parser.add_argument("--threads", type=int, nargs="+", default=[1, 2])
+    parser.add_argument("--epochs", type=int, default=4, help="epochs per timed round")
+    parser.add_argument("--rounds", type=int, default=7)
+    args = parser.parse_args()
+
+    split = prepare_data(args.data, joint_space=False)
+    norm = Normalisation.fit(split.train.x, split.train.xdot)
+    x = torch.tensor(norm.normalise_state(split.train.x), dtype=torch.float32)
+    xdot = torch.tensor(norm.normalise_velocity(split.train.xdot), dtype=torch.float32)
+    n = x.shape[0]
+    cfg = TrainConfig(odd_loss=args.odd_loss)
+    flops = step_flops(args.kind, x, xdot, cfg.batch_size, cfg.odd_loss)
+    print(f"data {args.data}: {n} training tuples, {-(-n // cfg.batch_size)} steps/epoch; "
+          f"{args.kind}{' (Loss)' if args.odd_loss else ''}; {flops / 1e9:.2f} GFLOP per epoch (counted)")
+    print(f"torch {torch.__version__}, {os.cpu_count()} CPUs; load average at start "
+          f"{' '.join(f'{v:.2f}' for v in os.getloadavg())} (the machine is shared)")
+
+    for threads in args.threads:
+        torch.set_num_threads(threads)
+        peak = matmul_gflops()
+        torch.manual_seed(0)
+        enc, dec = build_map(args.kind)
+        loops = {}
+        for name, cls in (("reference", _ReferenceLoop), ("fast", _FastLoop)):
+            e, d = copy.deepcopy(enc), copy.deepcopy(dec)
+            loops[name] = cls(e, d, x, xdot, cfg, lambda: None)
+        gen = torch.Generator().manual_seed(0)
+        times: dict[str, list[float]] = {name: [] for name in loops}
+        losses: dict[str, float] = {}
+        for loop in loops.values():  # warm-up epoch (allocations, first-call costs)
+            loop.epoch(torch.randperm(n, generator=torch.Generator().manual_seed(99)))
+        for r in range(args.rounds):
+            perms = [torch.randperm(n, generator=gen) for _ in range(args.epochs)]
+            order = list(loops) if r % 2 == 0 else list(loops)[::-1]
+            for name in order:
+                t0 = time.perf_counter()
+                for perm in perms:
+                    losses[name] = loops[name].epoch(perm)
+                times[name].append((time.perf_counter() - t0) / args.epochs)
+        print(f"\n{threads} thread(s): large matmul (2048²) {peak:.0f} GFLOP/s")
+        for name, ts in times.items():
+            med = statistics.median(ts)
+            print(f"  {name:9s}: {med * 1000:7.1f} s / 1000 epochs (min {min(ts) * 1000:.1f}, max "
+                  f"{max(ts) * 1000:.1f}; {args.rounds} rounds of {args.epochs}), {n / med:9.0f} samples/s, "
+                  f"{flops / med / 1e9:6.1f} GFLOP/s ({100 * flops / med / 1e9 / peak:.0f} % of matmul), "
+                  f"last epoch loss {losses[name]:.5f}")
+        ratios = [r / f for r, f in zip(times["reference"], times["fast"], strict=True)]
+        print(f"  speed-up fast vs reference: median {statistics.median(ratios):.2f}x "
+              f"(per-round min {min(ratios):.2f}, max {max(ratios):.2f})")
+    print(f"\nload average at end {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
