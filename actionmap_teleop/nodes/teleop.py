@@ -1,6 +1,6 @@
 """`teleop`: the whole live loop in one process (ROS 2 launch is not on PyPI).
 
-    teleop [--map scn|scl|ae|mode_switching] [--model FILE] [--allow-list FILE]
+    teleop [--map scn|scn_loss|scl|ae|ae_loss|mode_switching] [--model FILE] [--allow-list FILE]
            [--no-model-check] [--bag DIR] [--duration S] [--plot PNG] [--viewer]
 
 Starts the sim robot, the chosen interface (joy_input + mapper for a learned map, or
@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-LEARNED_MAPS = ("scn", "scl", "ae")
+LEARNED_MAPS = ("scn", "scn_loss", "scl", "ae", "ae_loss")
 INTERFACES = (*LEARNED_MAPS, "mode_switching")
 
 
