@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pytest
 from fault_support import RECORD_QOS, mapper_overrides
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from ros_graph import RosGraph
 from sensor_msgs.msg import JointState, Joy
@@ -114,7 +114,14 @@ def graph(tmp_path_factory):
         published.check()
 
 
+def _valid_session() -> list[tuple]:
+    """A known good case, always run: the property must also hold while the arm moves."""
+    state = (JointState(name=list(ARM_JOINTS), position=READY_POSE.tolist()), 0.0, "good")
+    return [state, *[(Joy(axes=[0.0, v], buttons=[1]), 0.0) for v in (0.3, 0.5, 1.0, -1.0, -0.5)]]
+
+
 @settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@example(inputs=_valid_session())
 @given(inputs=st.lists(st.one_of(joys(), joint_states()), min_size=1, max_size=6))
 def test_callbacks_never_raise_and_never_move_on_bad_input(graph, inputs) -> None:
     g, mapper, mode, joy_input, published = graph

@@ -47,6 +47,7 @@ PARAMS = [
     Param("model_manifest", str, "manifest of trusted digests; empty = the bundled models/MANIFEST.json"),
     Param("model_allow_list", str, "extra trusted digests (manifest JSON or sha256sum lines); empty = none"),
     Param("rate_hz", float, "control rate of the published joint velocities", (1.0, 1000.0)),
+    Param("step_on_input", bool, "also step as soon as a valid action arrives (lower latency)"),
     Param("input_timeout", float, "halt when the action or joint state is older than this (s)", (0.01, 5.0)),
     Param("zero_repeats", int, "zero commands sent on each transition to halted, one per period", (1, 100)),
     Param("joint_limit_margin", float, "within this of a position limit (rad) the command slows", (0.0, 1.0)),
@@ -108,6 +109,11 @@ class MapperNode(Node):
 
     def _on_action(self, msg: Joy) -> None:
         self.action = msg  # the latest to arrive wins; its stamp decides whether it is used
+        if self.params["step_on_input"] and not self.latch.halted:
+            # Answer the stick now instead of at the next tick, and restart the period so
+            # the rate stays what it was. Halting stays with the timer: one zero a period.
+            self._tick()
+            self.timer.reset()
 
     def _on_state(self, msg: JointState) -> None:
         self.state = msg
