@@ -1,0 +1,184 @@
+"""The whole live loop across processes: control jitter, late cycles, latency, CPU and RSS per node.
+
+    .venv/bin/python bench/bench_live_loop.py [--seconds 60] [--rates 100 500] [--executor single|events]
+
+Starts `sim_robot`, `joy_input` and `mapper` as three processes (each node at the given
+rate) and, from this process, plays a joystick: the stick steps between centre and full
+deflection every 100 ms, with 50 Hz autorepeat like the joy driver. Printed per rate:
+- control period of the mapper's commands and of the sim's joint states: median and p99
+  of |period − 1/rate| (jitter), and the fraction of late cycles (a gap over 1.5 periods);
+- Joy → command latency: from the Joy publish of a stick step to the first command that
+  reflects it (median, p99);
+- CPU (% of one core) and RSS (MiB) of each node's process.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+DOMAIN = "43"
+NODES = ("sim_robot", "joy_input", "mapper")
+
+
+@dataclass
+class Recording:
+    commands: list[tuple[float, float]] = field(default_factory=list)  # (perf_counter, |qdot|)
+    states: list[float] = field(default_factory=list)
+    steps: list[tuple[float, bool]] = field(default_factory=list)  # (perf_counter, stick on?)
+
+
+def start_nodes(rate: float, executor: str) -> dict[str, subprocess.Popen]:
+    env = dict(os.environ, ROS_DOMAIN_ID=DOMAIN, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    code = ("import sys, rclpy; from rclpy.executors import {cls}; "
+            "from actionmap_teleop.nodes.{mod} import {node}; "
+            "rclpy.init(); n = {node}(overrides={over}); e = {cls}(); e.add_node(n); e.spin()")
+    classes = {"sim_robot": "SimRobotNode", "joy_input": "JoyInputNode", "mapper": "MapperNode"}
+    overrides = {"sim_robot": {"rate_hz": rate}, "joy_input": {}, "mapper": {"rate_hz": rate}}
+    cls = "EventsExecutor" if executor == "events" else "SingleThreadedExecutor"
+    if executor == "events":
+        code = code.replace("from rclpy.executors import {cls}", "from rclpy.experimental import {cls}")
+    return {
+        name: subprocess.Popen(
+            [sys.executable, "-c", code.format(cls=cls, mod=name, node=classes[name], over=overrides[name])],
+            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        )
+        for name in NODES
+    }
+
+
+def cpu_seconds(pid: int) -> float:
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def rss_mib(pid: int) -> float:
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024
+    return float("nan")
+
+
+def drive(seconds: float) -> Recording:
+    """Play the stick and record commands and joint states until `seconds` have passed."""
+    import rclpy
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState, Joy
+    from std_msgs.msg import Float64MultiArray
+
+    from actionmap_teleop.ros import topics
+
+    os.environ.update(ROS_DOMAIN_ID=DOMAIN, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    rec, stick = Recording(), {"on": False}
+    rclpy.init()
+    node = Node("bench_live_loop")
+    def on_command(msg: Float64MultiArray) -> None:
+        rec.commands.append((time.perf_counter(), float(np.linalg.norm(msg.data))))
+
+    node.create_subscription(Float64MultiArray, topics.JOINT_VELOCITY_COMMAND, on_command, topics.CONTROL_QOS)
+    node.create_subscription(JointState, topics.JOINT_STATES,
+                             lambda m: rec.states.append(time.perf_counter()), topics.CONTROL_QOS)
+    joy_pub = node.create_publisher(Joy, topics.JOY, 10)
+
+    def publish_joy() -> None:
+        msg = Joy(axes=[0.0, 1.0 if stick["on"] else 0.0], buttons=[0] * 4)
+        msg.header.stamp = node.get_clock().now().to_msg()
+        joy_pub.publish(msg)
+
+    def toggle() -> None:
+        stick["on"] = not stick["on"]
+        rec.steps.append((time.perf_counter(), stick["on"]))
+        publish_joy()
+
+    node.create_timer(0.02, publish_joy)
+    try:
+        deadline = time.monotonic() + 90.0
+        while not rec.commands and time.monotonic() < deadline:  # start-up and discovery
+            rclpy.spin_once(node, timeout_sec=0.05)
+        rec.commands.clear()
+        rec.states.clear()
+        node.create_timer(0.1, toggle)
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            rclpy.spin_once(node, timeout_sec=0.01)
+    finally:
+        node.destroy_node()
+        rclpy.shutdown()
+    return rec
+
+
+def period_figures(times: list[float], rate: float) -> str:
+    """Jitter of the gaps, and late cycles: gaps over 1.5 periods per expected cycle.
+
+    The mapper also steps when a fresh action arrives (step_on_input), so its stream
+    holds extra, early commands; those shorten gaps and are not late. Lateness is
+    therefore counted per expected cycle (duration × rate), not per gap.
+    """
+    t = np.asarray(times)
+    gaps = np.diff(t)
+    if len(gaps) == 0:
+        return "no messages"
+    jitter = np.abs(gaps - 1.0 / rate) * 1e3
+    expected = (t[-1] - t[0]) * rate
+    late = np.sum(gaps > 1.5 / rate) / expected * 100
+    return (f"{len(t)} msgs, |gap - period| median {np.median(jitter):.3f} ms "
+            f"p99 {np.percentile(jitter, 99):.3f} ms, max gap {gaps.max() * 1e3:.1f} ms, "
+            f"late cycles {late:.3f} %")
+
+
+def latencies_ms(rec: Recording) -> np.ndarray:
+    t = np.array([c[0] for c in rec.commands])
+    moving = np.array([c[1] > 1e-9 for c in rec.commands])
+    out = []
+    for t_step, on in rec.steps:
+        after = np.nonzero((t > t_step) & (moving == on))[0]
+        if len(after):
+            out.append(t[after[0]] - t_step)
+    return np.asarray(out) * 1e3
+
+
+def bench(rate: float, seconds: float, executor: str) -> None:
+    procs = start_nodes(rate, executor)
+    try:
+        time.sleep(0.5)
+        cpu0 = {n: cpu_seconds(p.pid) for n, p in procs.items()}
+        t0 = time.monotonic()
+        rec = drive(seconds)
+        wall = time.monotonic() - t0
+        cpu = {n: (cpu_seconds(p.pid) - cpu0[n]) / wall * 100 for n, p in procs.items()}
+        rss = {n: rss_mib(p.pid) for n, p in procs.items()}
+    finally:
+        for p in procs.values():
+            p.terminate()
+        for p in procs.values():
+            p.wait(timeout=10)
+    lat = latencies_ms(rec)
+    print(f"== {rate:g} Hz, {seconds:g} s, {executor} executor, three node processes")
+    print(f"   mapper commands: {period_figures([c[0] for c in rec.commands], rate)}")
+    print(f"   sim joint states: {period_figures(rec.states, rate)}")
+    print(f"   Joy -> command latency over {len(lat)} stick steps: median {np.median(lat):.2f} ms, "
+          f"p99 {np.percentile(lat, 99):.2f} ms")
+    print("   per node (CPU % of one core over the run including start-up, RSS MiB): " + ", ".join(
+        f"{n} {cpu[n]:.0f} % {rss[n]:.0f} MiB" for n in NODES))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--seconds", type=float, default=60.0)
+    parser.add_argument("--rates", type=float, nargs="+", default=[100.0, 500.0])
+    parser.add_argument("--executor", choices=["single", "events"], default="single")
+    args = parser.parse_args()
+    print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}")
+    for rate in args.rates:
+        bench(rate, args.seconds, args.executor)
+
+
+if __name__ == "__main__":
+    main()
