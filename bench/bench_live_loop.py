@@ -35,7 +35,7 @@ class Recording:
     steps: list[tuple[float, bool]] = field(default_factory=list)  # (perf_counter, stick on?)
 
 
-def start_nodes(rate: float, executor: str) -> dict[str, subprocess.Popen]:
+def start_nodes(rate: float, executor: str, nodes: tuple[str, ...] = NODES) -> dict[str, subprocess.Popen]:
     env = dict(os.environ, ROS_DOMAIN_ID=DOMAIN, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     code = ("import sys, rclpy; from rclpy.executors import {cls}; "
             "from actionmap_teleop.nodes.{mod} import {node}; "
@@ -50,7 +50,7 @@ def start_nodes(rate: float, executor: str) -> dict[str, subprocess.Popen]:
             [sys.executable, "-c", code.format(cls=cls, mod=name, node=classes[name], over=overrides[name])],
             env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
         )
-        for name in NODES
+        for name in nodes
     }
 
 
@@ -66,13 +66,17 @@ def rss_mib(pid: int) -> float:
     return float("nan")
 
 
-def drive(seconds: float) -> Recording:
-    """Play the stick and record commands and joint states until `seconds` have passed."""
+def drive(seconds: float, publish_states: bool = False) -> Recording:
+    """Play the stick and record commands and joint states until `seconds` have passed.
+
+    Without a sim process, `publish_states` stands in for it with the home pose at 100 Hz.
+    """
     import rclpy
     from rclpy.node import Node
     from sensor_msgs.msg import JointState, Joy
     from std_msgs.msg import Float64MultiArray
 
+    from actionmap_teleop.robot.panda import ARM_JOINTS, READY_POSE
     from actionmap_teleop.ros import topics
 
     os.environ.update(ROS_DOMAIN_ID=DOMAIN, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
@@ -97,13 +101,21 @@ def drive(seconds: float) -> Recording:
         rec.steps.append((time.perf_counter(), stick["on"]))
         publish_joy()
 
+    def publish_state() -> None:
+        msg = JointState(name=list(ARM_JOINTS), position=READY_POSE.tolist())
+        msg.header.stamp = node.get_clock().now().to_msg()
+        state_pub.publish(msg)
+
+    if publish_states:
+        state_pub = node.create_publisher(JointState, topics.JOINT_STATES, topics.CONTROL_QOS)
+        node.create_timer(0.01, publish_state)
     node.create_timer(0.02, publish_joy)
     try:
         deadline = time.monotonic() + 90.0
         while not rec.commands and time.monotonic() < deadline:  # start-up and discovery
             rclpy.spin_once(node, timeout_sec=0.05)
         rec.commands.clear()
-        rec.states.clear()
+        rec.states.clear()  # the run starts now, not at the first message
         node.create_timer(0.1, toggle)
         end = time.monotonic() + seconds
         while time.monotonic() < end:

@@ -6,25 +6,21 @@ Part 1 times `MapCommand` on one state, as the mapper's timer runs it, for the b
 SCN, SCL and AE maps: with the TorchScript module from the model file, and with the same
 weights in an eager `DeployedMap`, interleaved in one process on one thread.
 
-Part 2 runs `joy_input` + `mapper` in a child process and, from this process, publishes
-Joy and JointState and listens to the joint-velocity commands over DDS. The stick steps
-between 0 and full deflection every 100 ms; the latency is the time from the Joy publish
-of a step to the first command that reflects it (it includes waiting for the mapper's
-next timer tick, so its floor is about half a period). A cycle is late when the gap
-between two commands exceeds 1.5 periods.
+Part 2 runs `joy_input` and `mapper` as processes and, from this process, publishes Joy
+and JointState and listens to the joint-velocity commands over DDS (bench_live_loop.py's
+stick and measures: the latency is from the Joy publish of a stick step to the first
+command that reflects it; a cycle is late when no command came for 1.5 periods).
 """
 
 from __future__ import annotations
 
 import argparse
-import contextlib
 import os
-import subprocess
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
+from bench_live_loop import drive, latencies_ms, period_figures, start_nodes
 
 ROOT = Path(__file__).resolve().parents[1]
 KINDS = ("scn", "scl", "ae")
@@ -79,95 +75,19 @@ def bench_step(steps: int) -> None:
         print(f"{'':4s} eager       {percentiles(times['eager'])}   eager/torchscript {ea / ts:.2f}x")
 
 
-def run_child(rate: float) -> None:
-    """joy_input + mapper on one executor (the process under test)."""
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-
-    from actionmap_teleop.nodes.joy_input import JoyInputNode
-    from actionmap_teleop.nodes.mapper import MapperNode
-
-    rclpy.init()
-    executor = SingleThreadedExecutor()
-    for node in (JoyInputNode(), MapperNode(overrides={"rate_hz": rate})):
-        executor.add_node(node)
-    with contextlib.suppress(KeyboardInterrupt):
-        executor.spin()
-
-
 def bench_latency(rate: float, seconds: float) -> None:
-    import rclpy
-    from rclpy.node import Node
-    from sensor_msgs.msg import JointState, Joy
-    from std_msgs.msg import Float64MultiArray
-
-    from actionmap_teleop.robot.panda import ARM_JOINTS, READY_POSE
-    from actionmap_teleop.ros import topics
-
-    env = dict(os.environ, ROS_DOMAIN_ID="42", ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    child = subprocess.Popen([sys.executable, __file__, "--child", str(rate)], env=env,
-                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    os.environ.update(ROS_DOMAIN_ID="42", ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    rclpy.init()
-    node = Node("bench_mapper")
-    arrivals: list[tuple[float, float]] = []  # (perf_counter, |command|)
-    node.create_subscription(Float64MultiArray, topics.JOINT_VELOCITY_COMMAND,
-                             lambda m: arrivals.append((time.perf_counter(), float(np.linalg.norm(m.data)))),
-                             topics.CONTROL_QOS)
-    joy_pub = node.create_publisher(Joy, topics.JOY, 10)
-    state_pub = node.create_publisher(JointState, topics.JOINT_STATES, topics.CONTROL_QOS)
-    steps: list[tuple[float, bool]] = []  # (perf_counter of the Joy publish, stick on?)
-    stick = {"on": False}
-
-    def publish_joy() -> None:
-        msg = Joy(axes=[0.0, 1.0 if stick["on"] else 0.0], buttons=[0] * 4)
-        msg.header.stamp = node.get_clock().now().to_msg()
-        joy_pub.publish(msg)
-
-    def publish_state() -> None:
-        msg = JointState(name=list(ARM_JOINTS), position=READY_POSE.tolist())
-        msg.header.stamp = node.get_clock().now().to_msg()
-        state_pub.publish(msg)
-
-    def toggle() -> None:
-        stick["on"] = not stick["on"]
-        steps.append((time.perf_counter(), stick["on"]))
-        publish_joy()
-
-    node.create_timer(0.01, publish_state)
-    node.create_timer(0.02, publish_joy)  # a joy driver's autorepeat
+    """joy_input and mapper as processes; this one plays the stick and stands in for the sim."""
+    procs = start_nodes(rate, "single", nodes=("joy_input", "mapper"))
     try:
-        deadline = time.monotonic() + 60.0
-        while not arrivals and time.monotonic() < deadline:  # child start-up and discovery
-            rclpy.spin_once(node, timeout_sec=0.05)
-        node.create_timer(0.1, toggle)
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            rclpy.spin_once(node, timeout_sec=0.01)
+        rec = drive(seconds, publish_states=True)
     finally:
-        child.terminate()
-        child.wait(timeout=10)
-        node.destroy_node()
-        rclpy.shutdown()
-    report_latency(rate, steps, arrivals)
-
-
-def report_latency(rate: float, steps: list[tuple[float, bool]], arrivals: list[tuple[float, float]]) -> None:
-    t = np.array([a[0] for a in arrivals])
-    moving = np.array([a[1] > 1e-9 for a in arrivals])
-    latencies = []
-    for t_step, on in steps:
-        after = np.nonzero((t > t_step) & (moving == on))[0]
-        if len(after):
-            latencies.append(t[after[0]] - t_step)
-    window = t[t >= steps[0][0]] if steps else t
-    gaps = np.diff(window)
-    late = float(np.mean(gaps > 1.5 / rate)) if len(gaps) else float("nan")
-    lat, gap = np.asarray(latencies) * 1e3, gaps * 1e3
-    print(f"== {rate:g} Hz mapper, two processes: {len(window)} commands, {len(latencies)} stick steps")
+        for proc in procs.values():
+            proc.terminate()
+            proc.wait(timeout=10)
+    lat = latencies_ms(rec)
+    print(f"== {rate:g} Hz mapper, joy_input and mapper processes, {len(lat)} stick steps")
     print(f"   Joy -> command latency: median {np.median(lat):.2f} ms   p99 {np.percentile(lat, 99):.2f} ms")
-    print(f"   command period: median {np.median(gap):.2f} ms   p99 {np.percentile(gap, 99):.2f} ms"
-          f"   late cycles (> 1.5 periods): {late * 100:.2f} %")
+    print(f"   commands: {period_figures([c[0] for c in rec.commands], rate)}")
 
 
 def main() -> None:
@@ -175,11 +95,7 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=3000)
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--rates", type=float, nargs="+", default=[100.0, 500.0])
-    parser.add_argument("--child", type=float, help=argparse.SUPPRESS)
     args = parser.parse_args()
-    if args.child:
-        run_child(args.child)
-        return
     print(f"machine: {os.cpu_count()} cores; load average {os.getloadavg()[0]:.2f}")
     bench_step(args.steps)
     for rate in args.rates:
