@@ -22,6 +22,7 @@ models/MANIFEST.json or in `model_allow_list` (actionmap_teleop.safety.model_che
 from __future__ import annotations
 
 import numpy as np
+import torch
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.node import Node
 from rclpy.time import Time
@@ -66,6 +67,8 @@ class MapperNode(Node):
     def __init__(self, *, context=None, overrides: dict | None = None) -> None:
         super().__init__("mapper", context=context)
         self.params = p = declare_parameters(self, PARAMS, "mapper.yaml", overrides)
+        # One state per step: extra intra-op threads only spin and steal the other nodes' CPU.
+        torch.set_num_threads(1)
         path = p["model"] or str(model_file(p["default_model"]))
         self._verify(path)
         self.map = load_map(path, joint_names=ARM_JOINTS)
