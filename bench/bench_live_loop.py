@@ -1,6 +1,6 @@
 """The whole live loop across processes: control jitter, late cycles, latency, CPU and RSS per node.
 
-    .venv/bin/python bench/bench_live_loop.py [--seconds 60] [--rates 100 500] [--executor single|events]
+    .venv/bin/python bench/bench_live_loop.py [--seconds 60] [--rates 100 500]
 
 Starts `sim_robot`, `joy_input` and `mapper` as three processes (each node at the given
 rate) and, from this process, plays a joystick: the stick steps between centre and full
@@ -35,19 +35,16 @@ class Recording:
     steps: list[tuple[float, bool]] = field(default_factory=list)  # (perf_counter, stick on?)
 
 
-def start_nodes(rate: float, executor: str, nodes: tuple[str, ...] = NODES) -> dict[str, subprocess.Popen]:
+def start_nodes(rate: float, nodes: tuple[str, ...] = NODES) -> dict[str, subprocess.Popen]:
     env = dict(os.environ, ROS_DOMAIN_ID=DOMAIN, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    code = ("import sys, rclpy; from rclpy.executors import {cls}; "
+    code = ("import rclpy; from rclpy.executors import SingleThreadedExecutor as E; "
             "from actionmap_teleop.nodes.{mod} import {node}; "
-            "rclpy.init(); n = {node}(overrides={over}); e = {cls}(); e.add_node(n); e.spin()")
+            "rclpy.init(); n = {node}(overrides={over}); e = E(); e.add_node(n); e.spin()")
     classes = {"sim_robot": "SimRobotNode", "joy_input": "JoyInputNode", "mapper": "MapperNode"}
     overrides = {"sim_robot": {"rate_hz": rate}, "joy_input": {}, "mapper": {"rate_hz": rate}}
-    cls = "EventsExecutor" if executor == "events" else "SingleThreadedExecutor"
-    if executor == "events":
-        code = code.replace("from rclpy.executors import {cls}", "from rclpy.experimental import {cls}")
     return {
         name: subprocess.Popen(
-            [sys.executable, "-c", code.format(cls=cls, mod=name, node=classes[name], over=overrides[name])],
+            [sys.executable, "-c", code.format(mod=name, node=classes[name], over=overrides[name])],
             env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
         )
         for name in nodes
@@ -156,8 +153,8 @@ def latencies_ms(rec: Recording) -> np.ndarray:
     return np.asarray(out) * 1e3
 
 
-def bench(rate: float, seconds: float, executor: str) -> None:
-    procs = start_nodes(rate, executor)
+def bench(rate: float, seconds: float) -> None:
+    procs = start_nodes(rate)
     try:
         time.sleep(0.5)
         cpu0 = {n: cpu_seconds(p.pid) for n, p in procs.items()}
@@ -172,7 +169,7 @@ def bench(rate: float, seconds: float, executor: str) -> None:
         for p in procs.values():
             p.wait(timeout=10)
     lat = latencies_ms(rec)
-    print(f"== {rate:g} Hz, {seconds:g} s, {executor} executor, three node processes")
+    print(f"== {rate:g} Hz, {seconds:g} s, three node processes (single-threaded executors)")
     print(f"   mapper commands: {period_figures([c[0] for c in rec.commands], rate)}")
     print(f"   sim joint states: {period_figures(rec.states, rate)}")
     print(f"   Joy -> command latency over {len(lat)} stick steps: median {np.median(lat):.2f} ms, "
@@ -185,11 +182,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--seconds", type=float, default=60.0)
     parser.add_argument("--rates", type=float, nargs="+", default=[100.0, 500.0])
-    parser.add_argument("--executor", choices=["single", "events"], default="single")
     args = parser.parse_args()
     print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}")
     for rate in args.rates:
-        bench(rate, args.seconds, args.executor)
+        bench(rate, args.seconds)
 
 
 if __name__ == "__main__":

@@ -77,7 +77,7 @@ def bench_step(steps: int) -> None:
 
 def bench_latency(rate: float, seconds: float) -> None:
     """joy_input and mapper as processes; this one plays the stick and stands in for the sim."""
-    procs = start_nodes(rate, "single", nodes=("joy_input", "mapper"))
+    procs = start_nodes(rate, nodes=("joy_input", "mapper"))
     try:
         rec = drive(seconds, publish_states=True)
     finally:

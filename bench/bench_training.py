@@ -1,16 +1,19 @@
 #!/usr/bin/env python3
-"""Training speed: the fast loop `train` uses vs the textbook PyTorch loop, side by side.
+"""Training speed: the fast loop `train` uses (fp32 and bf16 GEMMs) vs the textbook PyTorch loop.
 
     python bench/bench_training.py [--data robotasks9-pose:<dir>/<task>] [--threads 1 2]
                                    [--epochs 4] [--rounds 7] [--kind scn]
 
-Trains the same model (same initial weights, same mini-batches) with both loops on one
-RoboTasks9 task in pose space, alternating rounds of `--epochs` epochs so both see the same
-machine load (other processes share these cores: the load average is printed). Prints,
-per loop and thread count, the median (min–max) seconds per 1000 epochs, samples/s,
-achieved GFLOP/s (FLOPs of one step counted by torch.utils.flop_counter on the reference
-step, forward + backward) next to a measured large-matmul rate, and the speed-up (median
-of the per-round ratios). Only training epochs are timed (no validation).
+Trains the same model (same initial weights, same mini-batches) with three loops on one
+RoboTasks9 task in pose space: the reference (autograd + torch.optim.Adam, fp32), the fast
+loop in fp32 and the fast loop with matmul_precision="bf16", in interleaved rounds of
+`--epochs` epochs (the order rotates) so all see the same machine load (other processes
+share these cores: the load average is printed). Prints, per loop and thread count, the
+median (min–max) seconds per 1000 epochs, samples/s, achieved GFLOP/s (the same FLOP
+count for all: torch.utils.flop_counter on the reference step, forward + backward) next to
+a measured large fp32 matmul rate, the last epoch's training loss (the three train the
+same weights from the same start, so these should agree), and each fast loop's speed-up
+over the reference (median of the per-round ratios). Only training epochs are timed.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ import copy
 import os
 import statistics
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import torch
@@ -83,9 +87,10 @@ def main() -> int:
         torch.manual_seed(0)
         enc, dec = build_map(args.kind)
         loops = {}
-        for name, cls in (("reference", _ReferenceLoop), ("fast", _FastLoop)):
+        for name, cls, precision in (("reference", _ReferenceLoop, "fp32"), ("fast fp32", _FastLoop, "fp32"),
+                                     ("fast bf16", _FastLoop, "bf16")):
             e, d = copy.deepcopy(enc), copy.deepcopy(dec)
-            loops[name] = cls(e, d, x, xdot, cfg, lambda: None)
+            loops[name] = cls(e, d, x, xdot, replace(cfg, matmul_precision=precision), lambda: None)
         gen = torch.Generator().manual_seed(0)
         times: dict[str, list[float]] = {name: [] for name in loops}
         losses: dict[str, float] = {}
@@ -93,7 +98,8 @@ def main() -> int:
             loop.epoch(torch.randperm(n, generator=torch.Generator().manual_seed(99)))
         for r in range(args.rounds):
             perms = [torch.randperm(n, generator=gen) for _ in range(args.epochs)]
-            order = list(loops) if r % 2 == 0 else list(loops)[::-1]
+            names = list(loops)
+            order = names[r % len(names) :] + names[: r % len(names)]  # each loop goes first in turn
             for name in order:
                 t0 = time.perf_counter()
                 for perm in perms:
@@ -106,9 +112,10 @@ def main() -> int:
                   f"{max(ts) * 1000:.1f}; {args.rounds} rounds of {args.epochs}), {n / med:9.0f} samples/s, "
                   f"{flops / med / 1e9:6.1f} GFLOP/s ({100 * flops / med / 1e9 / peak:.0f} % of matmul), "
                   f"last epoch loss {losses[name]:.5f}")
-        ratios = [r / f for r, f in zip(times["reference"], times["fast"], strict=True)]
-        print(f"  speed-up fast vs reference: median {statistics.median(ratios):.2f}x "
-              f"(per-round min {min(ratios):.2f}, max {max(ratios):.2f})")
+        for name in ("fast fp32", "fast bf16"):
+            ratios = [r / f for r, f in zip(times["reference"], times[name], strict=True)]
+            print(f"  speed-up {name} vs reference: median {statistics.median(ratios):.2f}x "
+                  f"(per-round min {min(ratios):.2f}, max {max(ratios):.2f})")
     print(f"\nload average at end {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
     return 0
 
