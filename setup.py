@@ -20,6 +20,8 @@ EXECUTABLES = {
     "study": "actionmap_teleop.nodes.study:main",
     "analyze": "actionmap_teleop.nodes.analyze:main",
     "evaluate": "actionmap_teleop.nodes.evaluate:main",
+    "sim_user": "actionmap_teleop.nodes.sim_user:main",
+    "study_sim": "actionmap_teleop.nodes.study_sim:main",
 }
 
 setup(

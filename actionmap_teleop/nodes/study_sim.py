@@ -1,0 +1,124 @@
+"""`study_sim`: the user study with simulated users, N trials per interface, in real time.
+
+    study_sim [--trials N] [--interfaces mode_switching,scn,scn_loss,scl,ae,ae_loss]
+              [--out DIR] [--seed S] [--time-limit S] [--model MAP=FILE] [--allow-list FILE]
+              [--user PARAM=VALUE] [--domain-id D] [--verbose]
+
+Each trial runs the full live graph in this process (sim_user -> joy_input -> mapper, or
+mode_switch -> sim_robot; gripper_button; task_monitor; the study recorder: see
+actionmap_teleop.sim_user.trials), with the simulated user's strategy chosen by the
+interface (mode switching: the mode-switching user; a learned map: the greedy user through
+that same map file). Trial k of every interface uses seed S + k, so the interfaces see the
+same noise draws. Writes to DIR:
+
+    bags/<interface>_<k>/   the trial's rosbag2 bag (Joy, joint states, hand pose, mode, task events, outcome)
+    results.csv             one row per trial (sub-tasks, times, pour fractions, the user's log)
+    table.md                success rate per sub-task with 95 % Wilson intervals, time to completion
+    success_rates.png       the bar chart of those rates with their intervals
+
+results.csv is rewritten after every trial, so an interrupted run keeps what it did.
+A trial takes up to --time-limit + a few s of wall time (default 90 s).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+import yaml
+
+
+def parse_args(argv: list[str]) -> argparse.Namespace:
+    from actionmap_teleop.sim_user.trials import INTERFACES
+
+    parser = argparse.ArgumentParser(prog="study_sim", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--trials", type=int, default=3, help="trials per interface (default 3)")
+    parser.add_argument("--interfaces", default=",".join(INTERFACES),
+                        help=f"comma-separated, from {', '.join(INTERFACES)} (default: all)")
+    parser.add_argument("--out", type=Path, default=Path("study_sim"), help="output folder")
+    parser.add_argument("--seed", type=int, default=0, help="seed of trial 0 (trial k: seed + k)")
+    parser.add_argument("--time-limit", type=float, default=90.0, help="s per trial for the user")
+    parser.add_argument("--model", action="append", default=[], metavar="MAP=FILE",
+                        help="a map file instead of the bundled one (repeatable), e.g. scn=my_scn.pt")
+    parser.add_argument("--allow-list", help="trusted digests of --model files (manifest JSON or sha256sum)")
+    parser.add_argument("--user", action="append", default=[], metavar="PARAM=VALUE",
+                        help="a sim_user parameter (repeatable; YAML value), e.g. reaction_delay=0.3")
+    parser.add_argument("--domain-id", type=int, help="ROS domain id of the trial graphs")
+    parser.add_argument("--verbose", action="store_true", help="let the nodes log at INFO")
+    args = parser.parse_args(argv)
+    args.interfaces = [s.strip() for s in args.interfaces.split(",") if s.strip()]
+    bad = [i for i in args.interfaces if i not in INTERFACES]
+    if bad:
+        parser.error(f"unknown interface(s) {', '.join(bad)}; expected {', '.join(INTERFACES)}")
+    if args.trials < 1:
+        parser.error("--trials must be at least 1")
+    if not args.time_limit > 0:
+        parser.error("--time-limit must be positive")
+    return args
+
+
+def _pairs(pairs: list[str], what: str, parse=str) -> dict:
+    out = {}
+    for pair in pairs:
+        name, sep, value = pair.partition("=")
+        if not sep or not name:
+            raise ValueError(f"{what} expects NAME=VALUE, got {pair!r}")
+        out[name.strip()] = parse(value)
+    return out
+
+
+def run(args: argparse.Namespace, say=print) -> list[dict[str, str]]:
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    from actionmap_teleop.sim_user import results
+    from actionmap_teleop.sim_user.trials import TrialSpec, run_trial
+
+    models = _pairs(args.model, "--model")
+    user = _pairs(args.user, "--user", yaml.safe_load)
+    out: Path = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    rows: list[dict[str, str]] = []
+    start = time.monotonic()
+    for interface in args.interfaces:
+        for k in range(args.trials):
+            spec = TrialSpec(interface, args.seed + k, args.time_limit, models.get(interface),
+                             args.allow_list, user, args.domain_id)
+            bag = out / "bags" / f"{interface}_{k}"
+            rec = run_trial(spec, bag, quiet=not args.verbose)
+            row = results.trial_row(interface, k, spec.seed, rec.outcome, ended_by=rec.ended_by,
+                                    progress=rec.progress, bag=str(Path(rec.bag).relative_to(out)) if rec.bag
+                                    else "", elapsed_s=rec.elapsed_s)
+            rows.append(row)
+            results.write_rows(out / "results.csv", rows)
+            done = [s for s in ("picked", "poured", "in_bin") if row[s] == "1"]
+            say(f"{interface} trial {k} (seed {spec.seed}): {row['outcome']} "
+                f"[{', '.join(done) or 'nothing'}] in {float(row['duration_s'] or 0):.1f} s "
+                f"({rec.ended_by}; {time.monotonic() - start:.0f} s so far)")
+    summary = results.summarise(rows)
+    note = (f"Simulated users (actionmap_teleop.sim_user), {args.trials} trial(s) per interface, seeds "
+            f"{args.seed}..{args.seed + args.trials - 1}, time limit {args.time_limit:g} s"
+            + (f", user settings {user}" if user else "") + ".")
+    (out / "table.md").write_text(results.table_markdown(summary, note))
+    results.bar_chart(summary, out / "success_rates.png",
+                      f"simulated users: success per sub-task ({args.trials} trials each)")
+    say(f"wrote {out / 'results.csv'}, {out / 'table.md'}, {out / 'success_rates.png'}")
+    return rows
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
+        args = parse_args(sys.argv[1:] if argv is None else argv)
+        run(args)
+    except KeyboardInterrupt:
+        print("\nstudy_sim: interrupted; results.csv has the finished trials", file=sys.stderr)
+        return 130
+    except (ValueError, FileNotFoundError, KeyError) as err:
+        print(f"study_sim: {err}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
