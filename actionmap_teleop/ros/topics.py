@@ -85,7 +85,7 @@ class TopicQoS:
 # checks the running nodes against this table, so it cannot go out of date silently.
 QOS_TABLE: tuple[TopicQoS, ...] = (
     TopicQoS(JOY, "sensor_msgs/Joy", JOY_QOS, {"joy_input": JOY_QOS, "mode_switch": JOY_QOS},
-             ("joy_player", "joy_script", "joystick")),
+             ("joy_player", "joy_script", "joystick", "sim_user")),
     TopicQoS(ACTION, "sensor_msgs/Joy", CONTROL_QOS, {"mapper": CONTROL_QOS}, ("joy_input",)),
     TopicQoS(JOINT_STATES, "sensor_msgs/JointState", CONTROL_QOS,
              {"mapper": CONTROL_QOS, "mode_switch": SENSOR_QOS}, ("sim_robot",)),
