@@ -65,3 +65,56 @@ def test_training_loops_agree_with_projection_and_regulariser():
     assert fast.lipschitz_bound == pytest.approx(ref.lipschitz_bound, rel=1e-3)
     with pytest.raises(ValueError, match="unknown training loop"):
         train_map("scn", x[:600], xd[:600], x[600:], xd[600:], TrainConfig(epochs=1, loop="turbo"))
+
+
+@pytest.mark.parametrize("kind", ["scn", "scl", "ae"])
+@pytest.mark.parametrize("odd", [False, True], ids=["plain", "odd-loss"])
+def test_bf16_matmuls_train_to_the_fp32_loss(kind, odd):
+    # Mixed precision: bf16 GEMM operands, fp32 weights/gradients/Adam. A short run from the
+    # same start on the same batches must lower the loss and end within 2 % of the fp32 run.
+    g = torch.Generator().manual_seed(0)
+    x = torch.randn(1024, 7, generator=g)
+    xd = 0.3 * torch.tanh(x @ torch.randn(7, 7, generator=g))
+    u = torch.cat([x, xd], dim=1)
+    torch.manual_seed(0)
+    enc, dec = build_map(kind)
+    losses = {}
+    for precision in ("fp32", "bf16"):
+        fused = FusedStep(copy.deepcopy(enc), copy.deepcopy(dec), lr=1e-3, odd=odd,
+                          matmul_precision=precision)
+        epochs = []
+        for _ in range(3):
+            for i in range(0, 1024, 256):
+                fused.step(u[i : i + 256], x[i : i + 256], xd[i : i + 256])
+            epochs.append(fused.take_loss_sum() / 4)
+        losses[precision] = epochs
+        assert all(np.isfinite(epochs))
+    fp32, bf16 = losses["fp32"], losses["bf16"]
+    assert bf16[-1] < 0.8 * bf16[0]
+    assert bf16[-1] == pytest.approx(fp32[-1], rel=0.02)  # measured: within 0.2 %
+    assert bf16 != fp32  # the bf16 GEMMs did run (rounding differs)
+
+
+def test_precision_option_is_checked():
+    enc, dec = build_map("scl", CONFIGS["small"])
+    with pytest.raises(ValueError, match="unknown matmul precision"):
+        FusedStep(enc, dec, lr=1e-3, odd=False, matmul_precision="fp8")
+    x = np.zeros((10, 7))
+    with pytest.raises(ValueError, match="needs the fast loop"):
+        train_map("scl", x, x, x, x, TrainConfig(epochs=1, loop="reference", matmul_precision="bf16"))
+
+
+def test_train_map_and_cli_pass_the_precision_through():
+    from actionmap_teleop.nodes.train import build_parser
+
+    rng = np.random.default_rng(2)
+    x = rng.standard_normal((700, 7))
+    xd = 0.01 * np.tanh(x @ rng.standard_normal((7, 7)))
+    runs = {p: train_map("ae", x[:600], xd[:600], x[600:], xd[600:],
+                         TrainConfig(epochs=2, seed=0, matmul_precision=p), CONFIGS["default"])
+            for p in ("fp32", "bf16")}
+    assert runs["bf16"].config.matmul_precision == "bf16"
+    assert runs["bf16"].best_val_loss == pytest.approx(runs["fp32"].best_val_loss, rel=0.02)
+    argv = ["--data", "d", "--map", "scn", "--out", "m.pt"]
+    assert build_parser().parse_args(argv).precision == "fp32"
+    assert build_parser().parse_args([*argv, "--precision", "bf16"]).precision == "bf16"

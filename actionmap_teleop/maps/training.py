@@ -13,6 +13,10 @@ Two implementations of the same step, chosen by TrainConfig.loop:
 * "reference": the textbook loop, map_loss + loss.backward() + torch.optim.Adam, kept as
   the definition the fast loop is tested against (test/test_train_fast_loop.py).
 Both draw the same permutations, so for a seed they visit the same mini-batches.
+TrainConfig.matmul_precision="bf16" makes the fast loop run its large GEMMs with bf16
+operands (fp32 master weights, gradients, Adam state and loss; see train.fused): faster
+on CPUs with bf16 matrix units (AE/SCL most, SCN only in its encoder), the same losses up
+to bf16 rounding. "fp32" (default) is the unchanged fp32 step.
 
 Data come in physical units (rad, and rad per stride for ẋ), e.g. the parts of a
 data.preprocess.split_tuples TupleSplit. The networks see x_n = (x − mean)/std and
@@ -39,6 +43,7 @@ from .model_file import MapMetadata
 from .models import MapConfig, SCLDecoder, build_map, parameter_count
 
 LOOPS = ("fast", "reference")
+PRECISIONS = ("fp32", "bf16")  # TrainConfig.matmul_precision (train.fused.PRECISIONS)
 
 
 @dataclass(frozen=True)
@@ -53,6 +58,7 @@ class TrainConfig:
     projection_action_norm: float | None = None
     min_state_std: float = MIN_STATE_STD  # a joint that barely moves in the data is not blown up
     loop: str = "fast"  # "fast" (train.fused) or "reference" (autograd + torch.optim.Adam)
+    matmul_precision: str = "fp32"  # "bf16": the fast loop's large GEMMs take bf16 operands
 
 
 @dataclass(frozen=True)
@@ -162,6 +168,11 @@ def train_map(
 
     if cfg.loop not in LOOPS:
         raise ValueError(f"unknown training loop {cfg.loop!r}; expected one of {', '.join(LOOPS)}")
+    if cfg.matmul_precision not in PRECISIONS:
+        raise ValueError(f"unknown matmul precision {cfg.matmul_precision!r}; expected one of "
+                         f"{', '.join(PRECISIONS)}")
+    if cfg.matmul_precision != "fp32" and cfg.loop != "fast":
+        raise ValueError(f"matmul precision {cfg.matmul_precision!r} needs the fast loop")
     torch.manual_seed(cfg.seed)
     encoder, decoder = build_map(kind, mcfg)
     gen = torch.Generator().manual_seed(cfg.seed)
@@ -258,7 +269,7 @@ class _FastLoop:
     def __init__(self, encoder, decoder, x: Tensor, xdot: Tensor, cfg: TrainConfig, project) -> None:
         from ..train.fused import FusedStep  # train/ builds on maps/: import here, not at module load
 
-        self.step = FusedStep(encoder, decoder, cfg.lr, cfg.odd_loss)
+        self.step = FusedStep(encoder, decoder, cfg.lr, cfg.odd_loss, matmul_precision=cfg.matmul_precision)
         self.cfg, self.project = cfg, project
         self.u = torch.cat([x, xdot], dim=1).contiguous()  # the encoder's input [x, ẋ]
         self.u_shuffled = torch.empty_like(self.u)
@@ -306,6 +317,7 @@ def _copy_state(module: nn.Module) -> dict[str, Tensor]:
 
 __all__ = [
     "LOOPS",
+    "PRECISIONS",
     "EpochStats",
     "TrainConfig",
     "TrainResult",

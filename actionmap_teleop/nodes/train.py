@@ -1,7 +1,7 @@
 """`train`: fit an action map on demonstrations and export it as a model file.
 
     ros2 run actionmap_teleop train --data <source> --map scn|scl|ae [--odd-loss]
-        [--lipschitz λ] [--epochs N] [--seed S] [--threads T] --out <file.pt>
+        [--lipschitz λ] [--epochs N] [--seed S] [--threads T] [--precision fp32|bf16] --out <file.pt>
 
 Not a ROS node: it reads data, trains (train.pipeline.train_to_file, the fast loop) and
 writes <file.pt>, <stem>.report.json and <stem>.loss.png. Bad data are refused before
@@ -48,6 +48,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--lr", type=float, default=1e-3, help="Adam learning rate (default 1e-3)")
     parser.add_argument("--threads", type=int, default=None,
                         help="torch CPU threads (default: torch's); results repeat for a fixed count")
+    parser.add_argument("--precision", choices=("fp32", "bf16"), default="fp32",
+                        help="GEMM operand precision of the fast loop: bf16 is faster on CPUs with bf16 "
+                        "matrix units; weights, gradients and Adam stay fp32 (default fp32)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--out", required=True, type=Path, help="model file to write (e.g. my_scn.pt)")
     return parser
@@ -69,7 +72,7 @@ def main(args: list[str] | None = None) -> int:
     try:
         request = TrainRequest(
             data=ns.data, kind=ns.map, out=ns.out, odd_loss=ns.odd_loss, lipschitz=ns.lipschitz,
-            epochs=ns.epochs, seed=ns.seed, batch_size=ns.batch_size, lr=ns.lr,
+            epochs=ns.epochs, seed=ns.seed, batch_size=ns.batch_size, lr=ns.lr, precision=ns.precision,
             command=shlex.join(["train", *argv]),
         )
     except ValueError as err:

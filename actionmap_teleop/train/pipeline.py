@@ -57,12 +57,15 @@ class TrainRequest:
     batch_size: int = 256
     lr: float = 1e-3
     loop: str = "fast"
+    precision: str = "fp32"  # TrainConfig.matmul_precision: "bf16" for the fast loop's mixed precision
     jacobian_steps: int = 50  # gradient-ascent steps for the ‖∂f/∂x‖ estimate
     command: str = ""  # recorded in the report
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
             raise ValueError(f"unknown map kind {self.kind!r}; expected one of {', '.join(KINDS)}")
+        if self.precision not in ("fp32", "bf16"):
+            raise ValueError(f"unknown precision {self.precision!r}; expected fp32 or bf16")
         if self.epochs < 1 or self.batch_size < 1:
             raise ValueError("epochs and batch size must be at least 1")
         if not (math.isfinite(self.lr) and self.lr > 0):
@@ -151,7 +154,8 @@ def train_to_file(
     split = split if split is not None else prepare_data(request.data, seed=request.seed,
                                                          batch_size=request.batch_size)
     cfg = TrainConfig(epochs=request.epochs, batch_size=request.batch_size, lr=request.lr, seed=request.seed,
-                      odd_loss=request.odd_loss, lipschitz=request.lipschitz, loop=request.loop)
+                      odd_loss=request.odd_loss, lipschitz=request.lipschitz, loop=request.loop,
+                      matmul_precision=request.precision)
     label = request.kind + (" (Loss)" if request.odd_loss else "")
     bar = _Progress(request.epochs, label, progress)
     stopped = False
@@ -175,7 +179,7 @@ def train_to_file(
 
     meta = result.metadata(split.sample_period, split.stride, split.fingerprint)
     meta.training.update(epochs_run=len(result.history), interrupted=interrupted, data=request.data,
-                         loop=request.loop)
+                         loop=request.loop, matmul_precision=request.precision)
     out = Path(request.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     # Written under its final name in a scratch folder beside it (the archive's inner folder
@@ -211,6 +215,7 @@ def train_to_file(
             "seconds_per_epoch": round(seconds / max(1, len(result.history)), 4),
             "torch_threads": torch.get_num_threads(),
             "loop": request.loop,
+            "matmul_precision": request.precision,
         },
         "metrics": metrics,
         "history": {
