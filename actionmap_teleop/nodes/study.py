@@ -37,6 +37,7 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from actionmap_teleop.joy.msgs import JOY_QOS
+from actionmap_teleop.ros import topics
 from actionmap_teleop.ros.params import Param, declare_parameters
 
 NODE_NAME = "study"
@@ -84,12 +85,6 @@ RECORD_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
-LATCHED_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=1,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.TRANSIENT_LOCAL,
-)
 
 
 def parse_json_message(text: str) -> dict[str, Any] | None:
@@ -118,7 +113,7 @@ class StudyNode(Node):
             (Joy, p["joy_topic"], "sensor_msgs/msg/Joy", JOY_QOS),
             (JointState, p["joint_state_topic"], "sensor_msgs/msg/JointState", RECORD_QOS),
             (PoseStamped, p["hand_pose_topic"], "geometry_msgs/msg/PoseStamped", RECORD_QOS),
-            (String, p["mode_topic"], "std_msgs/msg/String", LATCHED_QOS),
+            (String, p["mode_topic"], "std_msgs/msg/String", topics.MODE_QOS),
         ]
         for msg_type, topic, type_name, qos in record:
             self.create_subscription(msg_type, topic, self._recorder(topic, type_name), qos)
