@@ -22,12 +22,11 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from rclpy.node import Node
-from rclpy.task import Future
 from sensor_msgs.msg import Joy
 
 from actionmap_teleop.joy.bag import read_joy_bag
-from actionmap_teleop.joy.msgs import JOY_QOS, make_joy, zero_joy
+from actionmap_teleop.joy.msgs import JOY_QOS, make_joy
+from actionmap_teleop.joy.source import FiniteJoySource
 from actionmap_teleop.resources import package_dir
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.runner import run_node
@@ -53,11 +52,11 @@ PARAMS = [
 _POLL_S = 0.01  # while waiting for subscribers
 
 
-class JoyPlayerNode(Node):
+class JoyPlayerNode(FiniteJoySource):
     def __init__(
         self, *, context=None, overrides: dict | None = None, shutdown_when_finished: bool = False
     ) -> None:
-        super().__init__(NODE_NAME, context=context)
+        super().__init__(NODE_NAME, context=context, shutdown_when_finished=shutdown_when_finished)
         p = declare_parameters(self, PARAMS, f"{NODE_NAME}.yaml", overrides)
         self.bag_path = Path(p["bag_path"]) if p["bag_path"] else package_dir("bags", DEFAULT_BAG)
         self.samples = read_joy_bag(self.bag_path, p["topic"])
@@ -70,11 +69,6 @@ class JoyPlayerNode(Node):
         self._loop_gap = int(np.median(gaps)) if len(gaps) else int(0.02e9)
         self.loop, self.frame_id = p["loop"], p["frame_id"]
         self.wait_for = p["wait_for_subscribers"]
-        self._shutdown_when_finished = shutdown_when_finished
-
-        self.finished = False
-        self.done = Future()
-        self.published = 0  # messages published so far (all passes, without the final zero)
         self.passes = 0  # completed passes
         self._start_ns: int | None = None
         self._i = 0
@@ -119,16 +113,8 @@ class JoyPlayerNode(Node):
 
     def _finish(self) -> None:
         last = self.samples[-1]
-        self.pub.publish(
-            zero_joy(self.get_clock().now().to_msg(), len(last.axes), len(last.buttons), self.frame_id)
-        )
-        self._timer.cancel()
-        self.finished = True
-        self.get_logger().info(f"finished: played {self.published} messages from {self.bag_path}")
-        self.done.set_result(True)
-        if self._shutdown_when_finished:
-            # Give the last messages a moment to leave before the process goes away.
-            self.create_timer(0.3, lambda: self.context.try_shutdown())
+        summary = f"played {self.published} messages from {self.bag_path}"
+        self.finish(len(last.axes), len(last.buttons), summary)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -16,12 +16,11 @@ completes `done` (the executable exits), unless `loop` restarts it.
 from __future__ import annotations
 
 from rclpy.exceptions import InvalidParameterTypeException
-from rclpy.node import Node
-from rclpy.task import Future
 from sensor_msgs.msg import Joy
 
-from actionmap_teleop.joy.msgs import JOY_QOS, make_joy, zero_joy
+from actionmap_teleop.joy.msgs import JOY_QOS, make_joy
 from actionmap_teleop.joy.script import ScriptedJoy, load_script_file, parse_script
+from actionmap_teleop.joy.source import FiniteJoySource
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.runner import run_node
 
@@ -46,11 +45,11 @@ PARAMS = [
 ]
 
 
-class JoyScriptNode(Node):
+class JoyScriptNode(FiniteJoySource):
     def __init__(
         self, *, context=None, overrides: dict | None = None, shutdown_when_finished: bool = False
     ) -> None:
-        super().__init__(NODE_NAME, context=context)
+        super().__init__(NODE_NAME, context=context, shutdown_when_finished=shutdown_when_finished)
         try:
             p = declare_parameters(self, PARAMS, f"{NODE_NAME}.yaml", overrides)
         except InvalidParameterTypeException as err:
@@ -62,10 +61,6 @@ class JoyScriptNode(Node):
         self.script = ScriptedJoy(segments)
         self.loop, self.frame_id = p["loop"], p["frame_id"]
         self.wait_for = p["wait_for_subscribers"]
-        self._shutdown_when_finished = shutdown_when_finished
-        self.finished = False
-        self.done = Future()
-        self.published = 0
         self._start_ns: int | None = None
         self._waiting_logged = False
         self.pub = self.create_publisher(Joy, p["topic"], JOY_QOS)
@@ -101,17 +96,8 @@ class JoyScriptNode(Node):
         self.published += 1
 
     def _finish(self) -> None:
-        self.pub.publish(
-            zero_joy(
-                self.get_clock().now().to_msg(), self.script.n_axes, self.script.n_buttons, self.frame_id
-            )
-        )
-        self._timer.cancel()
-        self.finished = True
-        self.get_logger().info(f"finished: published {self.published} scripted messages")
-        self.done.set_result(True)
-        if self._shutdown_when_finished:
-            self.create_timer(0.3, lambda: self.context.try_shutdown())
+        summary = f"published {self.published} scripted messages"
+        self.finish(self.script.n_axes, self.script.n_buttons, summary)
 
 
 def main(args: list[str] | None = None) -> int:
