@@ -125,16 +125,6 @@ def spawn(args: list[str], domain: int, log: Path) -> subprocess.Popen:
         return subprocess.Popen(cmd, env=process_env(domain), stdout=out, stderr=subprocess.STDOUT)
 
 
-def stop(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        proc.terminate()
-        try:
-            proc.wait(timeout=5.0)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout=5.0)
-
-
 def rss_bytes(pid: int | None = None) -> int:
     """Resident set size of a process (this one by default), from /proc."""
     status = Path(f"/proc/{pid or 'self'}/status").read_text()

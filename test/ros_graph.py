@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import os
+import subprocess
 import time
 from collections.abc import Callable
 
@@ -60,3 +61,14 @@ class RosGraph:
                 return True
             self.executor.spin_once(timeout_sec=0.01)
         return condition()
+
+
+def stop_process(proc: subprocess.Popen) -> None:
+    """Terminate a node process, killing it if it does not exit within 5 s."""
+    if proc.poll() is None:
+        proc.terminate()
+        try:
+            proc.wait(timeout=5.0)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(timeout=5.0)

@@ -8,8 +8,8 @@ import sys
 import time
 from pathlib import Path
 
-from fault_support import CommandLog, StatusLog, mapper_overrides, rss_bytes, spawn, stop
-from ros_graph import RosGraph, next_domain_id
+from fault_support import CommandLog, StatusLog, mapper_overrides, rss_bytes, spawn
+from ros_graph import RosGraph, next_domain_id, stop_process
 
 from actionmap_teleop.nodes.joy_input import JoyInputNode
 from actionmap_teleop.nodes.mapper import MapperNode
@@ -51,7 +51,7 @@ def run_flood(folder: Path, seconds: float) -> dict:
             g.spin_for(0.3)
             flood.wait(timeout=30.0)
         finally:
-            stop(flood)
+            stop_process(flood)
         rss_after = rss_bytes()
         window = [s for s in samples if t_start + 0.5 <= s[0] <= t_end - 0.1]
         rss_early = next(s[3] for s in samples if s[0] >= t_start + 1.0)

@@ -8,8 +8,8 @@ import os
 import signal
 
 import numpy as np
-from fault_support import RECORD_QOS, mapper_overrides, spawn, stop
-from ros_graph import RosGraph, next_domain_id
+from fault_support import RECORD_QOS, mapper_overrides, spawn
+from ros_graph import RosGraph, next_domain_id, stop_process
 from sensor_msgs.msg import JointState, Joy
 
 from actionmap_teleop.nodes.joy_input import JoyInputNode
@@ -75,4 +75,4 @@ def test_killed_joy_source_halts_and_never_resumes_from_old_input(tmp_path, caps
             first_moving = next(m for m in states if stamp_s(m) > quiet_from and np.any(m.velocity[:7]))
             assert stamp_s(first_moving) >= stamp_s(fresh[0]), "moved before the new source sent anything"
         finally:
-            stop(source)
+            stop_process(source)

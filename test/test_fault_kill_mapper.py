@@ -7,9 +7,9 @@ import os
 import signal
 
 import numpy as np
-from fault_support import RECORD_QOS, CommandLog, StatusLog, spawn, stop, trusted_manifest
+from fault_support import RECORD_QOS, CommandLog, StatusLog, spawn, trusted_manifest
 from mode_switch_support import Joystick
-from ros_graph import RosGraph, next_domain_id
+from ros_graph import RosGraph, next_domain_id, stop_process
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -79,4 +79,4 @@ def test_sim_halts_when_the_mapper_dies_and_resumes_with_a_new_one(tmp_path, cap
             assert any(np.any(m.velocity[:7]) for m in resumed)
             assert all(np.all(np.isfinite(c)) for _, c in cmds.commands)
         finally:
-            stop(mapper)
+            stop_process(mapper)

@@ -10,7 +10,7 @@ import sys
 from pathlib import Path
 
 from mode_switch_support import Hand, Joystick, Recorder
-from ros_graph import RosGraph, next_domain_id
+from ros_graph import RosGraph, next_domain_id, stop_process
 
 STARTUP_S = 60.0  # imports (MuJoCo, Pinocchio) and discovery on a busy 2-core machine
 
@@ -24,16 +24,6 @@ def sim_robot_command() -> list[str]:
         return [found]
     code = "import sys; from actionmap_teleop.nodes.sim_robot import main; sys.exit(main())"
     return [sys.executable, "-c", code]
-
-
-def stop(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        proc.terminate()
-        try:
-            proc.wait(timeout=5.0)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout=5.0)
 
 
 def test_stick_up_moves_the_hand_across_processes(tmp_path: Path) -> None:
@@ -72,5 +62,5 @@ def test_stick_up_moves_the_hand_across_processes(tmp_path: Path) -> None:
             assert abs(motion[1]) < 5e-3 and abs(motion[2]) < 5e-3, motion
     finally:
         for proc in procs.values():
-            stop(proc)
+            stop_process(proc)
     assert all(p.returncode is not None for p in procs.values())
