@@ -32,6 +32,7 @@ from actionmap_teleop.joy.msgs import JOY_QOS
 from actionmap_teleop.ros import topics
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.runner import run_node
+from actionmap_teleop.ros.throttled_log import ThrottledLogger
 
 NODE_NAME = "joy_input"
 
@@ -54,6 +55,7 @@ PARAMS = [
 class JoyInputNode(Node):
     def __init__(self, *, context=None, overrides: dict | None = None) -> None:
         super().__init__(NODE_NAME, context=context)
+        self.throttled = ThrottledLogger(self.get_logger())
         p = declare_parameters(self, PARAMS, f"{NODE_NAME}.yaml", overrides)
         self.mapping = JoyMapping(
             axes=tuple(int(i) for i in p["axes"]),
@@ -80,7 +82,7 @@ class JoyInputNode(Node):
             action = self.mapping.map(msg.axes, msg.buttons)
         except JoyInputError as err:
             self.rejected += 1
-            self.get_logger().warn(f"bad Joy input, sending zero action: {err}", throttle_duration_sec=1.0)
+            self.throttled.warn("bad-joy", f"bad Joy input, sending zero action: {err}")
             action = self.mapping.zero()
         out = Joy()
         out.header = msg.header

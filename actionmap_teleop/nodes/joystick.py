@@ -34,6 +34,7 @@ from actionmap_teleop.joy.linux_js import JoyState, JsDevice, find_device_by_nam
 from actionmap_teleop.joy.msgs import JOY_QOS, make_joy, zero_joy
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.runner import run_node
+from actionmap_teleop.ros.throttled_log import ThrottledLogger
 
 NODE_NAME = "joystick"
 
@@ -66,6 +67,7 @@ _EOF_WAIT_S = 0.01  # a regular file at its end is always "readable": do not spi
 class JoystickNode(Node):
     def __init__(self, *, context=None, overrides: dict | None = None) -> None:
         super().__init__(NODE_NAME, context=context)
+        self.throttled = ThrottledLogger(self.get_logger())
         p = declare_parameters(self, PARAMS, f"{NODE_NAME}.yaml", overrides)
         self.dev, self.dev_name = p["dev"], p["dev_name"]
         self.deadzone = p["deadzone"]
@@ -145,10 +147,8 @@ class JoystickNode(Node):
                         due = time.monotonic() + self.coalesce
                         next_publish = due if next_publish is None else min(next_publish, due)
                     else:
-                        self.get_logger().warn(
-                            f"unknown joystick event type 0x{event.type:02x} (number {event.number})",
-                            throttle_duration_sec=1.0,
-                        )
+                        self.throttled.warn("unknown-event",
+                            f"unknown joystick event type 0x{event.type:02x} (number {event.number})")
             if next_publish is not None and time.monotonic() >= next_publish:
                 publish_now = True
             if publish_now and have_state:

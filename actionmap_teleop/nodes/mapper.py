@@ -38,6 +38,7 @@ from actionmap_teleop.ros.messages import joint_problem, stamp_problem, velocity
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.runner import run_node
 from actionmap_teleop.ros.status import StatusCode, StatusPublisher, read_status
+from actionmap_teleop.ros.throttled_log import ThrottledLogger
 from actionmap_teleop.safety.halt import ZeroLatch
 from actionmap_teleop.safety.model_check import check_model_file
 
@@ -66,6 +67,7 @@ Halt = tuple[StatusCode, str]
 class MapperNode(Node):
     def __init__(self, *, context=None, overrides: dict | None = None) -> None:
         super().__init__("mapper", context=context)
+        self.throttled = ThrottledLogger(self.get_logger())
         self.params = p = declare_parameters(self, PARAMS, "mapper.yaml", overrides)
         # One state per step: extra intra-op threads only spin and steal the other nodes' CPU.
         torch.set_num_threads(1)
@@ -171,8 +173,8 @@ class MapperNode(Node):
             self.status.publish(StatusCode.COLLISION_REFUSED, f"the robot refused the motion: {robot[1]}",
                                 halted=False)
         elif command.limit_scale < 1.0:
-            self.get_logger().warn(f"near a position limit at {', '.join(command.joint_limit)}: "
-                                   f"command scaled by {command.limit_scale:.3f}", throttle_duration_sec=1.0)
+            self.throttled.warn("joint-limit", f"near a position limit at {', '.join(command.joint_limit)}: "
+                                f"command scaled by {command.limit_scale:.3f}")
             self.status.publish(StatusCode.JOINT_LIMIT, "near the position limit of "
                                 + ", ".join(command.joint_limit), scale=f"{command.limit_scale:.4f}")
         elif command.scale < 1.0:
@@ -189,7 +191,7 @@ class MapperNode(Node):
         if not was_halted:
             self.get_logger().warn(f"halted: {reason}")
         elif reason != self.halt_reason:
-            self.get_logger().info(f"halted: {reason}", throttle_duration_sec=2.0)
+            self.throttled.info("halted", f"halted: {reason}", period_s=2.0)
         self.halt_reason = reason
         self.status.publish(code, reason)
 

@@ -52,6 +52,7 @@ from actionmap_teleop.ros.messages import joint_problem, stamp_problem, velocity
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.runner import run_node
 from actionmap_teleop.ros.status import StatusCode, StatusPublisher, read_status
+from actionmap_teleop.ros.throttled_log import ThrottledLogger
 from actionmap_teleop.safety.halt import ZeroLatch
 from actionmap_teleop.safety.limits import safe_velocity
 
@@ -95,6 +96,7 @@ PARAMS = [
 class ModeSwitchNode(Node):
     def __init__(self, *, context=None, overrides: dict | None = None) -> None:
         super().__init__(NODE_NAME, context=context)
+        self.throttled = ThrottledLogger(self.get_logger())
         p = declare_parameters(self, PARAMS, "mode_switch.yaml", overrides)
         self._p = p
         self._mode = Mode.from_label(p["initial_mode"])
@@ -150,13 +152,13 @@ class ModeSwitchNode(Node):
         now = self.get_clock().now()
         problem = stamp_problem(now, msg.header.stamp, self._param("input_timeout"), "Joy")
         if problem:  # late, from the future or from another clock: untrusted, like no input
-            self.get_logger().warn(f"{problem}: stopping", throttle_duration_sec=1.0)
+            self.throttled.warn("stale-joy", f"{problem}: stopping")
             self._joy_time, self._joy_problem = None, (StatusCode.STALE_INPUT, problem)
             return
         try:
             axes = pick_axes(msg.axes, (self._param("axis_horizontal"), self._param("axis_vertical")))
         except ValueError as err:  # joy.mapping's JoyInputError: too few axes, NaN/Inf
-            self.get_logger().warn(f"{err}: stopping", throttle_duration_sec=1.0)
+            self.throttled.warn("bad-joy", f"{err}: stopping")
             code = StatusCode.INVALID_INPUT if "needs at least" in str(err) else StatusCode.NONFINITE_INPUT
             self._joy_time, self._joy_problem = None, (code, str(err))
             return
@@ -192,7 +194,7 @@ class ModeSwitchNode(Node):
     def _on_joint_state(self, msg: JointState) -> None:
         q, problem = joint_problem(msg, ARM_JOINTS)
         if q is None:
-            self.get_logger().warn(f"{problem}: stopping", throttle_duration_sec=1.0)
+            self.throttled.warn("bad-joint-state", f"{problem}: stopping")
             code = StatusCode.NONFINITE_INPUT if "non-finite" in problem else StatusCode.INVALID_INPUT
             self._q_time, self._q_problem = None, (code, problem)
             return
@@ -219,8 +221,8 @@ class ModeSwitchNode(Node):
         if self._reset_pending():
             return  # one reset at a time; the pending one will do
         if not self._reset_client.service_is_ready():
-            self.get_logger().warn(f"reset service {self._p['reset_service']} is not available",
-                                   throttle_duration_sec=1.0)
+            self.throttled.warn("reset-unavailable",
+                f"reset service {self._p['reset_service']} is not available")
             return
         self._hold_after_reset = True
         self._stop()
@@ -294,15 +296,13 @@ class ModeSwitchNode(Node):
                                 halted=False)
         elif safe.limit_scale < 1.0:
             joints = ", ".join(safe.limited_joints)
-            self.get_logger().warn(f"near a position limit at {joints}: command scaled by "
-                                   f"{safe.limit_scale:.3f}", throttle_duration_sec=1.0)
+            self.throttled.warn("joint-limit", f"near a position limit at {joints}: command scaled by "
+                                f"{safe.limit_scale:.3f}")
             self.status.publish(StatusCode.JOINT_LIMIT, f"near the position limit of {joints}",
                                 scale=f"{safe.limit_scale:.4f}")
         elif singular:
-            self.get_logger().warn(
-                f"near a singularity (manipulability {info.manipulability:.3f}): slowing down",
-                throttle_duration_sec=1.0,
-            )
+            self.throttled.warn("singularity",
+                f"near a singularity (manipulability {info.manipulability:.3f}): slowing down")
             self.status.publish(StatusCode.SINGULARITY_SLOWDOWN,
                                 f"manipulability {info.manipulability:.4f}: damping raised")
         elif safe.velocity_scale < 1.0:

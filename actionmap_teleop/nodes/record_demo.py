@@ -53,6 +53,7 @@ from actionmap_teleop.joy.bag import JOINT_STATE_TYPE, stamp_ns, write_messages
 from actionmap_teleop.joy.msgs import JOY_QOS
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.runner import run_node
+from actionmap_teleop.ros.throttled_log import ThrottledLogger
 
 NODE_NAME = "record_demo"
 SPEED_WINDOW = 0.05  # s over which auto-segmentation measures joint speed
@@ -113,6 +114,7 @@ def _rejection(msg: JointState, names: tuple[str, ...]) -> str | None:
 class RecordDemoNode(Node):
     def __init__(self, *, context=None, overrides: dict | None = None) -> None:
         super().__init__(NODE_NAME, context=context)
+        self.throttled = ThrottledLogger(self.get_logger())
         self.params = p = declare_parameters(self, PARAMS, f"{NODE_NAME}.yaml", overrides)
         self.output_dir = Path(p["output_dir"]).expanduser()
         self.topic = p["joint_state_topic"]
@@ -236,10 +238,8 @@ class RecordDemoNode(Node):
                 self.skipped += 1
                 if self._segment is not None:
                     self._segment.skipped += 1
-            self.get_logger().warn(
-                f"skipping a {self.topic} message: {why} ({self.skipped} skipped so far)",
-                throttle_duration_sec=1.0,
-            )
+            self.throttled.warn("skipped-message",
+                f"skipping a {self.topic} message: {why} ({self.skipped} skipped so far)")
             return
         t_ns = stamp_ns(msg.header.stamp) or now  # an unstamped message is timed by its arrival
         item = (now, msg, t_ns)
@@ -270,10 +270,8 @@ class RecordDemoNode(Node):
 
     def _on_joy(self, msg: Joy) -> None:
         if self.button >= len(msg.buttons):
-            self.get_logger().warn(
-                f"record_button {self.button} but the Joy message has {len(msg.buttons)} buttons",
-                throttle_duration_sec=1.0,
-            )
+            self.throttled.warn("record-button",
+                f"record_button {self.button} but the Joy message has {len(msg.buttons)} buttons")
             return
         pressed = bool(msg.buttons[self.button])
         prev, self._button_prev = self._button_prev, pressed
@@ -302,10 +300,8 @@ class RecordDemoNode(Node):
             return
         last = max(self._last_valid_ns or 0, seg.started_ns)
         if now - last > STALE_WARNING * 1e9:
-            self.get_logger().warn(
-                f"recording {seg.name} but no usable message on {self.topic} for {STALE_WARNING:g} s",
-                throttle_duration_sec=2.0,
-            )
+            self.throttled.warn("stale-recording", f"recording {seg.name} but no usable message on "
+                                f"{self.topic} for {STALE_WARNING:g} s", period_s=2.0)
 
     # --- shutdown --------------------------------------------------------------------------------
     def close(self) -> None:

@@ -49,6 +49,7 @@ from actionmap_teleop.ros import topics
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.runner import run_node
 from actionmap_teleop.ros.status import StatusCode, StatusPublisher
+from actionmap_teleop.ros.throttled_log import ThrottledLogger
 from actionmap_teleop.sim.panda_sim import JOINT_NAMES, PandaSim, StepResult
 from actionmap_teleop.sim.scene import load_scene
 
@@ -81,6 +82,7 @@ CUP_STATE_QOS = QoSProfile(
 class SimRobotNode(Node):
     def __init__(self, *, context=None, overrides: dict | None = None) -> None:
         super().__init__("sim_robot", context=context)
+        self.throttled = ThrottledLogger(self.get_logger())
         self.params = p = declare_parameters(self, PARAMS, "sim_robot.yaml", overrides)
         home = np.array(p["home_pose"], dtype=float)
         self.sim = PandaSim(load_scene(p["scene_file"]), home, p["finger_speed"])
@@ -124,13 +126,13 @@ class SimRobotNode(Node):
             age = (time.time_ns() - sent) * 1e-9 if sent else 0.0
             if age > self.timeout_ns * 1e-9:
                 self._command = None  # a late command is never executed, nor the one before it
-                self.get_logger().warn(
+                self.throttled.warn("late-command",
                     f"dropped a velocity command {age:.3f} s old (its DDS source timestamp; "
-                    f"timeout {self.params['command_timeout']:g} s)", throttle_duration_sec=1.0)
+                    f"timeout {self.params['command_timeout']:g} s)")
                 return
             if invalid:
                 self._command, self._invalid = None, invalid  # halt now rather than keep the previous one
-                self.get_logger().warn(f"rejected velocity command: {invalid}", throttle_duration_sec=1.0)
+                self.throttled.warn("invalid-command", f"rejected velocity command: {invalid}")
                 return
             self._command, self._command_ns, self._command_src_ns = qdot, now, sent
             self._invalid = None
@@ -163,10 +165,8 @@ class SimRobotNode(Node):
             fresh = self._fresh(now)
             if self._command is not None and not fresh:
                 self._command = None
-                self.get_logger().info(
-                    f"no joint velocity command for {self.params['command_timeout']:g} s: halting",
-                    throttle_duration_sec=1.0,
-                )
+                self.throttled.info("command-timeout",
+                    f"no joint velocity command for {self.params['command_timeout']:g} s: halting")
             result = self.sim.step(self._command if fresh else np.zeros(7), self.dt)
             self._publish(result)
             invalid = self._invalid
@@ -176,15 +176,14 @@ class SimRobotNode(Node):
             self.viewer.sync()
 
     def _report(self, r: StepResult) -> None:
-        log = self.get_logger()
         if r.collision_refused:
-            log.warn(f"collision: {r.contact.describe()}; holding the safe pose", throttle_duration_sec=1.0)
+            self.throttled.warn("collision", f"collision: {r.contact.describe()}; holding the safe pose")
         if r.gripper_contact is not None:
-            log.warn(f"fingers blocked: {r.gripper_contact.describe()}", throttle_duration_sec=1.0)
+            self.throttled.warn("fingers-blocked", f"fingers blocked: {r.gripper_contact.describe()}")
         if r.joint_limit:
-            log.warn("position limit reached at " + ", ".join(r.joint_limit), throttle_duration_sec=1.0)
+            self.throttled.warn("joint-limit", "position limit reached at " + ", ".join(r.joint_limit))
         if r.velocity_scaled:
-            log.info(f"command scaled by {r.velocity_scale:.3f} to the limits", throttle_duration_sec=1.0)
+            self.throttled.info("velocity-scaled", f"command scaled by {r.velocity_scale:.3f} to the limits")
 
     def _publish_status(self, r: StepResult, fresh: bool, invalid: str | None) -> None:
         if r.collision_refused:

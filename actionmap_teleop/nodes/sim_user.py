@@ -50,6 +50,7 @@ from actionmap_teleop.ros import topics
 from actionmap_teleop.ros.messages import joint_problem
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.runner import run_node
+from actionmap_teleop.ros.throttled_log import ThrottledLogger
 from actionmap_teleop.safety.model_check import check_model_file
 from actionmap_teleop.sim.scene import load_scene
 from actionmap_teleop.sim_user.plan import PlanConfig, PlanTracker, cup_task_plan
@@ -118,6 +119,7 @@ PARAMS = [
 class SimUserNode(Node):
     def __init__(self, *, context=None, overrides: dict | None = None) -> None:
         super().__init__(NODE_NAME, context=context)
+        self.throttled = ThrottledLogger(self.get_logger())
         self.params = p = declare_parameters(self, PARAMS, f"{NODE_NAME}.yaml", overrides)
         if p["strategy"] not in STRATEGIES:
             raise ValueError(f"strategy must be one of {', '.join(STRATEGIES)}, got {p['strategy']!r}")
@@ -184,7 +186,7 @@ class SimUserNode(Node):
     def _on_joints(self, msg: JointState) -> None:
         q, problem = joint_problem(msg, ARM_JOINTS)
         if q is None:
-            self.get_logger().warn(f"ignored a joint state: {problem}", throttle_duration_sec=1.0)
+            self.throttled.warn("bad-joint-state", f"ignored a joint state: {problem}")
             return
         fingers, _ = joint_problem(msg, FINGER_JOINTS)  # None: the gripper is not seen
         self.user.observe_joints(self._now(), q, fingers)
@@ -193,7 +195,7 @@ class SimUserNode(Node):
         try:
             snap = TaskSnapshot.from_json(msg.data)
         except ValueError as err:
-            self.get_logger().warn(f"ignored a bad cup state: {err}", throttle_duration_sec=1.0)
+            self.throttled.warn("bad-cup-state", f"ignored a bad cup state: {err}")
             return
         self.user.observe_cup(self._now(), snap)
 

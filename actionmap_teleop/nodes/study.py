@@ -39,6 +39,7 @@ from std_srvs.srv import Trigger
 from actionmap_teleop.joy.msgs import JOY_QOS
 from actionmap_teleop.ros import topics
 from actionmap_teleop.ros.params import Param, declare_parameters
+from actionmap_teleop.ros.throttled_log import ThrottledLogger
 
 NODE_NAME = "study"
 
@@ -101,6 +102,7 @@ class StudyNode(Node):
 
     def __init__(self, *, context=None, overrides: dict | None = None) -> None:
         super().__init__(NODE_NAME, context=context)
+        self.throttled = ThrottledLogger(self.get_logger())
         self.params = p = declare_parameters(self, PARAMS, f"{NODE_NAME}.yaml", overrides)
         self.recording = False
         self.messages: list[tuple[str, str, int, Any]] = []
@@ -149,9 +151,7 @@ class StudyNode(Node):
         self.messages.append((self.params["events_topic"], "std_msgs/msg/String", self._now_ns(), msg))
         doc = parse_json_message(msg.data)
         if doc is None:
-            self.get_logger().warn(
-                f"task event is not a JSON object: {msg.data[:80]!r}", throttle_duration_sec=1.0
-            )
+            self.throttled.warn("bad-event", f"task event is not a JSON object: {msg.data[:80]!r}")
             doc = {"raw": msg.data}
         self.events.append(doc)
 
@@ -161,9 +161,8 @@ class StudyNode(Node):
         self.messages.append((self.params["outcome_topic"], "std_msgs/msg/String", self._now_ns(), msg))
         doc = parse_json_message(msg.data)
         if doc is None:
-            self.get_logger().warn(
-                f"trial outcome is not a JSON object: {msg.data[:80]!r}; ignored", throttle_duration_sec=1.0
-            )
+            self.throttled.warn("bad-outcome",
+                f"trial outcome is not a JSON object: {msg.data[:80]!r}; ignored")
             return
         self.outcome = doc
         self.outcomes_received += 1
@@ -175,10 +174,8 @@ class StudyNode(Node):
     def request_reset(self) -> bool:
         """Ask the robot to go back to the home pose (the task monitor counts it as a reset)."""
         if not self.robot_reset_client.service_is_ready():
-            self.get_logger().warn(
-                f"reset requested but {self.robot_reset_client.srv_name} is not available",
-                throttle_duration_sec=1.0,
-            )
+            self.throttled.warn("reset-unavailable",
+                f"reset requested but {self.robot_reset_client.srv_name} is not available")
             return False
         self._pending.append(self.robot_reset_client.call_async(Trigger.Request()))
         self.resets += 1

@@ -32,6 +32,7 @@ from std_srvs.srv import Trigger
 
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.runner import run_node
+from actionmap_teleop.ros.throttled_log import ThrottledLogger
 from actionmap_teleop.task.monitor import MonitorConfig, TaskEvent, TaskMonitor
 from actionmap_teleop.task.snapshot import TaskSnapshot
 
@@ -108,6 +109,7 @@ PARAMS = [
 class TaskMonitorNode(Node):
     def __init__(self, *, context=None, overrides: dict | None = None) -> None:
         super().__init__(NODE_NAME, context=context)
+        self.throttled = ThrottledLogger(self.get_logger())
         self.params = p = declare_parameters(self, PARAMS, f"{NODE_NAME}.yaml", overrides)
         self.monitor = TaskMonitor(
             MonitorConfig(
@@ -162,7 +164,7 @@ class TaskMonitorNode(Node):
             snap = TaskSnapshot.from_json(msg.data)
         except ValueError as err:
             self.rejected += 1
-            self.get_logger().warn(f"ignored a bad cup state: {err}", throttle_duration_sec=1.0)
+            self.throttled.warn("bad-cup-state", f"ignored a bad cup state: {err}")
             return
         self._last_snapshot_s = self._now()
         if not self.monitor.running:
@@ -181,11 +183,9 @@ class TaskMonitorNode(Node):
         limit = self.params["snapshot_timeout"]
         last = self._last_snapshot_s
         if last is None or self._now() - last > limit:
-            self.get_logger().warn(
+            self.throttled.warn("no-cup-state",
                 f"no cup state on {self.params['snapshot_topic']} for {limit:g} s: the trial is not being "
-                "scored (is sim_robot running with cup_object set?)",
-                throttle_duration_sec=5.0,
-            )
+                "scored (is sim_robot running with cup_object set?)", period_s=5.0)
 
     # --- services --------------------------------------------------------------------------------
     def _on_end_trial(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
