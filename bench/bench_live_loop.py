@@ -6,10 +6,19 @@ Starts `sim_robot`, `joy_input` and `mapper` as three processes (each node at th
 rate) and, from this process, plays a joystick: the stick steps between centre and full
 deflection every 100 ms, with 50 Hz autorepeat like the joy driver. Printed per rate:
 - control period of the mapper's commands and of the sim's joint states: median and p99
-  of |period − 1/rate| (jitter), and the fraction of late cycles (a gap over 1.5 periods);
+  of |period − 1/rate| (jitter), and the fraction of late cycles (a gap over 1.5 periods),
+  twice: as published (the node's own cycle: the DDS source timestamp of each command,
+  the header stamp of each joint state) and as received here (that plus transport and
+  this recorder's own scheduling, which shares the same two cores);
 - Joy → command latency: from the Joy publish of a stick step to the first command that
   reflects it (median, p99);
 - CPU (% of one core) and RSS (MiB) of each node's process.
+
+Each node's stderr goes to <tmp>/bench_live_loop/<node>.log and is printed if it dies.
+rclpy.experimental.EventsExecutor was tried for the nodes and is not offered: in this
+Jazzy build it cannot call a subscription callback that takes MessageInfo (the sim's
+command callback needs the DDS source timestamp to drop commands by age), and the
+process dies with "SystemError: null argument to internal routine".
 """
 
 from __future__ import annotations
@@ -18,6 +27,7 @@ import argparse
 import os
 import subprocess
 import sys
+import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -25,18 +35,22 @@ from pathlib import Path
 import numpy as np
 
 DOMAIN = "43"
+LOG_DIR = Path(tempfile.gettempdir()) / "bench_live_loop"  # each node's stderr, for a node that died
 NODES = ("sim_robot", "joy_input", "mapper")
 
 
 @dataclass
 class Recording:
     commands: list[tuple[float, float]] = field(default_factory=list)  # (perf_counter, |qdot|)
-    states: list[float] = field(default_factory=list)
+    command_stamps: list[float] = field(default_factory=list)  # DDS source timestamps: the mapper's cycle
+    states: list[float] = field(default_factory=list)  # arrival (perf_counter)
+    state_stamps: list[float] = field(default_factory=list)  # the sim's header stamps (its own cycle)
     steps: list[tuple[float, bool]] = field(default_factory=list)  # (perf_counter, stick on?)
 
 
 def start_nodes(rate: float, nodes: tuple[str, ...] = NODES) -> dict[str, subprocess.Popen]:
     env = dict(os.environ, ROS_DOMAIN_ID=DOMAIN, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    LOG_DIR.mkdir(exist_ok=True)
     code = ("import rclpy; from rclpy.executors import SingleThreadedExecutor as E; "
             "from actionmap_teleop.nodes.{mod} import {node}; "
             "rclpy.init(); n = {node}(overrides={over}); e = E(); e.add_node(n); e.spin()")
@@ -45,7 +59,7 @@ def start_nodes(rate: float, nodes: tuple[str, ...] = NODES) -> dict[str, subpro
     return {
         name: subprocess.Popen(
             [sys.executable, "-c", code.format(mod=name, node=classes[name], over=overrides[name])],
-            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+            env=env, stdout=subprocess.DEVNULL, stderr=(LOG_DIR / f"{name}.log").open("w"),
         )
         for name in nodes
     }
@@ -69,6 +83,7 @@ def drive(seconds: float, publish_states: bool = False) -> Recording:
     Without a sim process, `publish_states` stands in for it with the home pose at 100 Hz.
     """
     import rclpy
+    from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
     from sensor_msgs.msg import JointState, Joy
     from std_msgs.msg import Float64MultiArray
@@ -80,12 +95,16 @@ def drive(seconds: float, publish_states: bool = False) -> Recording:
     rec, stick = Recording(), {"on": False}
     rclpy.init()
     node = Node("bench_live_loop")
-    def on_command(msg: Float64MultiArray) -> None:
+    def on_command(msg: Float64MultiArray, info: dict) -> None:
         rec.commands.append((time.perf_counter(), float(np.linalg.norm(msg.data))))
+        rec.command_stamps.append(info["source_timestamp"] * 1e-9)
 
     node.create_subscription(Float64MultiArray, topics.JOINT_VELOCITY_COMMAND, on_command, topics.CONTROL_QOS)
-    node.create_subscription(JointState, topics.JOINT_STATES,
-                             lambda m: rec.states.append(time.perf_counter()), topics.CONTROL_QOS)
+    def on_state(msg: JointState) -> None:
+        rec.states.append(time.perf_counter())
+        rec.state_stamps.append(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
+
+    node.create_subscription(JointState, topics.JOINT_STATES, on_state, topics.CONTROL_QOS)
     joy_pub = node.create_publisher(Joy, topics.JOY, 10)
 
     def publish_joy() -> None:
@@ -107,17 +126,24 @@ def drive(seconds: float, publish_states: bool = False) -> Recording:
         state_pub = node.create_publisher(JointState, topics.JOINT_STATES, topics.CONTROL_QOS)
         node.create_timer(0.01, publish_state)
     node.create_timer(0.02, publish_joy)
+    # One executor for the whole run: rclpy.spin_once(node) adds and removes the node on
+    # every call, which at 1000 messages/s costs the recorder more than the nodes it measures.
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
     try:
         deadline = time.monotonic() + 90.0
         while not rec.commands and time.monotonic() < deadline:  # start-up and discovery
-            rclpy.spin_once(node, timeout_sec=0.05)
+            executor.spin_once(timeout_sec=0.05)
         rec.commands.clear()
+        rec.command_stamps.clear()
         rec.states.clear()  # the run starts now, not at the first message
+        rec.state_stamps.clear()
         node.create_timer(0.1, toggle)
         end = time.monotonic() + seconds
         while time.monotonic() < end:
-            rclpy.spin_once(node, timeout_sec=0.01)
+            executor.spin_once(timeout_sec=0.01)
     finally:
+        executor.shutdown()
         node.destroy_node()
         rclpy.shutdown()
     return rec
@@ -164,14 +190,20 @@ def bench(rate: float, seconds: float) -> None:
         cpu = {n: (cpu_seconds(p.pid) - cpu0[n]) / wall * 100 for n, p in procs.items()}
         rss = {n: rss_mib(p.pid) for n, p in procs.items()}
     finally:
+        for name, p in procs.items():
+            if p.poll() is not None:
+                print(f"   !! {name} exited with {p.returncode} during the run; its stderr is in "
+                      f"{LOG_DIR / (name + '.log')}:\n" + (LOG_DIR / f"{name}.log").read_text()[-1500:])
         for p in procs.values():
             p.terminate()
         for p in procs.values():
             p.wait(timeout=10)
     lat = latencies_ms(rec)
     print(f"== {rate:g} Hz, {seconds:g} s, three node processes (single-threaded executors)")
-    print(f"   mapper commands: {period_figures([c[0] for c in rec.commands], rate)}")
-    print(f"   sim joint states: {period_figures(rec.states, rate)}")
+    print(f"   mapper commands, as published (DDS source stamps): {period_figures(rec.command_stamps, rate)}")
+    print(f"   mapper commands, as received: {period_figures([c[0] for c in rec.commands], rate)}")
+    print(f"   sim joint states, as received: {period_figures(rec.states, rate)}")
+    print(f"   sim joint states, as published (header stamps): {period_figures(rec.state_stamps, rate)}")
     print(f"   Joy -> command latency over {len(lat)} stick steps: median {np.median(lat):.2f} ms, "
           f"p99 {np.percentile(lat, 99):.2f} ms")
     print("   per node (CPU % of one core over the run including start-up, RSS MiB): " + ", ".join(
