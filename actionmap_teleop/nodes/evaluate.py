@@ -2,7 +2,7 @@
 
     evaluate {regression,linearization,teleop-sim,reversibility,lipschitz,all}
              [--out DIR] [--data DIR|none] [--quick] [--tasks T ...] [--maps M ...]
-             [--seeds S ...] [--epochs N] [--lipschitz λ ...] [--no-joint] [--threads N]
+             [--seeds S ...] [--epochs N] [--lipschitz λ ...] [--no-joint] [--threads N] [--jobs N]
 
 Trained maps are cached in DIR/runs and reused (by every sub-command, and by a later
 call: a run is resumable, and can be split by --tasks / --maps / --seeds). Not a ROS
@@ -40,6 +40,9 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                    help="generated data sets (default both)")
     p.add_argument("--no-joint", action="store_true", help="skip the joint-space regression table")
     p.add_argument("--threads", type=int, default=2, help="torch threads (default 2)")
+    p.add_argument("--jobs", type=int, default=1,
+                   help="train maps in this many processes, each with --threads threads (default 1: "
+                        "in this process); e.g. --jobs 2 --threads 1 on two cores")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     return p.parse_args(argv)
 
@@ -63,6 +66,8 @@ def settings_from(args: argparse.Namespace):
         over["generated"] = tuple(args.generated)
     over["joint_space"] = not args.no_joint
     over["progress"] = not args.no_progress
+    over["jobs"] = max(1, args.jobs)
+    over["torch_threads"] = max(1, args.threads)
     data = robotasks_dir(args.data)
     if data is not None and not data.is_dir():
         raise SystemExit(f"evaluate: RoboTasks9 folder {str(data)!r} does not exist")

@@ -71,6 +71,8 @@ class Settings:
     slack: float = 1.5  # steps per via-point = slack · via_every / stride
     final_steps: int = 30
     progress: bool = True
+    jobs: int = 1  # training processes (each with torch_threads threads); 1: train in this process
+    torch_threads: int = 1
 
     @classmethod
     def quick(cls, out: Path, robotasks: Path | None, **overrides) -> Settings:
@@ -114,6 +116,8 @@ class Lab:
             return
         from tqdm import tqdm
 
+        if self.s.jobs > 1:
+            self._train_in_parallel(todo)
         bar = tqdm(total=len(todo) * self.s.epochs, desc="training", unit="epoch",
                    disable=not self.s.progress, dynamic_ncols=True)
         for spec in todo:
@@ -131,9 +135,50 @@ class Lab:
             self.runs[spec] = run
         bar.close()
 
+    def _train_in_parallel(self, todo: list[RunSpec]) -> None:
+        """Train the specs not yet cached in `jobs` processes; ensure() then loads them from the cache.
+
+        Each process trains whole runs with torch_threads threads (1 on a 2-core machine:
+        two single-threaded runs side by side beat one run on two threads, whose small
+        GEMMs and elementwise ops scale poorly). Results are identical to training here:
+        every run seeds itself, and the cache is written atomically.
+        """
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        from tqdm import tqdm
+
+        missing = [spec for spec in todo if not _cached(spec, self)]
+        if not missing:
+            return
+        started = time.monotonic()
+        ctx = multiprocessing.get_context("spawn")  # no fork of a process with torch threads running
+        bar = tqdm(total=len(missing), desc=f"training ({self.s.jobs} processes)", unit="run",
+                   disable=not self.s.progress, dynamic_ncols=True)
+        with ProcessPoolExecutor(self.s.jobs, mp_context=ctx) as pool:
+            futures = {pool.submit(_train_one, spec, self.s.robotasks, self.s.sizes, self.s.out,
+                                   self.s.torch_threads): spec for spec in missing}
+            for future in as_completed(futures):
+                self.trained_seconds += future.result()  # re-raises a worker's error here
+                bar.set_postfix_str(f"{futures[future].dataset} {futures[future].name}")
+                bar.update(1)
+        bar.close()
+        self.parallel_wall_seconds = time.monotonic() - started
+
     def __getitem__(self, spec: RunSpec) -> TrainedRun:
         self.ensure([spec])
         return self.runs[spec]
+
+
+def _cached(spec: RunSpec, lab: Lab) -> bool:
+    return all(p.is_file() for p in spec.files(lab.s.out))
+
+
+def _train_one(spec: RunSpec, robotasks: Path | None, sizes: DataSizes, out: Path, threads: int) -> float:
+    """One run in a worker process: train (or find cached) and write the cache; its seconds."""
+    torch.set_num_threads(threads)
+    run = train_or_load(spec, DatasetCache(robotasks, sizes)(spec.dataset), out)
+    return 0.0 if run.from_cache else run.seconds
 
 
 def _pose_tasks(s: Settings) -> list[str]:
@@ -543,6 +588,7 @@ def run_experiments(settings: Settings, experiments: Iterable[str] = EXPERIMENTS
     info = {"settings": settings.to_dict(), "experiments": experiments,
             "wall_seconds": round(time.monotonic() - start, 1),
             "training_seconds_this_invocation": round(lab.trained_seconds, 1),
+            "training_processes": settings.jobs,
             "runs": len(lab.runs), "torch_threads": torch.get_num_threads()}
     (settings.out / "settings.json").write_text(json.dumps(info, indent=1))
     return files
