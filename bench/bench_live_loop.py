@@ -1,15 +1,19 @@
 """The whole live loop across processes: control jitter, late cycles, latency, CPU and RSS per node.
 
-    .venv/bin/python bench/bench_live_loop.py [--seconds 60] [--rates 100 500]
+    .venv/bin/python bench/bench_live_loop.py [--seconds 60] [--rates 100 500] [--rt-priority 0 50]
 
 Starts `sim_robot`, `joy_input` and `mapper` as three processes (each node at the given
 rate) and, from this process, plays a joystick: the stick steps between centre and full
-deflection every 100 ms, with 50 Hz autorepeat like the joy driver. Printed per rate:
-- control period of the mapper's commands and of the sim's joint states: median and p99
-  of |period − 1/rate| (jitter), and the fraction of late cycles (a gap over 1.5 periods),
-  twice: as published (the node's own cycle: the DDS source timestamp of each command,
-  the header stamp of each joint state) and as received here (that plus transport and
-  this recorder's own scheduling, which shares the same two cores);
+deflection every 100 ms, with 50 Hz autorepeat like the joy driver. Printed per rate and
+per --rt-priority (the `realtime_priority` parameter of sim_robot and mapper, SCHED_FIFO
+as ros2_control does it; 0 = normal scheduling; this recorder then runs at it too):
+- late cycles by each control node's own count (`cycles`, `late_cycles` on its status,
+  ros/realtime.py: a cycle starting more than 1.5 periods after the previous one);
+- the period of the mapper's commands and of the sim's joint states: median and p99 of
+  |period − 1/rate| (jitter) and the fraction of late cycles (a gap over 1.5 periods),
+  as published (DDS source timestamps, header stamps) and as received here (that plus
+  transport and this recorder's own scheduling on the same two cores). The mapper sends
+  nothing while halted, so a halt shows up as one long gap there, not in its own count;
 - Joy → command latency: from the Joy publish of a stick step to the first command that
   reflects it (median, p99);
 - CPU (% of one core) and RSS (MiB) of each node's process.
@@ -46,16 +50,20 @@ class Recording:
     states: list[float] = field(default_factory=list)  # arrival (perf_counter)
     state_stamps: list[float] = field(default_factory=list)  # the sim's header stamps (its own cycle)
     steps: list[tuple[float, bool]] = field(default_factory=list)  # (perf_counter, stick on?)
+    # Each control node's own count (its status: cycles, late_cycles) at the start and end of the run.
+    node_cycles: dict[str, list[tuple[int, int]]] = field(default_factory=dict)
 
 
-def start_nodes(rate: float, nodes: tuple[str, ...] = NODES) -> dict[str, subprocess.Popen]:
+def start_nodes(rate: float, rt_priority: int = 0,
+                nodes: tuple[str, ...] = NODES) -> dict[str, subprocess.Popen]:
     env = dict(os.environ, ROS_DOMAIN_ID=DOMAIN, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     LOG_DIR.mkdir(exist_ok=True)
     code = ("import rclpy; from rclpy.executors import SingleThreadedExecutor as E; "
             "from actionmap_teleop.nodes.{mod} import {node}; "
             "rclpy.init(); n = {node}(overrides={over}); e = E(); e.add_node(n); e.spin()")
     classes = {"sim_robot": "SimRobotNode", "joy_input": "JoyInputNode", "mapper": "MapperNode"}
-    overrides = {"sim_robot": {"rate_hz": rate}, "joy_input": {}, "mapper": {"rate_hz": rate}}
+    rt = {"realtime_priority": rt_priority}
+    overrides = {"sim_robot": {"rate_hz": rate, **rt}, "joy_input": {}, "mapper": {"rate_hz": rate, **rt}}
     return {
         name: subprocess.Popen(
             [sys.executable, "-c", code.format(mod=name, node=classes[name], over=overrides[name])],
@@ -77,14 +85,18 @@ def rss_mib(pid: int) -> float:
     return float("nan")
 
 
-def drive(seconds: float, publish_states: bool = False) -> Recording:
+def drive(seconds: float, publish_states: bool = False, rt_priority: int = 0) -> Recording:
     """Play the stick and record commands and joint states until `seconds` have passed.
 
     Without a sim process, `publish_states` stands in for it with the home pose at 100 Hz.
+    The recorder keeps every message (a deep queue) and, with rt_priority, runs at that
+    SCHED_FIFO priority like the nodes, so that what it measures is not its own lateness.
     """
     import rclpy
+    from diagnostic_msgs.msg import DiagnosticStatus
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
+    from rclpy.qos import QoSProfile
     from sensor_msgs.msg import JointState, Joy
     from std_msgs.msg import Float64MultiArray
 
@@ -93,18 +105,47 @@ def drive(seconds: float, publish_states: bool = False) -> Recording:
 
     os.environ.update(ROS_DOMAIN_ID=DOMAIN, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     rec, stick = Recording(), {"on": False}
+    if rt_priority:  # before rclpy.init, so that the DDS threads inherit it
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(rt_priority))
     rclpy.init()
     node = Node("bench_live_loop")
+    record_qos = QoSProfile(depth=10_000, reliability=topics.CONTROL_QOS.reliability,
+                            durability=topics.CONTROL_QOS.durability)
+
     def on_command(msg: Float64MultiArray, info: dict) -> None:
         rec.commands.append((time.perf_counter(), float(np.linalg.norm(msg.data))))
         rec.command_stamps.append(info["source_timestamp"] * 1e-9)
 
-    node.create_subscription(Float64MultiArray, topics.JOINT_VELOCITY_COMMAND, on_command, topics.CONTROL_QOS)
+    node.create_subscription(Float64MultiArray, topics.JOINT_VELOCITY_COMMAND, on_command, record_qos)
+
     def on_state(msg: JointState) -> None:
         rec.states.append(time.perf_counter())
         rec.state_stamps.append(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
 
-    node.create_subscription(JointState, topics.JOINT_STATES, on_state, topics.CONTROL_QOS)
+    node.create_subscription(JointState, topics.JOINT_STATES, on_state, record_qos)
+    def sample_cycles() -> None:
+        """One status message from each control node: its (cycles, late_cycles) now.
+
+        Subscribed only for this moment: status at 500 Hz from two nodes would double what
+        the recorder has to take, on the cores the nodes need.
+        """
+        got: dict[str, tuple[int, int]] = {}
+
+        def on_status(msg: DiagnosticStatus) -> None:
+            values = {kv.key: kv.value for kv in msg.values}
+            if "cycles" in values:
+                got.setdefault(msg.name.lstrip("/"), (int(values["cycles"]), int(values["late_cycles"])))
+
+        subs = [node.create_subscription(DiagnosticStatus, f"/{name}/status", on_status, topics.STATUS_QOS)
+                for name in ("sim_robot", "mapper")]
+        deadline = time.monotonic() + 2.0
+        while len(got) < 2 and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.01)
+        for sub in subs:
+            node.destroy_subscription(sub)
+        for name, counts in got.items():
+            rec.node_cycles.setdefault(name, []).append(counts)
+
     joy_pub = node.create_publisher(Joy, topics.JOY, 10)
 
     def publish_joy() -> None:
@@ -138,10 +179,12 @@ def drive(seconds: float, publish_states: bool = False) -> Recording:
         rec.command_stamps.clear()
         rec.states.clear()  # the run starts now, not at the first message
         rec.state_stamps.clear()
+        sample_cycles()
         node.create_timer(0.1, toggle)
         end = time.monotonic() + seconds
         while time.monotonic() < end:
             executor.spin_once(timeout_sec=0.01)
+        sample_cycles()
     finally:
         executor.shutdown()
         node.destroy_node()
@@ -179,13 +222,20 @@ def latencies_ms(rec: Recording) -> np.ndarray:
     return np.asarray(out) * 1e3
 
 
-def bench(rate: float, seconds: float) -> None:
-    procs = start_nodes(rate)
+def node_figures(counts: list[tuple[int, int]] | None) -> str:
+    if not counts or len(counts) < 2:
+        return "no status"
+    cycles, late = counts[-1][0] - counts[0][0], counts[-1][1] - counts[0][1]
+    return f"{late} of {cycles} cycles late, {100 * late / max(cycles, 1):.3f} %"
+
+
+def bench(rate: float, seconds: float, rt_priority: int) -> None:
+    procs = start_nodes(rate, rt_priority)
     try:
         time.sleep(0.5)
         cpu0 = {n: cpu_seconds(p.pid) for n, p in procs.items()}
         t0 = time.monotonic()
-        rec = drive(seconds)
+        rec = drive(seconds, rt_priority=rt_priority)
         wall = time.monotonic() - t0
         cpu = {n: (cpu_seconds(p.pid) - cpu0[n]) / wall * 100 for n, p in procs.items()}
         rss = {n: rss_mib(p.pid) for n, p in procs.items()}
@@ -196,10 +246,18 @@ def bench(rate: float, seconds: float) -> None:
                       f"{LOG_DIR / (name + '.log')}:\n" + (LOG_DIR / f"{name}.log").read_text()[-1500:])
         for p in procs.values():
             p.terminate()
-        for p in procs.values():
-            p.wait(timeout=10)
+        for name, p in procs.items():
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                print(f"   !! {name} did not exit within 10 s of SIGTERM: killed")
+                p.kill()
+                p.wait()
     lat = latencies_ms(rec)
-    print(f"== {rate:g} Hz, {seconds:g} s, three node processes (single-threaded executors)")
+    sched = f"SCHED_FIFO priority {rt_priority}" if rt_priority else "default scheduling"
+    print(f"== {rate:g} Hz, {seconds:g} s, three node processes (single-threaded executors, {sched})")
+    print(f"   mapper's own count (its status): {node_figures(rec.node_cycles.get('mapper'))}")
+    print(f"   sim's own count (its status): {node_figures(rec.node_cycles.get('sim_robot'))}")
     print(f"   mapper commands, as published (DDS source stamps): {period_figures(rec.command_stamps, rate)}")
     print(f"   mapper commands, as received: {period_figures([c[0] for c in rec.commands], rate)}")
     print(f"   sim joint states, as received: {period_figures(rec.states, rate)}")
@@ -214,10 +272,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--seconds", type=float, default=60.0)
     parser.add_argument("--rates", type=float, nargs="+", default=[100.0, 500.0])
+    parser.add_argument("--rt-priority", type=int, nargs="+", default=[0],
+                        help="SCHED_FIFO priority of the node processes, 0: default scheduling (default 0)")
     args = parser.parse_args()
     print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}")
     for rate in args.rates:
-        bench(rate, args.seconds)
+        for priority in args.rt_priority:
+            bench(rate, args.seconds, priority)
 
 
 if __name__ == "__main__":

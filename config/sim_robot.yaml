@@ -3,6 +3,7 @@
 sim_robot:
   ros__parameters:
     rate_hz: 100.0            # integration step dt = 1 / rate_hz
+    realtime_priority: 0      # SCHED_FIFO priority (1-99) of the process; 0 = normal scheduling
     command_timeout: 0.2      # s without a valid command -> zero velocity
     home_pose: [0.0, -0.785398, 0.0, -2.35619, 0.0, 1.5707, 0.785398]  # READY_POSE (rad)
     finger_speed: 0.1         # m/s per finger: open (0.04 m) to closed (0.0) in 0.4 s

@@ -40,7 +40,10 @@ def test_mapper_reports_every_halt_reason(tmp_path) -> None:
 
         msg: DiagnosticStatus = log.messages[-1]
         assert msg.name == "/mapper" and msg.level == DiagnosticStatus.OK and msg.message.startswith("OK: ")
-        assert {kv.key: kv.value for kv in msg.values}["halted"] == "false"
+        values = {kv.key: kv.value for kv in msg.values}
+        assert values["halted"] == "false"
+        # The control loop's own count of its cycles rides along (ros/realtime.py).
+        assert int(values["cycles"]) >= 100 and 0 <= int(values["late_cycles"]) <= int(values["cycles"])
 
         feed.send_action = False
         assert "old" in wait_code(g, log, C.STALE_INPUT)

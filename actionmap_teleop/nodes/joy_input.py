@@ -31,6 +31,7 @@ from actionmap_teleop.joy.mapping import JoyInputError, JoyMapping, button_held
 from actionmap_teleop.joy.msgs import JOY_QOS
 from actionmap_teleop.ros import topics
 from actionmap_teleop.ros.params import Param, declare_parameters
+from actionmap_teleop.ros.realtime import REALTIME_PRIORITY, request_realtime
 from actionmap_teleop.ros.runner import run_node
 from actionmap_teleop.ros.throttled_log import ThrottledLogger
 
@@ -38,6 +39,7 @@ NODE_NAME = "joy_input"
 
 PARAMS = [
     Param("joy_topic", str, "sensor_msgs/Joy input", read_only=True),
+    REALTIME_PRIORITY,
     Param("action_topic", str, "action output (sensor_msgs/Joy with n axes)", read_only=True),
     Param("axes", list, "Joy axis index of each action component; -1: component is 0", read_only=True),
     Param("scale", list, "per-component factor (after the dead zone)", read_only=True),
@@ -57,6 +59,7 @@ class JoyInputNode(Node):
         super().__init__(NODE_NAME, context=context)
         self.throttled = ThrottledLogger(self.get_logger())
         p = declare_parameters(self, PARAMS, f"{NODE_NAME}.yaml", overrides)
+        request_realtime(p["realtime_priority"], self.get_logger())
         self.mapping = JoyMapping(
             axes=tuple(int(i) for i in p["axes"]),
             scale=tuple(float(s) for s in p["scale"]),

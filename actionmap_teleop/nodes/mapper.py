@@ -36,6 +36,7 @@ from actionmap_teleop.robot.panda import ARM_JOINTS
 from actionmap_teleop.ros import topics
 from actionmap_teleop.ros.messages import joint_problem, stamp_problem, velocity_command
 from actionmap_teleop.ros.params import Param, declare_parameters
+from actionmap_teleop.ros.realtime import REALTIME_PRIORITY, CycleMonitor, request_realtime
 from actionmap_teleop.ros.runner import run_node
 from actionmap_teleop.ros.status import StatusCode, StatusPublisher, read_status
 from actionmap_teleop.ros.throttled_log import ThrottledLogger
@@ -49,6 +50,7 @@ PARAMS = [
     Param("model_manifest", str, "manifest of trusted digests; empty = the bundled models/MANIFEST.json"),
     Param("model_allow_list", str, "extra trusted digests (manifest JSON or sha256sum lines); empty = none"),
     Param("rate_hz", float, "control rate of the published joint velocities", (1.0, 1000.0)),
+    REALTIME_PRIORITY,
     Param("step_on_input", bool, "also step as soon as a valid action arrives (lower latency)"),
     Param("input_timeout", float, "halt when the action or joint state is older than this (s)", (0.01, 5.0)),
     Param("zero_repeats", int, "zero commands sent on each transition to halted, one per period", (1, 100)),
@@ -69,6 +71,7 @@ class MapperNode(Node):
         super().__init__("mapper", context=context)
         self.throttled = ThrottledLogger(self.get_logger())
         self.params = p = declare_parameters(self, PARAMS, "mapper.yaml", overrides)
+        request_realtime(p["realtime_priority"], self.get_logger())
         # One state per step: extra intra-op threads only spin and steal the other nodes' CPU.
         torch.set_num_threads(1)
         path = p["model"] or str(model_file(p["default_model"]))
@@ -84,7 +87,8 @@ class MapperNode(Node):
         self.latch = ZeroLatch(p["zero_repeats"])  # halted: nothing moves before fresh input
         self.halt_reason = "waiting for input"
         self.pub = topics.advertise(self, Float64MultiArray, p["command_topic"], topics.CONTROL_QOS)
-        self.status = StatusPublisher(self)
+        self.cycles = CycleMonitor(1.0 / p["rate_hz"])
+        self.status = StatusPublisher(self, cycles=self.cycles)
         topics.subscribe(self, Joy, p["action_topic"], self._on_action, topics.CONTROL_QOS)
         topics.subscribe(self, JointState, p["joint_state_topic"], self._on_state, topics.CONTROL_QOS)
         topics.subscribe(self, DiagnosticStatus, p["robot_status_topic"], self._on_robot_status,
@@ -153,6 +157,8 @@ class MapperNode(Node):
         return q, a
 
     def _tick(self) -> None:
+        if self.cycles.tick():
+            self.throttled.warn("late-cycle", self.cycles.describe(), period_s=5.0)
         inputs = self._inputs(self.get_clock().now())
         if isinstance(inputs[0], StatusCode):
             self._halt(*inputs)

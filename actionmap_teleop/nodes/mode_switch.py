@@ -50,6 +50,7 @@ from actionmap_teleop.robot.panda import ARM_JOINTS, PandaKinematics
 from actionmap_teleop.ros import topics
 from actionmap_teleop.ros.messages import joint_problem, stamp_problem, velocity_command
 from actionmap_teleop.ros.params import Param, declare_parameters
+from actionmap_teleop.ros.realtime import REALTIME_PRIORITY, CycleMonitor, request_realtime
 from actionmap_teleop.ros.runner import run_node
 from actionmap_teleop.ros.status import StatusCode, StatusPublisher, read_status
 from actionmap_teleop.ros.throttled_log import ThrottledLogger
@@ -81,6 +82,7 @@ PARAMS = [
     Param("initial_mode", str, "mode at start: xy, xz, yz, yaw_pitch, pitch_roll or yaw_roll",
           read_only=True),
     Param("rate_hz", float, "command publishing rate", (1.0, 1000.0), read_only=True),
+    REALTIME_PRIORITY,
     Param("input_timeout", float, "Joy older than this (s, by arrival) stops the robot", (0.01, 5.0)),
     Param("joint_state_timeout", float, "joint state older than this (s) stops the robot", (0.01, 5.0)),
     Param("damping", float, "damped least-squares lambda^2 away from singularities", (0.0, 1.0)),
@@ -98,6 +100,7 @@ class ModeSwitchNode(Node):
         super().__init__(NODE_NAME, context=context)
         self.throttled = ThrottledLogger(self.get_logger())
         p = declare_parameters(self, PARAMS, "mode_switch.yaml", overrides)
+        request_realtime(p["realtime_priority"], self.get_logger())
         self._p = p
         self._mode = Mode.from_label(p["initial_mode"])
         names = ("next_mode_button", "previous_mode_button", "reset_button", "enable_button")
@@ -123,7 +126,8 @@ class ModeSwitchNode(Node):
 
         self._cmd_pub = topics.advertise(self, Float64MultiArray, p["command_topic"], topics.CONTROL_QOS)
         self._mode_pub = topics.advertise(self, String, p["mode_topic"], MODE_QOS)
-        self.status = StatusPublisher(self)
+        self.cycles = CycleMonitor(1.0 / p["rate_hz"])
+        self.status = StatusPublisher(self, cycles=self.cycles)
         self._reset_client = self.create_client(Trigger, p["reset_service"])
         topics.subscribe(self, Joy, p["joy_topic"], self._on_joy, topics.JOY_QOS)
         # Best effort matches any publisher's reliability; only the newest state matters.
@@ -271,6 +275,8 @@ class ModeSwitchNode(Node):
         return None
 
     def _on_tick(self) -> None:
+        if self.cycles.tick():
+            self.throttled.warn("late-cycle", self.cycles.describe(), period_s=5.0)
         inactive = self._inactive_reason()
         if inactive is not None:
             self._halt(*inactive)

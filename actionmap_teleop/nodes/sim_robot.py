@@ -47,6 +47,7 @@ from std_srvs.srv import Trigger
 
 from actionmap_teleop.ros import topics
 from actionmap_teleop.ros.params import Param, declare_parameters
+from actionmap_teleop.ros.realtime import REALTIME_PRIORITY, CycleMonitor, request_realtime
 from actionmap_teleop.ros.runner import run_node
 from actionmap_teleop.ros.status import StatusCode, StatusPublisher
 from actionmap_teleop.ros.throttled_log import ThrottledLogger
@@ -57,6 +58,7 @@ BASE_FRAME = "panda_link0"
 
 PARAMS = [
     Param("rate_hz", float, "integration and publishing rate; dt = 1 / rate_hz", (1.0, 1000.0), True),
+    REALTIME_PRIORITY,
     Param("command_timeout", float, "halt when no valid command came within this (s)", (0.001, 10.0), True),
     Param("home_pose", list, "the 7 arm joint angles (rad) of start-up and reset", None, True),
     Param("finger_speed", float, "speed of each finger towards open/closed (m/s)", (0.001, 1.0), True),
@@ -84,6 +86,7 @@ class SimRobotNode(Node):
         super().__init__("sim_robot", context=context)
         self.throttled = ThrottledLogger(self.get_logger())
         self.params = p = declare_parameters(self, PARAMS, "sim_robot.yaml", overrides)
+        request_realtime(p["realtime_priority"], self.get_logger())
         home = np.array(p["home_pose"], dtype=float)
         self.sim = PandaSim(load_scene(p["scene_file"]), home, p["finger_speed"])
         self.dt = 1.0 / p["rate_hz"]
@@ -96,7 +99,8 @@ class SimRobotNode(Node):
         self._invalid: str | None = None  # why the last command was rejected, until a valid one
         self.state_pub = topics.advertise(self, JointState, p["joint_state_topic"], topics.CONTROL_QOS)
         self.pose_pub = topics.advertise(self, PoseStamped, p["hand_pose_topic"], topics.CONTROL_QOS)
-        self.status = StatusPublisher(self)
+        self.cycles = CycleMonitor(1.0 / p["rate_hz"])
+        self.status = StatusPublisher(self, cycles=self.cycles)
         topics.subscribe(self, Float64MultiArray, p["command_topic"], self._on_command, topics.CONTROL_QOS)
         topics.subscribe(self, Bool, p["gripper_topic"], self._on_gripper, topics.CONTROL_QOS)
         self.create_service(Trigger, p["reset_service"], self._on_reset)
@@ -160,6 +164,8 @@ class SimRobotNode(Node):
         return not self._command_src_ns or time.time_ns() - self._command_src_ns <= self.timeout_ns
 
     def _tick(self) -> None:
+        if self.cycles.tick():
+            self.throttled.warn("late-cycle", self.cycles.describe(), period_s=5.0)
         now = self.get_clock().now().nanoseconds
         with self._lock:
             fresh = self._fresh(now)

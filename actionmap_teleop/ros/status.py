@@ -9,8 +9,8 @@ the carrier is the standard **diagnostic_msgs/DiagnosticStatus**:
     name         the node's fully qualified name, e.g. /mapper
     message      "CODE: reason", e.g. "STALE_INPUT: action is 0.35 s old (timeout 0.2 s)"
     hardware_id  "actionmap_teleop"
-    values       KeyValue pairs: code (the name), halted ("true"/"false") and extras
-                 (e.g. scale, joints)
+    values       KeyValue pairs: code (the name), halted ("true"/"false"), the control
+                 loop's cycles and late_cycles (ros/realtime.py) and extras (e.g. scale)
 
 `read_status(msg)` turns one back into (code, reason). The topic is the node's private
 `~/status` (/mapper/status, /mode_switch/status, /sim_robot/status), QoS STATUS_QOS.
@@ -24,6 +24,7 @@ from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from rclpy.node import Node
 
 from actionmap_teleop.ros import topics
+from actionmap_teleop.ros.realtime import CycleMonitor
 
 HARDWARE_ID = "actionmap_teleop"
 
@@ -91,10 +92,14 @@ def read_status(msg: DiagnosticStatus) -> tuple[StatusCode | None, str]:
 
 
 class StatusPublisher:
-    """`~/status` of one node; `publish(code, reason)` once per control period."""
+    """`~/status` of one node; `publish(code, reason)` once per control period.
 
-    def __init__(self, node: Node, topic: str = topics.STATUS) -> None:
+    With a CycleMonitor, every message also carries its counts (`cycles`, `late_cycles`).
+    """
+
+    def __init__(self, node: Node, topic: str = topics.STATUS, cycles: CycleMonitor | None = None) -> None:
         self.node = node
+        self.cycles = cycles
         self.name = node.get_fully_qualified_name()
         self.pub = topics.advertise(node, DiagnosticStatus, topic, topics.STATUS_QOS)
         self.code = StatusCode.OK
@@ -103,4 +108,6 @@ class StatusPublisher:
     def publish(self, code: StatusCode, reason: str, halted: bool | None = None, **values: object) -> None:
         self.code, self.reason = code, reason
         halted = code in HALTING if halted is None else halted
+        if self.cycles is not None:
+            values.update(self.cycles.values())
         self.pub.publish(status_message(self.name, code, reason, halted, **values))
