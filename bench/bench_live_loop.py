@@ -63,7 +63,7 @@ def start_nodes(rate: float, rt_priority: int = 0,
             "rclpy.init(); n = {node}(overrides={over}); e = E(); e.add_node(n); e.spin()")
     classes = {"sim_robot": "SimRobotNode", "joy_input": "JoyInputNode", "mapper": "MapperNode"}
     rt = {"realtime_priority": rt_priority}
-    overrides = {"sim_robot": {"rate_hz": rate, **rt}, "joy_input": {}, "mapper": {"rate_hz": rate, **rt}}
+    overrides = {"sim_robot": {"rate_hz": rate, **rt}, "joy_input": rt, "mapper": {"rate_hz": rate, **rt}}
     return {
         name: subprocess.Popen(
             [sys.executable, "-c", code.format(mod=name, node=classes[name], over=overrides[name])],
