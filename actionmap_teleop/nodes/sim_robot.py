@@ -59,6 +59,8 @@ BASE_FRAME = "panda_link0"
 PARAMS = [
     Param("rate_hz", float, "integration and publishing rate; dt = 1 / rate_hz", (1.0, 1000.0), True),
     REALTIME_PRIORITY,
+    Param("status_rate_hz", float, "~/status at this rate, and at once when its code changes", (0.1, 1000.0),
+          True),
     Param("command_timeout", float, "halt when no valid command came within this (s)", (0.001, 10.0), True),
     Param("home_pose", list, "the 7 arm joint angles (rad) of start-up and reset", None, True),
     Param("finger_speed", float, "speed of each finger towards open/closed (m/s)", (0.001, 1.0), True),
@@ -100,7 +102,7 @@ class SimRobotNode(Node):
         self.state_pub = topics.advertise(self, JointState, p["joint_state_topic"], topics.CONTROL_QOS)
         self.pose_pub = topics.advertise(self, PoseStamped, p["hand_pose_topic"], topics.CONTROL_QOS)
         self.cycles = CycleMonitor(1.0 / p["rate_hz"])
-        self.status = StatusPublisher(self, cycles=self.cycles)
+        self.status = StatusPublisher(self, cycles=self.cycles, min_period_s=1.0 / p["status_rate_hz"])
         topics.subscribe(self, Float64MultiArray, p["command_topic"], self._on_command, topics.CONTROL_QOS)
         topics.subscribe(self, Bool, p["gripper_topic"], self._on_gripper, topics.CONTROL_QOS)
         self.create_service(Trigger, p["reset_service"], self._on_reset)

@@ -1,9 +1,10 @@
 """Status codes of the nodes that command motion, and their message on `~/status`.
 
-In the spirit of moveit_servo's status codes: every control period the mapper, the
-mode_switch node and the sim robot say what they are doing and why, so a halt is never
-silent. No custom message types can be built here (no rosidl toolchain from PyPI), so
-the carrier is the standard **diagnostic_msgs/DiagnosticStatus**:
+In the spirit of moveit_servo's status codes: every control period the mapper and the
+mode_switch node say what they are doing and why, so a halt is never silent; the sim
+robot says it whenever its code changes and at `status_rate_hz` (20 Hz) in between.
+No custom message types can be built here (no rosidl toolchain from PyPI), so the carrier
+is the standard **diagnostic_msgs/DiagnosticStatus**:
 
     level        OK (0) / WARN (1) / ERROR (2) / STALE (3), from the code (LEVELS below)
     name         the node's fully qualified name, e.g. /mapper
@@ -18,6 +19,7 @@ the carrier is the standard **diagnostic_msgs/DiagnosticStatus**:
 
 from __future__ import annotations
 
+import time
 from enum import IntEnum
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
@@ -95,17 +97,27 @@ class StatusPublisher:
     """`~/status` of one node; `publish(code, reason)` once per control period.
 
     With a CycleMonitor, every message also carries its counts (`cycles`, `late_cycles`).
+    With min_period_s > 0 a call only publishes when the code changes or that long has
+    passed (the sim robot's status: its subscribers want changes at once, not 500
+    messages a second to take and parse).
     """
 
-    def __init__(self, node: Node, topic: str = topics.STATUS, cycles: CycleMonitor | None = None) -> None:
+    def __init__(self, node: Node, topic: str = topics.STATUS, cycles: CycleMonitor | None = None,
+                 min_period_s: float = 0.0) -> None:
         self.node = node
         self.cycles = cycles
+        self.min_period_ns = int(min_period_s * 1e9)
+        self._last_ns = -(1 << 62)
         self.name = node.get_fully_qualified_name()
         self.pub = topics.advertise(node, DiagnosticStatus, topic, topics.STATUS_QOS)
         self.code = StatusCode.OK
         self.reason = ""
 
     def publish(self, code: StatusCode, reason: str, halted: bool | None = None, **values: object) -> None:
+        now = time.monotonic_ns()
+        if code == self.code and now - self._last_ns < self.min_period_ns:
+            return
+        self._last_ns = now
         self.code, self.reason = code, reason
         halted = code in HALTING if halted is None else halted
         if self.cycles is not None:
