@@ -1,6 +1,6 @@
 """The whole live loop across processes: control jitter, late cycles, latency, CPU and RSS per node.
 
-    .venv/bin/python bench/bench_live_loop.py [--seconds 60] [--rates 100 500] [--rt-priority 0 50]
+    .venv/bin/python bench/bench_live_loop.py [--seconds 60] [--rates 100 500] [--rt-priority 0 50] [--light]
 
 Starts `sim_robot`, `joy_input` and `mapper` as three processes (each node at the given
 rate) and, from this process, plays a joystick: the stick steps between centre and full
@@ -16,9 +16,11 @@ as ros2_control does it; 0 = normal scheduling; this recorder then runs at it to
   nothing while halted, so a halt shows up as one long gap there, not in its own count;
 - Joy → command latency: from the Joy publish of a stick step to the first command that
   reflects it (median, p99);
-- CPU (% of one core) and RSS (MiB) of each node's process.
+- CPU (% of one core) and RSS (MiB) of each node's process, and this recorder's CPU.
 
-Each node's stderr goes to <tmp>/bench_live_loop/<node>.log and is printed if it dies.
+With --light the recorder does not subscribe to the joint states (about half its load at
+500 Hz; the nodes' own counts need no recording). Each node's stderr goes to
+<tmp>/bench_live_loop/<node>.log and is printed if it dies.
 rclpy.experimental.EventsExecutor was tried for the nodes and is not offered: in this
 Jazzy build it cannot call a subscription callback that takes MessageInfo (the sim's
 command callback needs the DDS source timestamp to drop commands by age), and the
@@ -58,9 +60,9 @@ def start_nodes(rate: float, rt_priority: int = 0,
                 nodes: tuple[str, ...] = NODES) -> dict[str, subprocess.Popen]:
     env = dict(os.environ, ROS_DOMAIN_ID=DOMAIN, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     LOG_DIR.mkdir(exist_ok=True)
-    code = ("import rclpy; from rclpy.executors import SingleThreadedExecutor as E; "
+    code = ("import rclpy; from actionmap_teleop.ros.runner import spin; "
             "from actionmap_teleop.nodes.{mod} import {node}; "
-            "rclpy.init(); n = {node}(overrides={over}); e = E(); e.add_node(n); e.spin()")
+            "rclpy.init(); spin({node}(overrides={over}))")
     classes = {"sim_robot": "SimRobotNode", "joy_input": "JoyInputNode", "mapper": "MapperNode"}
     rt = {"realtime_priority": rt_priority}
     overrides = {"sim_robot": {"rate_hz": rate, **rt}, "joy_input": rt, "mapper": {"rate_hz": rate, **rt}}
@@ -85,7 +87,8 @@ def rss_mib(pid: int) -> float:
     return float("nan")
 
 
-def drive(seconds: float, publish_states: bool = False, rt_priority: int = 0) -> Recording:
+def drive(seconds: float, publish_states: bool = False, rt_priority: int = 0,
+          record_states: bool = True) -> Recording:
     """Play the stick and record commands and joint states until `seconds` have passed.
 
     Without a sim process, `publish_states` stands in for it with the home pose at 100 Hz.
@@ -122,7 +125,8 @@ def drive(seconds: float, publish_states: bool = False, rt_priority: int = 0) ->
         rec.states.append(time.perf_counter())
         rec.state_stamps.append(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
 
-    node.create_subscription(JointState, topics.JOINT_STATES, on_state, record_qos)
+    if record_states:  # --light: leave the joint states alone, the recorder's largest load
+        node.create_subscription(JointState, topics.JOINT_STATES, on_state, record_qos)
     def sample_cycles() -> None:
         """One status message from each control node: its (cycles, late_cycles) now.
 
@@ -189,6 +193,8 @@ def drive(seconds: float, publish_states: bool = False, rt_priority: int = 0) ->
         executor.shutdown()
         node.destroy_node()
         rclpy.shutdown()
+        if rt_priority:
+            os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
     return rec
 
 
@@ -229,15 +235,17 @@ def node_figures(counts: list[tuple[int, int]] | None) -> str:
     return f"{late} of {cycles} cycles late, {100 * late / max(cycles, 1):.3f} %"
 
 
-def bench(rate: float, seconds: float, rt_priority: int) -> None:
+def bench(rate: float, seconds: float, rt_priority: int, light: bool = False) -> None:
     procs = start_nodes(rate, rt_priority)
     try:
         time.sleep(0.5)
         cpu0 = {n: cpu_seconds(p.pid) for n, p in procs.items()}
+        own0 = cpu_seconds(os.getpid())
         t0 = time.monotonic()
-        rec = drive(seconds, rt_priority=rt_priority)
+        rec = drive(seconds, rt_priority=rt_priority, record_states=not light)
         wall = time.monotonic() - t0
         cpu = {n: (cpu_seconds(p.pid) - cpu0[n]) / wall * 100 for n, p in procs.items()}
+        cpu["recorder (this process)"] = (cpu_seconds(os.getpid()) - own0) / wall * 100
         rss = {n: rss_mib(p.pid) for n, p in procs.items()}
     finally:
         for name, p in procs.items():
@@ -260,25 +268,29 @@ def bench(rate: float, seconds: float, rt_priority: int) -> None:
     print(f"   sim's own count (its status): {node_figures(rec.node_cycles.get('sim_robot'))}")
     print(f"   mapper commands, as published (DDS source stamps): {period_figures(rec.command_stamps, rate)}")
     print(f"   mapper commands, as received: {period_figures([c[0] for c in rec.commands], rate)}")
-    print(f"   sim joint states, as received: {period_figures(rec.states, rate)}")
-    print(f"   sim joint states, as published (header stamps): {period_figures(rec.state_stamps, rate)}")
+    if not light:
+        print(f"   sim joint states, as received: {period_figures(rec.states, rate)}")
+        print(f"   sim joint states, as published (header stamps): {period_figures(rec.state_stamps, rate)}")
     print(f"   Joy -> command latency over {len(lat)} stick steps: median {np.median(lat):.2f} ms, "
           f"p99 {np.percentile(lat, 99):.2f} ms")
     print("   per node (CPU % of one core over the run including start-up, RSS MiB): " + ", ".join(
-        f"{n} {cpu[n]:.0f} % {rss[n]:.0f} MiB" for n in NODES))
+        f"{n} {cpu[n]:.0f} % {rss[n]:.0f} MiB" for n in NODES)
+          + f"; recorder (this process) {cpu['recorder (this process)']:.0f} %")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--seconds", type=float, default=60.0)
     parser.add_argument("--rates", type=float, nargs="+", default=[100.0, 500.0])
+    parser.add_argument("--light", action="store_true",
+                        help="the recorder does not take the joint states (less load on the two cores)")
     parser.add_argument("--rt-priority", type=int, nargs="+", default=[0],
                         help="SCHED_FIFO priority of the node processes, 0: default scheduling (default 0)")
     args = parser.parse_args()
     print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}")
     for rate in args.rates:
         for priority in args.rt_priority:
-            bench(rate, args.seconds, priority)
+            bench(rate, args.seconds, priority, args.light)
 
 
 if __name__ == "__main__":

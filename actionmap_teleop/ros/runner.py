@@ -6,8 +6,28 @@ import sys
 from collections.abc import Callable
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+
+SHUTDOWN_POLL_S = 0.1
+
+
+def spin(node: Node) -> None:
+    """Spin `node` until shutdown (Ctrl-C, SIGTERM, rclpy.shutdown).
+
+    A no-op timer wakes the executor every SHUTDOWN_POLL_S. Without it we saw a process
+    that never exited after SIGTERM: the context was shut down, but the executor's wait
+    (no timeout) was never woken, its main thread parked in rcl_wait (gdb), about one
+    bench_live_loop run in three at 500 Hz. With the timer the executor sees the
+    shut-down context within 0.1 s and raises ExternalShutdownException.
+    """
+    node.create_timer(SHUTDOWN_POLL_S, lambda: None)
+    executor = SingleThreadedExecutor(context=node.context)
+    executor.add_node(node)
+    try:
+        executor.spin()
+    finally:
+        executor.remove_node(node)
 
 
 def run_node(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
@@ -20,7 +40,7 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None) -> in
     node = None
     try:
         node = make_node()
-        rclpy.spin(node)
+        spin(node)
         return 0
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
