@@ -68,6 +68,7 @@ def run(args: argparse.Namespace) -> dict:
     from actionmap_teleop.eval.hand_path import HandPathRecorder
     from actionmap_teleop.nodes.joy_player import JoyPlayerNode
     from actionmap_teleop.nodes.sim_robot import SimRobotNode
+    from actionmap_teleop.ros.runner import freeze_startup_objects
 
     context = rclpy.Context()
     rclpy.init(args=[], context=context)
@@ -81,6 +82,7 @@ def run(args: argparse.Namespace) -> dict:
         executor = SingleThreadedExecutor(context=context)
         for node in nodes:
             executor.add_node(node)
+        freeze_startup_objects()
         end = time.monotonic() + args.duration
         while time.monotonic() < end and not player.finished:
             executor.spin_once(timeout_sec=0.05)

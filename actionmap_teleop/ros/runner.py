@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import sys
 from collections.abc import Callable
 
@@ -10,6 +11,18 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
 SHUTDOWN_POLL_S = 0.1
+
+
+def freeze_startup_objects() -> None:
+    """Exempt everything allocated so far from the cyclic garbage collector.
+
+    A node that has imported torch, numpy and MuJoCo tracks about 185 000 long-lived
+    objects; one full (generation 2) collection of them took 152 ms in the mapper
+    (measured), a stall of 76 cycles at 500 Hz, at a moment nobody chooses. After
+    gc.freeze() a collection scans only what the loop allocates since (< 1 ms).
+    """
+    gc.collect()
+    gc.freeze()
 
 
 def spin(node: Node) -> None:
@@ -24,6 +37,7 @@ def spin(node: Node) -> None:
     node.create_timer(SHUTDOWN_POLL_S, lambda: None)
     executor = SingleThreadedExecutor(context=node.context)
     executor.add_node(node)
+    freeze_startup_objects()
     try:
         executor.spin()
     finally:
