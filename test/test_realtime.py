@@ -7,6 +7,7 @@ import sys
 import rclpy.logging
 
 from actionmap_teleop.ros.realtime import CycleMonitor, request_realtime
+from actionmap_teleop.ros.throttled_log import ThrottledLogger
 
 MS = 1_000_000
 
@@ -18,6 +19,19 @@ def test_a_cycle_is_late_when_it_starts_over_one_and_a_half_periods_after_the_la
     assert late == [False, False, False, True, False, True, False]
     assert m.values() == {"cycles": 7, "late_cycles": 2}
     assert "2 of 7 cycles" in m.describe()
+
+
+def test_a_late_cycle_is_logged_through_the_throttled_logger():
+    log = ThrottledLogger(rclpy.logging.get_logger("test_realtime"), period_s=60.0)
+    m = CycleMonitor(period_s=0.002, log=log)
+    for t in (0, 2, 4):
+        m.tick(int(t * MS))
+    assert log.due("late-cycle")  # nothing late yet, so nothing logged under that key
+    log = ThrottledLogger(rclpy.logging.get_logger("test_realtime"), period_s=60.0)
+    m = CycleMonitor(period_s=0.002, log=log)
+    for t in (0, 2, 6):  # the last start is late (gap 4 ms)
+        m.tick(int(t * MS))
+    assert not log.due("late-cycle")  # the warning just went out under that key
 
 
 def test_priority_zero_asks_for_nothing():

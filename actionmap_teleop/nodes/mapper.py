@@ -87,7 +87,7 @@ class MapperNode(Node):
         self.latch = ZeroLatch(p["zero_repeats"])  # halted: nothing moves before fresh input
         self.halt_reason = "waiting for input"
         self.pub = topics.advertise(self, Float64MultiArray, p["command_topic"], topics.CONTROL_QOS)
-        self.cycles = CycleMonitor(1.0 / p["rate_hz"])
+        self.cycles = CycleMonitor(1.0 / p["rate_hz"], self.throttled)
         self.status = StatusPublisher(self, cycles=self.cycles)
         topics.subscribe(self, Joy, p["action_topic"], self._on_action, topics.CONTROL_QOS)
         topics.subscribe(self, JointState, p["joint_state_topic"], self._on_state, topics.CONTROL_QOS)
@@ -157,8 +157,7 @@ class MapperNode(Node):
         return q, a
 
     def _tick(self) -> None:
-        if self.cycles.tick():
-            self.throttled.warn("late-cycle", self.cycles.describe(), period_s=5.0)
+        self.cycles.tick()
         inputs = self._inputs(self.get_clock().now())
         if isinstance(inputs[0], StatusCode):
             self._halt(*inputs)

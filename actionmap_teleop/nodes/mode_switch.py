@@ -126,7 +126,7 @@ class ModeSwitchNode(Node):
 
         self._cmd_pub = topics.advertise(self, Float64MultiArray, p["command_topic"], topics.CONTROL_QOS)
         self._mode_pub = topics.advertise(self, String, p["mode_topic"], MODE_QOS)
-        self.cycles = CycleMonitor(1.0 / p["rate_hz"])
+        self.cycles = CycleMonitor(1.0 / p["rate_hz"], self.throttled)
         self.status = StatusPublisher(self, cycles=self.cycles)
         self._reset_client = self.create_client(Trigger, p["reset_service"])
         topics.subscribe(self, Joy, p["joy_topic"], self._on_joy, topics.JOY_QOS)
@@ -275,8 +275,7 @@ class ModeSwitchNode(Node):
         return None
 
     def _on_tick(self) -> None:
-        if self.cycles.tick():
-            self.throttled.warn("late-cycle", self.cycles.describe(), period_s=5.0)
+        self.cycles.tick()
         inactive = self._inactive_reason()
         if inactive is not None:
             self._halt(*inactive)

@@ -101,7 +101,7 @@ class SimRobotNode(Node):
         self._invalid: str | None = None  # why the last command was rejected, until a valid one
         self.state_pub = topics.advertise(self, JointState, p["joint_state_topic"], topics.CONTROL_QOS)
         self.pose_pub = topics.advertise(self, PoseStamped, p["hand_pose_topic"], topics.CONTROL_QOS)
-        self.cycles = CycleMonitor(1.0 / p["rate_hz"])
+        self.cycles = CycleMonitor(1.0 / p["rate_hz"], self.throttled)
         self.status = StatusPublisher(self, cycles=self.cycles, min_period_s=1.0 / p["status_rate_hz"])
         topics.subscribe(self, Float64MultiArray, p["command_topic"], self._on_command, topics.CONTROL_QOS)
         topics.subscribe(self, Bool, p["gripper_topic"], self._on_gripper, topics.CONTROL_QOS)
@@ -166,8 +166,7 @@ class SimRobotNode(Node):
         return not self._command_src_ns or time.time_ns() - self._command_src_ns <= self.timeout_ns
 
     def _tick(self) -> None:
-        if self.cycles.tick():
-            self.throttled.warn("late-cycle", self.cycles.describe(), period_s=5.0)
+        self.cycles.tick()
         now = self.get_clock().now().nanoseconds
         with self._lock:
             fresh = self._fresh(now)

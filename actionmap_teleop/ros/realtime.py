@@ -20,6 +20,7 @@ import time
 from rclpy.impl.rcutils_logger import RcutilsLogger
 
 from actionmap_teleop.ros.params import Param
+from actionmap_teleop.ros.throttled_log import ThrottledLogger
 
 LATE_FACTOR = 1.5  # a cycle is late when it starts more than this many periods after the last one
 
@@ -44,10 +45,15 @@ def request_realtime(priority: int, logger: RcutilsLogger) -> bool:
 
 
 class CycleMonitor:
-    """Counts a control loop's cycles and the late ones (`tick()` at the start of each cycle)."""
+    """Counts a control loop's cycles and the late ones (`tick()` at the start of each cycle).
 
-    def __init__(self, period_s: float, late_factor: float = LATE_FACTOR) -> None:
+    With a ThrottledLogger, a late cycle is also logged (at most once per 5 s).
+    """
+
+    def __init__(self, period_s: float, log: ThrottledLogger | None = None,
+                 late_factor: float = LATE_FACTOR) -> None:
         self.late_after_ns = int(late_factor * period_s * 1e9)
+        self.log = log
         self.cycles = 0
         self.late = 0
         self._last_ns: int | None = None
@@ -59,6 +65,8 @@ class CycleMonitor:
         self._last_ns = now
         self.cycles += 1
         self.late += late
+        if late and self.log is not None:
+            self.log.warn("late-cycle", self.describe(), period_s=5.0)
         return late
 
     def describe(self) -> str:
