@@ -2,7 +2,7 @@
 
     evaluate {regression,linearization,teleop-sim,reversibility,lipschitz,all}
              [--out DIR] [--data DIR|none] [--quick] [--tasks T ...] [--maps M ...]
-             [--seeds S ...] [--epochs N] [--lipschitz λ ...] [--no-joint] [--threads N] [--jobs N]
+             [--seeds S ...] [--epochs N] [--lipschitz λ ...] [--spaces pose joint] [--threads N] [--jobs N]
 
 Trained maps are cached in DIR/runs and reused (by every sub-command, and by a later
 call: a run is resumable, and can be split by --tasks / --maps / --seeds). Not a ROS
@@ -22,6 +22,7 @@ SUBCOMMANDS = ("regression", "linearization", "teleop-sim", "reversibility", "li
 def parse_args(argv: list[str]) -> argparse.Namespace:
     from actionmap_teleop.data.robotasks9 import REGRESSION_TASKS
     from actionmap_teleop.eval.experiments.runs import VARIANTS
+    from actionmap_teleop.eval.experiments.suite import SPACES
 
     p = argparse.ArgumentParser(prog="evaluate", description=__doc__.split("\n\n")[0])
     p.add_argument("experiment", choices=SUBCOMMANDS)
@@ -38,7 +39,8 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                    help="λ targets of the reversibility maps (default 1 2)")
     p.add_argument("--generated", nargs="*", choices=["planar", "cup"],
                    help="generated data sets (default both)")
-    p.add_argument("--no-joint", action="store_true", help="skip the joint-space regression table")
+    p.add_argument("--spaces", nargs="+", choices=list(SPACES),
+                   help="RoboTasks9 spaces of the regression table (default: pose joint)")
     p.add_argument("--threads", type=int, default=2, help="torch threads (default 2)")
     p.add_argument("--jobs", type=int, default=1,
                    help="train maps in this many processes, each with --threads threads (default 1: "
@@ -64,7 +66,8 @@ def settings_from(args: argparse.Namespace):
         over["lipschitz_targets"] = tuple(args.lipschitz)
     if args.generated is not None:
         over["generated"] = tuple(args.generated)
-    over["joint_space"] = not args.no_joint
+    if args.spaces:
+        over["spaces"] = tuple(dict.fromkeys(args.spaces))
     over["progress"] = not args.no_progress
     over["jobs"] = max(1, args.jobs)
     over["torch_threads"] = max(1, args.threads)

@@ -35,6 +35,7 @@ from .datasets import DatasetCache, DataSizes
 from .runs import VARIANTS, RunSpec, TrainedRun, train_or_load
 
 GENERATED = ("planar", "cup")
+SPACES = ("pose", "joint")  # RoboTasks9 as published, and in Panda joint space (IK)
 EXPERIMENTS = ("regression", "linearization", "teleop-sim", "reversibility", "lipschitz")
 
 
@@ -46,7 +47,7 @@ class Settings:
     maps: tuple[str, ...] = tuple(VARIANTS)
     seeds: tuple[int, ...] = (0, 1, 2)
     epochs: int = 1000
-    joint_space: bool = True  # the regression table in Panda joint space too
+    spaces: tuple[str, ...] = SPACES  # RoboTasks9 spaces of the regression table
     generated: tuple[str, ...] = GENERATED
     max_train: int | None = None
     sizes: DataSizes = field(default_factory=DataSizes)
@@ -186,9 +187,7 @@ def _pose_tasks(s: Settings) -> list[str]:
 
 
 def _regression_sets(s: Settings) -> dict[str, list[str]]:
-    sets = {"pose": _pose_tasks(s)}
-    if s.robotasks and s.joint_space:
-        sets["joint"] = [f"joint:{t}" for t in s.tasks]
+    sets = {space: [f"{space}:{t}" for t in s.tasks] if s.robotasks else [] for space in s.spaces}
     sets["generated"] = list(s.generated)
     return {k: v for k, v in sets.items() if v}
 
