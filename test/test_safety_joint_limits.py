@@ -11,7 +11,7 @@ from actionmap_teleop.control.map_command import MapCommand
 from actionmap_teleop.maps.model_file import load_map
 from actionmap_teleop.resources import model_file
 from actionmap_teleop.robot.panda import ARM_JOINTS, READY_POSE, joint_limits
-from actionmap_teleop.safety.limits import joint_limit_scale, safe_velocity
+from actionmap_teleop.safety.limits import joint_limit_scale, safe_velocity, scale_text
 
 LIMITS = joint_limits()
 MARGIN, DT = 0.1, 0.01
@@ -96,3 +96,9 @@ def test_map_command_stops_at_a_bound_without_drift() -> None:
     back = command(q, -a)
     assert ARM_JOINTS[i] not in back.joint_limit
     assert np.linalg.norm(back.velocity) > 0
+
+
+def test_scale_text_never_prints_a_reduced_command_as_unscaled():
+    assert scale_text(0.5) == "0.500" and scale_text(1.0) == "1.000" and scale_text(0.0) == "0.000"
+    assert scale_text(0.99962) == "0.99962"  # three decimals would print 1.000
+    assert scale_text(0.99999987) == "0.99999987"

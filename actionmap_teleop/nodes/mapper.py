@@ -41,6 +41,7 @@ from actionmap_teleop.ros.runner import run_node
 from actionmap_teleop.ros.status import StatusCode, StatusPublisher, read_status
 from actionmap_teleop.ros.throttled_log import ThrottledLogger
 from actionmap_teleop.safety.halt import ZeroLatch
+from actionmap_teleop.safety.limits import scale_text
 from actionmap_teleop.safety.model_check import check_model_file
 
 PARAMS = [
@@ -179,7 +180,7 @@ class MapperNode(Node):
                                 halted=False)
         elif command.limit_scale < 1.0:
             self.throttled.warn("joint-limit", f"near a position limit at {', '.join(command.joint_limit)}: "
-                                f"command scaled by {command.limit_scale:.3f}")
+                                f"command scaled by {scale_text(command.limit_scale)}")
             self.status.publish(StatusCode.JOINT_LIMIT, "near the position limit of "
                                 + ", ".join(command.joint_limit), scale=f"{command.limit_scale:.4f}")
         elif command.scale < 1.0:

@@ -55,7 +55,7 @@ from actionmap_teleop.ros.runner import run_node
 from actionmap_teleop.ros.status import StatusCode, StatusPublisher, read_status
 from actionmap_teleop.ros.throttled_log import ThrottledLogger
 from actionmap_teleop.safety.halt import ZeroLatch
-from actionmap_teleop.safety.limits import safe_velocity
+from actionmap_teleop.safety.limits import safe_velocity, scale_text
 
 NODE_NAME = "mode_switch"
 RESET_TIMEOUT_S = 5.0  # a reset call unanswered this long is given up (the sim may have died)
@@ -302,7 +302,7 @@ class ModeSwitchNode(Node):
         elif safe.limit_scale < 1.0:
             joints = ", ".join(safe.limited_joints)
             self.throttled.warn("joint-limit", f"near a position limit at {joints}: command scaled by "
-                                f"{safe.limit_scale:.3f}")
+                                f"{scale_text(safe.limit_scale)}")
             self.status.publish(StatusCode.JOINT_LIMIT, f"near the position limit of {joints}",
                                 scale=f"{safe.limit_scale:.4f}")
         elif singular:

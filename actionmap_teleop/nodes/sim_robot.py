@@ -51,6 +51,7 @@ from actionmap_teleop.ros.realtime import REALTIME_PRIORITY, CycleMonitor, reque
 from actionmap_teleop.ros.runner import run_node
 from actionmap_teleop.ros.status import StatusCode, StatusPublisher
 from actionmap_teleop.ros.throttled_log import ThrottledLogger
+from actionmap_teleop.safety.limits import scale_text
 from actionmap_teleop.sim.panda_sim import JOINT_NAMES, PandaSim, StepResult
 from actionmap_teleop.sim.scene import load_scene
 
@@ -190,7 +191,8 @@ class SimRobotNode(Node):
         if r.joint_limit:
             self.throttled.warn("joint-limit", "position limit reached at " + ", ".join(r.joint_limit))
         if r.velocity_scaled:
-            self.throttled.info("velocity-scaled", f"command scaled by {r.velocity_scale:.3f} to the limits")
+            self.throttled.info("velocity-scaled",
+                                f"command scaled by {scale_text(r.velocity_scale)} to the limits")
 
     def _publish_status(self, r: StepResult, fresh: bool, invalid: str | None) -> None:
         if r.collision_refused:
@@ -205,7 +207,8 @@ class SimRobotNode(Node):
             limit = self.params["command_timeout"]
             self.status.publish(StatusCode.COMMAND_TIMEOUT, f"no command younger than {limit:g} s: holding")
         elif r.velocity_scaled:
-            self.status.publish(StatusCode.VELOCITY_SCALED, f"command scaled by {r.velocity_scale:.3f}",
+            self.status.publish(StatusCode.VELOCITY_SCALED,
+                                f"command scaled by {scale_text(r.velocity_scale)}",
                                 scale=f"{r.velocity_scale:.4f}")
         else:
             self.status.publish(StatusCode.OK, "executing the command")

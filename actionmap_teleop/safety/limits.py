@@ -12,6 +12,7 @@ never more than d / dt, so one control period cannot cross the bound.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -25,6 +26,14 @@ class SafeVelocity:
     velocity_scale: float  # < 1 when the velocity limits scaled the command
     limit_scale: float  # < 1 when a near position limit scaled the command (0: stopped at a bound)
     limited_joints: tuple[str, ...]  # the joints that set limit_scale
+
+
+def scale_text(scale: float) -> str:
+    """A scale factor for a log line: three decimals, more when that would print a scale < 1 as 1.000."""
+    digits = 3
+    if 0.0 < 1.0 - scale < 5e-4:
+        digits = min(9, math.ceil(-math.log10(1.0 - scale)) + 1)
+    return f"{scale:.{digits}f}"
 
 
 def joint_limit_scale(

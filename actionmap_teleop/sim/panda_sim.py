@@ -33,6 +33,7 @@ import mujoco
 import numpy as np
 
 from actionmap_teleop.robot.panda import ARM_JOINTS, FINGER_JOINTS, READY_POSE, JointLimits, joint_limits
+from actionmap_teleop.safety.limits import scale_text
 from actionmap_teleop.sim.cup import HELD_TOLERANCE, Cup
 from actionmap_teleop.sim.scene import (
     FINGER_BODIES,
@@ -109,7 +110,8 @@ def _why(result_fields: dict) -> tuple[str, ...]:
     if result_fields.get("invalid_command"):
         reasons.append(f"invalid command: {result_fields['invalid_command']}")
     if result_fields.get("velocity_scaled"):
-        reasons.append(f"velocity scaled by {result_fields['velocity_scale']:.3f} to the joint limits")
+        scale = scale_text(result_fields["velocity_scale"])
+        reasons.append(f"velocity scaled by {scale} to the joint limits")
     if result_fields.get("joint_limit"):
         reasons.append("position limit at " + ", ".join(result_fields["joint_limit"]))
     if result_fields.get("contact") is not None:
