@@ -40,7 +40,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--generated", nargs="*", choices=["planar", "cup"],
                    help="generated data sets (default both)")
     p.add_argument("--spaces", nargs="+", choices=list(SPACES),
-                   help="RoboTasks9 spaces of the regression table (default: pose joint)")
+                   help="RoboTasks9 spaces of the regression table and linearisation (default: pose joint)")
     p.add_argument("--threads", type=int, default=2, help="torch threads (default 2)")
     p.add_argument("--jobs", type=int, default=1,
                    help="train maps in this many processes, each with --threads threads (default 1: "

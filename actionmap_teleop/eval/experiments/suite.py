@@ -47,7 +47,7 @@ class Settings:
     maps: tuple[str, ...] = tuple(VARIANTS)
     seeds: tuple[int, ...] = (0, 1, 2)
     epochs: int = 1000
-    spaces: tuple[str, ...] = SPACES  # RoboTasks9 spaces of the regression table
+    spaces: tuple[str, ...] = SPACES  # RoboTasks9 spaces of the regression table and the linearisation
     generated: tuple[str, ...] = GENERATED
     max_train: int | None = None
     sizes: DataSizes = field(default_factory=DataSizes)
@@ -182,8 +182,9 @@ def _train_one(spec: RunSpec, robotasks: Path | None, sizes: DataSizes, out: Pat
     return 0.0 if run.from_cache else run.seconds
 
 
-def _pose_tasks(s: Settings) -> list[str]:
-    return [f"pose:{t}" for t in s.tasks] if s.robotasks else []
+def _robotasks_sets(s: Settings) -> list[str]:
+    """The RoboTasks9 data sets: every task in every space of s.spaces (none without the folder)."""
+    return [f"{space}:{t}" for space in s.spaces for t in s.tasks] if s.robotasks else []
 
 
 def _regression_sets(s: Settings) -> dict[str, list[str]]:
@@ -200,7 +201,7 @@ def plan(experiment: str, lab: Lab) -> list[RunSpec]:
         return [lab.spec(d, m, seed) for ds in _regression_sets(s).values() for d in ds
                 for m in s.maps for seed in s.seeds]
     if experiment == "linearization":
-        return [lab.spec(d, m, first) for d in [*_pose_tasks(s), *s.generated] for m in s.maps]
+        return [lab.spec(d, m, first) for d in [*_robotasks_sets(s), *s.generated] for m in s.maps]
     if experiment == "teleop-sim":
         return [lab.spec(d, m, first) for d in s.generated for m in s.maps]
     if experiment == "reversibility":
@@ -297,7 +298,7 @@ def run_regression(lab: Lab) -> dict:
 def run_linearization(lab: Lab) -> dict:
     s = lab.s
     lab.ensure(plan("linearization", lab))
-    sets = [*_pose_tasks(s), *s.generated]
+    sets = [*_robotasks_sets(s), *s.generated]
     rows = []
     fig, axes = report.grid(len(sets))
     for ax, d in zip(axes, sets, strict=True):
