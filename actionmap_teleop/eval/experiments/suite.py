@@ -301,6 +301,7 @@ def run_linearization(lab: Lab) -> dict:
     sets = [*_robotasks_sets(s), *s.generated]
     rows = []
     fig, axes = report.grid(len(sets))
+    top = 10.0  # the y range grows to the largest error, so no curve leaves the plot
     for ax, d in zip(axes, sets, strict=True):
         data = lab.data(d)
         x = _f32(data.split.test.x[_subset(len(data.split.test), s.lin_states, s.seed)])
@@ -312,12 +313,15 @@ def run_linearization(lab: Lab) -> dict:
                 rows.append(dict(dataset=d, map=VARIANTS[m].label, action_norm=norm, error=e_abs,
                                  relative_error=e_rel))
             keep = np.asarray(s.lin_norms) > 0
+            top = max(top, 2.0 * float(np.max(relative[keep], initial=0.0)))
             ax.plot(np.asarray(s.lin_norms)[keep], np.maximum(relative[keep], 1e-9), marker=".",
                     label=VARIANTS[m].label)
         ax.axvline(1.0, color="gray", linestyle=":", linewidth=1)
         ax.set(yscale="log", xlabel="‖a‖ (joystick units; 1 = full deflection)",
-               ylabel="relative Taylor error", title=d, ylim=(3e-10, 10))
+               ylabel="relative Taylor error", title=d)
         ax.grid(alpha=0.3)
+    for ax in axes:
+        ax.set_ylim(3e-10, top)
     axes[0].legend(fontsize=7)
     fig.suptitle("‖f(x,a) − f(x,0) − J_a(x,0) a‖² / ‖f(x,a) − f(x,0)‖², mean over test states "
                  "(exactly linear maps drawn at 1e-9)")
