@@ -5,7 +5,7 @@
              [--seeds S ...] [--epochs N] [--lipschitz λ ...] [--spaces pose joint] [--threads N] [--jobs N]
 
 Trained maps are cached in DIR/runs and reused (by every sub-command, and by a later
-call: a run is resumable, and can be split by --tasks / --maps / --seeds). Not a ROS
+call: a run is resumable, and can be split by --tasks / --maps / --seeds / --spaces). Not a ROS
 node: it needs no ROS graph. See actionmap_teleop/eval/experiments.
 """
 
