@@ -62,6 +62,20 @@ class RosGraph:
             self.executor.spin_once(timeout_sec=0.01)
         return condition()
 
+    def call(self, client, request=None, timeout: float = 5.0, settle: float = 0.0):
+        """Call a service and spin until it answers; fails with the service's name if it does not.
+
+        settle: seconds to keep spinning once the service is ready, before the request. Across
+        processes service_is_ready() can turn true before the server has matched the client's
+        reply reader (DDS discovery is not symmetric), and a reply sent then is lost: once,
+        under CI load, the first call to another process's service got no answer in 5 s.
+        """
+        assert self.spin_until(client.service_is_ready, timeout), f"{client.srv_name} is not available"
+        self.spin_for(settle)
+        future = client.call_async(request if request is not None else client.srv_type.Request())
+        assert self.spin_until(future.done, timeout), f"no answer from {client.srv_name}"
+        return future.result()
+
 
 def stop_process(proc: subprocess.Popen) -> None:
     """Terminate a node process, killing it if it does not exit within 5 s."""

@@ -62,9 +62,7 @@ class SimProbe:
             self.graph.spin_for(period)
 
     def reset(self, timeout: float = 5.0) -> Trigger.Response:
-        future = self.reset_client.call_async(Trigger.Request())
-        assert self.graph.spin_until(future.done, timeout), "reset service did not answer"
-        return future.result()
+        return self.graph.call(self.reset_client, timeout=timeout)
 
     def positions(self, msg: JointState | None = None) -> np.ndarray:
         return np.array((msg or self.states[-1]).position)

@@ -72,8 +72,7 @@ def test_stop_mid_motion_waits_for_rest_before_the_next_demo(tmp_path) -> None:
         timer = driver.create_timer(0.02, lambda: cmd.publish(Float64MultiArray(data=COMMAND)))
         assert g.spin_until(lambda: rec.recording == "demo_000", timeout=5.0)
         g.spin_for(0.2)
-        future = stop.call_async(Trigger.Request())
-        assert g.spin_until(future.done, timeout=5.0) and future.result().success
+        assert g.call(stop).success
         g.spin_for(0.4)  # still moving
         driver.destroy_timer(timer)
         assert rec.recording is None

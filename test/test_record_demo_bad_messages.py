@@ -19,12 +19,6 @@ from actionmap_teleop.ros import topics
 NAMES = ["panda_finger_joint1", *reversed(ARM_JOINTS)]  # reordered, with an extra joint
 
 
-def call(g: RosGraph, client) -> Trigger.Response:
-    future = client.call_async(Trigger.Request())
-    assert g.spin_until(future.done, timeout=5.0)
-    return future.result()
-
-
 def test_bad_messages_are_skipped_and_counted(tmp_path, capfd) -> None:
     with RosGraph() as g:
         rec = g.add(RecordDemoNode(context=g.context, overrides={"output_dir": str(tmp_path)}))
@@ -34,7 +28,7 @@ def test_bad_messages_are_skipped_and_counted(tmp_path, capfd) -> None:
         stop = test.create_client(Trigger, "/record_demo/stop")
         assert g.spin_until(lambda: pub.get_subscription_count() > 0 and start.service_is_ready()
                             and stop.service_is_ready(), timeout=10.0)
-        assert call(g, start).success
+        assert g.call(start).success
 
         good = 0
         bad = [
@@ -52,7 +46,7 @@ def test_bad_messages_are_skipped_and_counted(tmp_path, capfd) -> None:
                 good += 1
             g.spin_for(0.01)
         assert g.spin_until(lambda: rec.received == 30, timeout=5.0), rec.received
-        assert call(g, stop).success
+        assert g.call(stop).success
         assert g.spin_until(lambda: len(rec.saved) == 1, timeout=10.0)
 
     saved = rec.saved[0]

@@ -57,8 +57,7 @@ def test_sigint_of_the_executable_saves_the_demo(tmp_path) -> None:
             start = test.create_client(Trigger, "/record_demo/start")
             assert g.spin_until(lambda: start.service_is_ready() and pub.get_subscription_count() > 0,
                                 timeout=30.0), "record_demo did not come up"
-            future = start.call_async(Trigger.Request())
-            assert g.spin_until(future.done, timeout=5.0) and future.result().success
+            assert g.call(start, timeout=10.0, settle=1.0).success  # another process: see RosGraph.call
             publish_states(g, test, pub, 30)
             g.spin_for(0.2)
             proc.send_signal(signal.SIGINT)

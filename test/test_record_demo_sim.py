@@ -23,12 +23,6 @@ from actionmap_teleop.sim.panda_sim import JOINT_NAMES
 COMMAND = np.array([0.3, 0.0, 0.0, 0.0, 0.0, 0.0, -0.3])  # rad/s: base yaw and wrist roll only
 
 
-def call(g: RosGraph, client) -> Trigger.Response:
-    future = client.call_async(Trigger.Request())
-    assert g.spin_until(future.done, timeout=5.0), f"no answer from {client.srv_name}"
-    return future.result()
-
-
 def test_records_the_sim_and_loads_its_motion(tmp_path, capfd) -> None:
     with RosGraph() as g:
         sim = g.add(SimRobotNode(context=g.context))
@@ -44,11 +38,11 @@ def test_records_the_sim_and_loads_its_motion(tmp_path, capfd) -> None:
             timeout=10.0,
         )
 
-        assert call(g, stop).success is False  # nothing to stop yet
-        started = call(g, start)
+        assert g.call(stop).success is False  # nothing to stop yet
+        started = g.call(start)
         assert started.success and started.message.startswith("recording demo_000"), started.message
         assert rec.recording == "demo_000"
-        again = call(g, start)
+        again = g.call(start)
         assert not again.success and "already recording demo_000" in again.message
         g.spin_for(0.1)  # some samples at the home pose first
 
@@ -58,7 +52,7 @@ def test_records_the_sim_and_loads_its_motion(tmp_path, capfd) -> None:
         g.spin_for(0.4)  # command_timeout (0.2 s) halts the sim; record it at rest
         final = sim.sim.q.copy()
 
-        stopped = call(g, stop)
+        stopped = g.call(stop)
         assert stopped.success and stopped.message.startswith("stopped demo_000"), stopped.message
         assert rec.recording is None
         assert g.spin_until(lambda: len(rec.saved) == 1, timeout=10.0)

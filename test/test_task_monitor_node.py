@@ -24,12 +24,6 @@ LATCHED = QoSProfile(
 )
 
 
-def call(graph, client, timeout=5.0):
-    future = client.call_async(Trigger.Request())
-    assert graph.spin_until(future.done, timeout), f"{client.srv_name} did not answer"
-    return future.result()
-
-
 def test_grasp_reset_and_mode_events_flow_to_the_outcome():
     kin = PandaKinematics()
     cup = load_scene().object("cup")
@@ -83,11 +77,11 @@ def test_grasp_reset_and_mode_events_flow_to_the_outcome():
         graph.spin_for(0.1)
         mode.publish(String(data="xz"))
         assert graph.spin_until(lambda: any(e["event"] == "mode_switch" for e in events), timeout=3.0)
-        assert call(graph, reset).success
+        assert graph.call(reset).success
         assert graph.spin_until(lambda: any(e["event"] == "reset" for e in events), timeout=3.0)
         assert not states[-1]["held"] and states[-1]["location"] == "blue_box"
 
-        response = call(graph, end)
+        response = graph.call(end)
         assert graph.spin_until(lambda: outcomes, timeout=3.0), "no outcome published"
         outcome = outcomes[-1]
         assert response.success and json.loads(response.message) == outcome
@@ -96,7 +90,7 @@ def test_grasp_reset_and_mode_events_flow_to_the_outcome():
         assert outcome["subtasks"] == {"picked": False, "poured": False, "in_bin": False}
         assert outcome["reason"] == "end_trial"
 
-        assert call(graph, new_trial).success
+        assert graph.call(new_trial).success
         assert graph.spin_until(
             lambda: any(e["event"] == "trial_started" and e["trial"] == 2 for e in events), timeout=3.0
         )
