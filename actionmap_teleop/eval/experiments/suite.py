@@ -182,15 +182,17 @@ def _train_one(spec: RunSpec, robotasks: Path | None, sizes: DataSizes, out: Pat
     return 0.0 if run.from_cache else run.seconds
 
 
-def _robotasks_sets(s: Settings) -> list[str]:
-    """The RoboTasks9 data sets: every task in every space of s.spaces (none without the folder)."""
-    return [f"{space}:{t}" for space in s.spaces for t in s.tasks] if s.robotasks else []
-
-
 def _regression_sets(s: Settings) -> dict[str, list[str]]:
+    """Data sets by table section: every task in every space of s.spaces (none without the
+    RoboTasks9 folder), then the generated sets."""
     sets = {space: [f"{space}:{t}" for t in s.tasks] if s.robotasks else [] for space in s.spaces}
     sets["generated"] = list(s.generated)
     return {k: v for k, v in sets.items() if v}
+
+
+def _robotasks_sets(s: Settings) -> list[str]:
+    sets = _regression_sets(s)
+    return [d for space in s.spaces for d in sets.get(space, [])]
 
 
 def plan(experiment: str, lab: Lab) -> list[RunSpec]:
