@@ -4,14 +4,16 @@
     python bench/bench_training.py [--data robotasks9-pose:<dir>/<task>] [--threads 1 2]
                                    [--epochs 4] [--rounds 7] [--kind scn]
 
-Trains the same model (same initial weights, same mini-batches) with three loops on one
+Trains the same model (same initial weights, same mini-batches) with several loops on one
 RoboTasks9 task in pose space: the reference (autograd + torch.optim.Adam, fp32), the fast
-loop in fp32 and the fast loop with matmul_precision="bf16", in interleaved rounds of
+loop in fp32 and the fast loop with matmul_precision="bf16", all on T torch threads, and for
+T > 1 both fast loops again with each mini-batch split over T processes of one thread each
+("fast fp32 Tp": TrainConfig.processes, train --processes), in interleaved rounds of
 `--epochs` epochs (the order rotates) so all see the same machine load (other processes
 share these cores: the load average is printed). Prints, per loop and thread count, the
 median (min–max) seconds per 1000 epochs, samples/s, achieved GFLOP/s (the same FLOP
 count for all: torch.utils.flop_counter on the reference step, forward + backward) next to
-a measured large fp32 matmul rate, the last epoch's training loss (the three train the
+a measured large fp32 matmul rate, the last epoch's training loss (all train the
 same weights from the same start, so these should agree), and each fast loop's speed-up
 over the reference (median of the per-round ratios). Only training epochs are timed.
 """
@@ -87,10 +89,15 @@ def main() -> int:
         torch.manual_seed(0)
         enc, dec = build_map(args.kind)
         loops = {}
-        for name, cls, precision in (("reference", _ReferenceLoop, "fp32"), ("fast fp32", _FastLoop, "fp32"),
-                                     ("fast bf16", _FastLoop, "bf16")):
+        variants = [("reference", _ReferenceLoop, "fp32", 1), ("fast fp32", _FastLoop, "fp32", 1),
+                    ("fast bf16", _FastLoop, "bf16", 1)]
+        if threads > 1:  # the same cores as processes of one thread each (train --processes)
+            variants += [(f"fast fp32 {threads}p", _FastLoop, "fp32", threads),
+                         (f"fast bf16 {threads}p", _FastLoop, "bf16", threads)]
+        for name, cls, precision, processes in variants:
             e, d = copy.deepcopy(enc), copy.deepcopy(dec)
-            loops[name] = cls(e, d, x, xdot, replace(cfg, matmul_precision=precision), lambda: None)
+            loops[name] = cls(e, d, x, xdot, replace(cfg, matmul_precision=precision, processes=processes),
+                              lambda: None)
         gen = torch.Generator().manual_seed(0)
         times: dict[str, list[float]] = {name: [] for name in loops}
         losses: dict[str, float] = {}
@@ -106,13 +113,15 @@ def main() -> int:
                     losses[name] = loops[name].epoch(perm)
                 times[name].append((time.perf_counter() - t0) / args.epochs)
         print(f"\n{threads} thread(s): large matmul (2048²) {peak:.0f} GFLOP/s")
+        for loop in loops.values():
+            loop.finish()  # ends the worker processes
         for name, ts in times.items():
             med = statistics.median(ts)
-            print(f"  {name:9s}: {med * 1000:7.1f} s / 1000 epochs (min {min(ts) * 1000:.1f}, max "
+            print(f"  {name:14s}: {med * 1000:7.1f} s / 1000 epochs (min {min(ts) * 1000:.1f}, max "
                   f"{max(ts) * 1000:.1f}; {args.rounds} rounds of {args.epochs}), {n / med:9.0f} samples/s, "
                   f"{flops / med / 1e9:6.1f} GFLOP/s ({100 * flops / med / 1e9 / peak:.0f} % of matmul), "
                   f"last epoch loss {losses[name]:.5f}")
-        for name in ("fast fp32", "fast bf16"):
+        for name in list(loops)[1:]:
             ratios = [r / f for r, f in zip(times["reference"], times[name], strict=True)]
             print(f"  speed-up {name} vs reference: median {statistics.median(ratios):.2f}x "
                   f"(per-round min {min(ratios):.2f}, max {max(ratios):.2f})")

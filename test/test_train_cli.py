@@ -53,3 +53,26 @@ def test_same_seed_same_file_other_seed_differs(tmp_path):
     # per-process class-name counters, so they repeat only across fresh processes)
     assert a.weights_sha256 != c.weights_sha256
     assert a.lipschitz_target == 2.0 and a.training["odd_loss"] is True
+
+
+def test_processes_split_training_over_worker_processes(tmp_path, capsys):
+    data = write_npz(tmp_path / "demos.npz", smooth_demos())
+    out = tmp_path / "two.pt"
+    assert main(["--data", data, "--map", "scn", "--epochs", "3", "--processes", "2", "--no-progress",
+                 "--out", str(out)]) == 0
+    assert "2 processes of 1 thread" in capsys.readouterr().err
+    report = json.loads((tmp_path / "two.report.json").read_text())
+    assert report["training"]["processes"] == 2 and report["training"]["torch_threads"] == 1
+    assert report["training"]["epochs_run"] == 3
+    load_map(out, ARM_JOINTS)
+
+
+def test_processes_with_other_thread_counts_or_below_one_are_refused(tmp_path, capsys):
+    data = write_npz(tmp_path / "demos.npz", smooth_demos())
+    out = tmp_path / "x.pt"
+    common = ["--data", data, "--map", "scn", "--out", str(out)]
+    assert main([*common, "--processes", "2", "--threads", "2"]) == 2
+    assert main([*common, "--processes", "0"]) == 2
+    err = capsys.readouterr().err
+    assert "--processes runs one thread per process" in err and "processes must be at least 1" in err
+    assert not out.exists()

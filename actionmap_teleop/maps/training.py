@@ -16,7 +16,9 @@ Both draw the same permutations, so for a seed they visit the same mini-batches.
 TrainConfig.matmul_precision="bf16" makes the fast loop run its large GEMMs with bf16
 operands (fp32 master weights, gradients, Adam state and loss; see train.fused): faster
 on CPUs with bf16 matrix units (AE/SCL most, SCN only in its encoder), the same losses up
-to bf16 rounding. "fp32" (default) is the unchanged fp32 step.
+to bf16 rounding. "fp32" (default) is the unchanged fp32 step. TrainConfig.processes > 1
+splits every mini-batch of the fast loop over that many processes of one thread each
+(train.data_parallel): the same step, summed in parts.
 
 Data come in physical units (rad, and rad per stride for ẋ), e.g. the parts of a
 data.preprocess.split_tuples TupleSplit. The networks see x_n = (x − mean)/std and
@@ -59,6 +61,7 @@ class TrainConfig:
     min_state_std: float = MIN_STATE_STD  # a joint that barely moves in the data is not blown up
     loop: str = "fast"  # "fast" (train.fused) or "reference" (autograd + torch.optim.Adam)
     matmul_precision: str = "fp32"  # "bf16": the fast loop's large GEMMs take bf16 operands
+    processes: int = 1  # > 1: the fast loop splits each mini-batch over this many processes, 1 thread each
 
 
 @dataclass(frozen=True)
@@ -173,6 +176,11 @@ def train_map(
                          f"{', '.join(PRECISIONS)}")
     if cfg.matmul_precision != "fp32" and cfg.loop != "fast":
         raise ValueError(f"matmul precision {cfg.matmul_precision!r} needs the fast loop")
+    if cfg.processes != 1 and cfg.loop != "fast":
+        raise ValueError(f"processes={cfg.processes} needs the fast loop")
+    from ..train.data_parallel import check_processes  # train/ builds on maps/
+
+    check_processes(cfg.processes)
     torch.manual_seed(cfg.seed)
     encoder, decoder = build_map(kind, mcfg)
     gen = torch.Generator().manual_seed(cfg.seed)
@@ -274,9 +282,16 @@ class _FastLoop:
         self.u = torch.cat([x, xdot], dim=1).contiguous()  # the encoder's input [x, ẋ]
         self.u_shuffled = torch.empty_like(self.u)
         self.d = x.shape[1]
+        self.parallel = None
+        if cfg.processes > 1:
+            from ..train.data_parallel import DataParallelStep
+
+            self.parallel = DataParallelStep(self.step, encoder, decoder, self.u_shuffled, cfg.processes)
 
     def epoch(self, perm: Tensor) -> float:
         u = torch.index_select(self.u, 0, perm, out=self.u_shuffled)
+        if self.parallel is not None:
+            return self._parallel_epoch(perm.shape[0])
         x, xdot = u[:, : self.d], u[:, self.d :]
         bs, steps = self.cfg.batch_size, 0
         for i in range(0, perm.shape[0], bs):
@@ -286,6 +301,19 @@ class _FastLoop:
             steps += 1
         return self.step.take_loss_sum() / steps
 
+    def _parallel_epoch(self, n: int) -> float:
+        threads = torch.get_num_threads()
+        torch.set_num_threads(1)  # one core per process
+        try:
+            bs, steps = self.cfg.batch_size, 0
+            for i in range(0, n, bs):
+                self.parallel.step_rows(i, min(i + bs, n))
+                self.project()
+                steps += 1
+        finally:
+            torch.set_num_threads(threads)
+        return self.parallel.take_loss_sum() / steps
+
     def snapshot(self) -> Tensor:
         return self.step.flat.snapshot()
 
@@ -293,6 +321,8 @@ class _FastLoop:
         self.step.flat.restore(state)
 
     def finish(self) -> None:
+        if self.parallel is not None:
+            self.parallel.close()
         self.step.flat.release()
 
 

@@ -1,7 +1,8 @@
 """`train`: fit an action map on demonstrations and export it as a model file.
 
     ros2 run actionmap_teleop train --data <source> --map scn|scl|ae [--odd-loss]
-        [--lipschitz λ] [--epochs N] [--seed S] [--threads T] [--precision fp32|bf16] --out <file.pt>
+        [--lipschitz λ] [--epochs N] [--seed S] [--threads T | --processes P] [--precision fp32|bf16]
+        --out <file.pt>
 
 Not a ROS node: it reads data, trains (train.pipeline.train_to_file, the fast loop) and
 writes <file.pt>, <stem>.report.json and <stem>.loss.png. Bad data are refused before
@@ -48,6 +49,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--lr", type=float, default=1e-3, help="Adam learning rate (default 1e-3)")
     parser.add_argument("--threads", type=int, default=None,
                         help="torch CPU threads (default: torch's); results repeat for a fixed count")
+    parser.add_argument("--processes", type=int, default=1,
+                        help="split every mini-batch over this many processes, one thread each "
+                        "(e.g. 2 on a 2-core machine: about 1.5x faster than 2 threads); results "
+                        "repeat for a fixed count (default 1)")
     parser.add_argument("--precision", choices=("fp32", "bf16"), default="fp32",
                         help="GEMM operand precision of the fast loop: bf16 is faster on CPUs with bf16 "
                         "matrix units; weights, gradients and Adam stay fp32 (default fp32)")
@@ -68,11 +73,16 @@ def main(args: list[str] | None = None) -> int:
         if ns.threads < 1:
             print("train: error: --threads must be at least 1", file=sys.stderr)
             return EXIT_BAD_INPUT
+        if ns.processes > 1 and ns.threads != 1:
+            print("train: error: --processes runs one thread per process; leave out --threads",
+                  file=sys.stderr)
+            return EXIT_BAD_INPUT
         torch.set_num_threads(ns.threads)
     try:
         request = TrainRequest(
             data=ns.data, kind=ns.map, out=ns.out, odd_loss=ns.odd_loss, lipschitz=ns.lipschitz,
             epochs=ns.epochs, seed=ns.seed, batch_size=ns.batch_size, lr=ns.lr, precision=ns.precision,
+            processes=ns.processes,
             command=shlex.join(["train", *argv]),
         )
     except ValueError as err:
@@ -94,8 +104,9 @@ def main(args: list[str] | None = None) -> int:
         if stop.is_set():
             print("train: interrupted before training; nothing written", file=sys.stderr)
             return EXIT_INTERRUPTED
+        parallel = _parallelism(ns.processes, torch.get_num_threads())
         print(f"train: {split.source}: {len(split.train)}/{len(split.val)}/{len(split.test)} tuples "
-              f"(train/val/test), {torch.get_num_threads()} threads", file=sys.stderr, flush=True)
+              f"(train/val/test), {parallel}", file=sys.stderr, flush=True)
         report = train_to_file(request, split=split, progress=not ns.no_progress, stop=stop.is_set)
     except DataError as err:
         print(f"train: error: {err}", file=sys.stderr)
@@ -119,3 +130,7 @@ def main(args: list[str] | None = None) -> int:
               file=sys.stderr)
         return EXIT_INTERRUPTED
     return 0
+
+
+def _parallelism(processes: int, threads: int) -> str:
+    return f"{processes} processes of 1 thread" if processes > 1 else f"{threads} threads"

@@ -54,18 +54,28 @@ class FlatParameters:
     parameter its own storage again (do it before handing the modules out).
     """
 
-    def __init__(self, modules: list[nn.Module], lowp: torch.dtype | None = None) -> None:
+    def __init__(self, modules: list[nn.Module], lowp: torch.dtype | None = None,
+                 adopt: tuple[Tensor, Tensor] | None = None) -> None:
+        """adopt=(param, grad): use these flat tensors (e.g. in shared memory, filled by
+        another process) instead of new ones; the modules' own values are then dropped."""
         self.params = [p for m in modules for p in m.parameters()]
         total = sum(p.numel() for p in self.params)
         dtype = self.params[0].dtype
-        self.param = nn.Parameter(torch.empty(total, dtype=dtype))
-        self.param.grad = torch.zeros(total, dtype=dtype)
+        if adopt is None:
+            self.param = nn.Parameter(torch.empty(total, dtype=dtype))
+            self.param.grad = torch.zeros(total, dtype=dtype)
+        else:
+            if any(t.shape != (total,) or t.dtype != dtype for t in adopt):
+                raise ValueError(f"adopted flat tensors must be ({total},) {dtype}")
+            self.param = nn.Parameter(adopt[0])
+            self.param.grad = adopt[1]
         self.grads: dict[int, Tensor] = {}
         off = 0
         flat, grad = self.param.data, self.param.grad
         for p in self.params:
             n = p.numel()
-            flat[off : off + n].copy_(p.data.reshape(-1))
+            if adopt is None:
+                flat[off : off + n].copy_(p.data.reshape(-1))
             p.data = flat[off : off + n].view_as(p)
             self.grads[id(p)] = grad[off : off + n].view_as(p)
             off += n
@@ -95,6 +105,11 @@ class FlatParameters:
 
     def restore(self, snapshot: Tensor) -> None:
         self.param.data.copy_(snapshot)
+
+    def share_memory(self) -> None:
+        """Move weights and gradients to shared memory (the modules' views follow)."""
+        self.param.data.share_memory_()
+        self.param.grad.share_memory_()
 
     def release(self) -> None:
         for p in self.params:
@@ -378,13 +393,13 @@ class FusedStep:
     """
 
     def __init__(self, encoder: Encoder, decoder: nn.Module, lr: float, odd: bool,
-                 matmul_precision: str = "fp32") -> None:
+                 matmul_precision: str = "fp32", adopt: tuple[Tensor, Tensor] | None = None) -> None:
         if matmul_precision not in PRECISIONS:
             raise ValueError(f"unknown matmul precision {matmul_precision!r}; expected one of "
                              f"{', '.join(PRECISIONS)}")
         self.matmul_precision = matmul_precision
         lowp = torch.bfloat16 if matmul_precision == "bf16" else None
-        self.flat = FlatParameters([encoder, decoder], lowp=lowp)
+        self.flat = FlatParameters([encoder, decoder], lowp=lowp, adopt=adopt)
         self.adam = _FlatAdam(self.flat, lr)
         self.enc = _MLP(encoder.net, self.flat)
         self.odd = odd
@@ -412,15 +427,22 @@ class FusedStep:
 
     @torch.no_grad()
     def step(self, u: Tensor, x: Tensor, xdot: Tensor) -> None:
-        B = x.shape[0]
         self.flat.cast_lowp()  # after the last step's Adam update and any projection
-        if not self.odd:
-            self._plain(u, x, xdot, B)
-        elif self.kind == "ae":
-            self._odd_ae(u, x, xdot, B)
-        else:
-            self._odd_exact(u, x, xdot, B)
+        self.gradients(u, x, xdot, x.shape[0])
         self.adam.step()
+
+    @torch.no_grad()
+    def gradients(self, u: Tensor, x: Tensor, xdot: Tensor, batch: int) -> None:
+        """Write into flat.grad the gradient of these rows' share of the objective of a
+        mini-batch of `batch` rows (the batch mean: their terms / batch), and add that
+        share to loss_sum. Rows of one batch split over processes add up to the batch's
+        gradient (train.data_parallel). Call flat.cast_lowp() first after a weight change."""
+        if not self.odd:
+            self._plain(u, x, xdot, batch)
+        elif self.kind == "ae":
+            self._odd_ae(u, x, xdot, batch)
+        else:
+            self._odd_exact(u, x, xdot, batch)
 
     def _decode(self, x: Tensor, a: Tensor) -> tuple[Tensor, Tensor | None]:
         if self.kind == "ae":
@@ -435,8 +457,10 @@ class FusedStep:
             return self.dec.backward_filled(u_dec, gy)
         return self.dec.backward(x, gy)
 
+    # In the three objectives below, R = x.shape[0] rows are this call's share of a
+    # mini-batch of B rows: buffers and slices use R, the batch mean divides by B.
     def _plain(self, u: Tensor, x: Tensor, xdot: Tensor, B: int) -> None:
-        diff = self._buffers(B)["diff"]
+        diff = self._buffers(x.shape[0])["diff"]
         a = self.enc.forward(u)
         y, u_dec = self._decode(x, a)
         torch.sub(y, xdot, out=diff)
@@ -448,47 +472,49 @@ class FusedStep:
     def _odd_exact(self, u: Tensor, x: Tensor, xdot: Tensor, B: int) -> None:
         # SCN/SCL: f(x, −a) = −f(x, a), f(x, 0) = 0 exactly, so
         # ½‖ẋ − f_a‖² + ‖−ẋ − f_−a‖² + ‖f_0‖² + ‖g_0‖² = 1.5‖ẋ − f_a‖² + ‖g(x, 0)‖².
-        bufs = self._buffers(B)
+        R = x.shape[0]
+        bufs = self._buffers(R)
         diff, enc_in, ga2 = bufs["diff"], bufs["enc_in"], bufs["ga2"]
-        enc_in[:B].copy_(u)
-        enc_in[B:, : x.shape[1]].copy_(x)
+        enc_in[:R].copy_(u)
+        enc_in[R:, : x.shape[1]].copy_(x)
         a2 = self.enc.forward(enc_in)
-        a, a0 = a2[:B], a2[B:]
+        a, a0 = a2[:R], a2[R:]
         y = self.dec.forward(x, a)
         torch.sub(y, xdot, out=diff)
         self.loss_sum.add_(torch.dot(diff.view(-1), diff.view(-1)), alpha=1.5 / B)
         self.loss_sum.add_(torch.dot(a0.reshape(-1), a0.reshape(-1)), alpha=1.0 / B)
         diff.mul_(3.0 / B)
-        ga2[:B].copy_(self.dec.backward(x, diff))
-        torch.mul(a0, 2.0 / B, out=ga2[B:])
+        ga2[:R].copy_(self.dec.backward(x, diff))
+        torch.mul(a0, 2.0 / B, out=ga2[R:])
         self.enc.backward(enc_in, ga2, input_grad=False)
 
     def _odd_ae(self, u: Tensor, x: Tensor, xdot: Tensor, B: int) -> None:
         # map_loss's batch: decoder on [x; x; x] with [a; −a; 0], targets [ẋ; −ẋ; 0].
-        bufs = self._buffers(B)
+        R = x.shape[0]
+        bufs = self._buffers(R)
         enc_in, ga2, target, diff = bufs["enc_in"], bufs["ga2"], bufs["target3"], bufs["diff3"]
         d = x.shape[1]
-        enc_in[:B].copy_(u)
-        enc_in[B:, :d].copy_(x)
+        enc_in[:R].copy_(u)
+        enc_in[R:, :d].copy_(x)
         a2 = self.enc.forward(enc_in)
-        a, a0 = a2[:B], a2[B:]
-        dec_in = self.dec.input_buffer(3 * B)  # its last B rows keep a = 0
-        dec_in[:, :d].view(3, B, d).copy_(x.unsqueeze(0).expand(3, B, d))
-        dec_in[:B, d:].copy_(a)
-        torch.neg(a, out=dec_in[B : 2 * B, d:])
-        target[:B].copy_(xdot)
-        torch.neg(xdot, out=target[B : 2 * B])
+        a, a0 = a2[:R], a2[R:]
+        dec_in = self.dec.input_buffer(3 * R)  # its last R rows keep a = 0
+        dec_in[:, :d].view(3, R, d).copy_(x.unsqueeze(0).expand(3, R, d))
+        dec_in[:R, d:].copy_(a)
+        torch.neg(a, out=dec_in[R : 2 * R, d:])
+        target[:R].copy_(xdot)
+        torch.neg(xdot, out=target[R : 2 * R])
         y = self.dec.forward_filled(dec_in)
         torch.sub(y, target, out=diff)
-        da, drest = diff[:B].reshape(-1), diff[B:].reshape(-1)
+        da, drest = diff[:R].reshape(-1), diff[R:].reshape(-1)
         self.loss_sum.add_(torch.dot(da, da), alpha=0.5 / B)
         self.loss_sum.add_(torch.dot(drest, drest), alpha=1.0 / B)
         self.loss_sum.add_(torch.dot(a0.reshape(-1), a0.reshape(-1)), alpha=1.0 / B)
-        diff[:B].mul_(1.0 / B)
-        diff[B:].mul_(2.0 / B)
-        g_in = self.dec.backward_filled(dec_in, diff)  # (3B, n): ∂/∂ of the action columns
-        torch.sub(g_in[:B], g_in[B : 2 * B], out=ga2[:B])
-        torch.mul(a0, 2.0 / B, out=ga2[B:])
+        diff[:R].mul_(1.0 / B)
+        diff[R:].mul_(2.0 / B)
+        g_in = self.dec.backward_filled(dec_in, diff)  # (3R, n): ∂/∂ of the action columns
+        torch.sub(g_in[:R], g_in[R : 2 * R], out=ga2[:R])
+        torch.mul(a0, 2.0 / B, out=ga2[R:])
         self.enc.backward(enc_in, ga2, input_grad=False)
 
     def take_loss_sum(self) -> float:

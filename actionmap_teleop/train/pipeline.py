@@ -58,6 +58,7 @@ class TrainRequest:
     lr: float = 1e-3
     loop: str = "fast"
     precision: str = "fp32"  # TrainConfig.matmul_precision: "bf16" for the fast loop's mixed precision
+    processes: int = 1  # TrainConfig.processes: > 1 splits each mini-batch over processes (1 thread each)
     jacobian_steps: int = 50  # gradient-ascent steps for the ‖∂f/∂x‖ estimate
     command: str = ""  # recorded in the report
 
@@ -66,6 +67,10 @@ class TrainRequest:
             raise ValueError(f"unknown map kind {self.kind!r}; expected one of {', '.join(KINDS)}")
         if self.precision not in ("fp32", "bf16"):
             raise ValueError(f"unknown precision {self.precision!r}; expected fp32 or bf16")
+        if not isinstance(self.processes, int) or self.processes < 1:
+            raise ValueError(f"processes must be at least 1, got {self.processes}")
+        if self.processes > 1 and self.loop != "fast":
+            raise ValueError("more than one process needs the fast loop")
         if self.epochs < 1 or self.batch_size < 1:
             raise ValueError("epochs and batch size must be at least 1")
         if not (math.isfinite(self.lr) and self.lr > 0):
@@ -155,7 +160,7 @@ def train_to_file(
                                                          batch_size=request.batch_size)
     cfg = TrainConfig(epochs=request.epochs, batch_size=request.batch_size, lr=request.lr, seed=request.seed,
                       odd_loss=request.odd_loss, lipschitz=request.lipschitz, loop=request.loop,
-                      matmul_precision=request.precision)
+                      matmul_precision=request.precision, processes=request.processes)
     label = request.kind + (" (Loss)" if request.odd_loss else "")
     bar = _Progress(request.epochs, label, progress)
     stopped = False
@@ -179,7 +184,8 @@ def train_to_file(
 
     meta = result.metadata(split.sample_period, split.stride, split.fingerprint)
     meta.training.update(epochs_run=len(result.history), interrupted=interrupted, data=request.data,
-                         loop=request.loop, matmul_precision=request.precision)
+                         loop=request.loop, matmul_precision=request.precision,
+                         processes=request.processes)
     out = Path(request.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     # Written under its final name in a scratch folder beside it (the archive's inner folder
@@ -213,7 +219,8 @@ def train_to_file(
             "interrupted": interrupted,
             "seconds": round(seconds, 2),
             "seconds_per_epoch": round(seconds / max(1, len(result.history)), 4),
-            "torch_threads": torch.get_num_threads(),
+            "torch_threads": 1 if request.processes > 1 else torch.get_num_threads(),
+            "processes": request.processes,
             "loop": request.loop,
             "matmul_precision": request.precision,
         },
