@@ -15,7 +15,9 @@ median (min–max) seconds per 1000 epochs, samples/s, achieved GFLOP/s (the sam
 count for all: torch.utils.flop_counter on the reference step, forward + backward) next to
 a measured large fp32 matmul rate, the last epoch's training loss (all train the
 same weights from the same start, so these should agree), and each fast loop's speed-up
-over the reference (median of the per-round ratios). Only training epochs are timed.
+over the reference (median of the per-round ratios). Only training epochs are timed, and in
+every round each loop first runs one untimed epoch (in training the worker processes never
+idle for long; here they wait while the other loops run).
 """
 
 from __future__ import annotations
@@ -108,6 +110,7 @@ def main() -> int:
             names = list(loops)
             order = names[r % len(names) :] + names[: r % len(names)]  # each loop goes first in turn
             for name in order:
+                loops[name].epoch(perms[0])  # untimed: wakes the loop's worker processes, refills caches
                 t0 = time.perf_counter()
                 for perm in perms:
                     losses[name] = loops[name].epoch(perm)

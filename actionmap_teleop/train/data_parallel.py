@@ -4,15 +4,18 @@ Why: a 256-row step is too small for torch's intra-op threads to use a second co
 (two threads run the fused step only ~1.2x faster than one), while two processes that
 each compute the gradient of half the rows on one thread run side by side at full speed.
 
-The main process owns the weights, the Adam state and the Lipschitz projection. Each worker
-process holds a FusedStep of the same map whose flat weights ARE the main process's
-(shared memory) and whose flat gradient buffer is shared with the main process. Per step
-the main process
+Weights, gradients and the Adam moments live in shared memory: each worker process holds
+a FusedStep of the same map whose flat weights and Adam moments ARE the main process's,
+and every process has its own flat gradient buffer, which the others can read. The flat
+parameter is cut into one part per process (the optimiser state sharded, as in ZeRO-1),
+so the gradient sum and Adam, about a tenth of a step, are split too. Per step
 
-1. posts each worker its rows [start, stop) of the epoch's shuffled copy (shared too),
-2. computes the gradient of its own rows,
-3. waits for the workers and adds their gradients, in worker order (deterministic),
-4. runs Adam; the caller then projects.
+1. the main process posts each worker its rows [start, stop) of the epoch's shuffled
+   copy (shared too);
+2. every process computes the gradient of its rows into its own buffer and says so;
+3. once all gradients are there, every process adds the others' gradients to its own for
+   its part of the parameters (in process order) and runs Adam on that part;
+4. the main process waits until every part is updated; the caller then projects.
 
 Every part is divided by the whole batch's size (FusedStep.gradients), so the parts sum
 to the batch gradient: the same step up to rounding, which makes results repeat for a
@@ -43,12 +46,14 @@ from torch import Tensor, nn
 
 from .fused import FusedStep
 
-IDLE_SPIN_S = 0.005  # a worker idle for longer blocks until the next post
+IDLE_SPIN_S = 0.02  # a worker idle for longer (more than a validation pass) blocks until the next post
 IDLE_RECHECK_S = 0.05  # a blocked worker looks at the control array this often anyway
 WORKER_TIMEOUT_S = 60.0  # a step's worker that has not answered by then has failed
 START_TIMEOUT_S = 120.0  # spawning a worker imports torch: seconds, more on a loaded machine
 # Columns of the control array, one row per worker.
-SEQ, START, STOP, BATCH, DONE, BLOCKED = range(6)
+SEQ, START, STOP, BATCH, DONE, BLOCKED, MAIN_DONE, UPDATED = range(8)
+# SEQ: step number posted by the main process; DONE: the worker's gradient is ready; MAIN_DONE:
+# the main process's is; UPDATED: the worker's part of the weights has its Adam step.
 FAILED = -2  # DONE value of a worker that raised
 EXIT = -1  # SEQ value that ends a worker
 
@@ -69,26 +74,56 @@ def split_rows(start: int, stop: int, parts: int) -> list[tuple[int, int]]:
     return list(zip(bounds[:-1], bounds[1:], strict=True))
 
 
+def parameter_parts(n: int, processes: int) -> list[slice]:
+    """The part of an n-element flat parameter each process updates (process 0: the main one)."""
+    return [slice(s, e) for s, e in split_rows(0, n, processes)]
+
+
+def add_part(grads: list[Tensor], own: int, part: slice) -> Tensor:
+    """grads[own][part] += the other processes' gradients of `part`, in process order."""
+    acc = grads[own][part]
+    for q, g in enumerate(grads):
+        if q != own:
+            acc.add_(g[part])
+    return acc
+
+
 @dataclass(frozen=True)
 class _WorkerSpec:
     encoder: nn.Module  # the map's modules: their structure (the weights come from `param`)
     decoder: nn.Module
     odd: bool
     precision: str
+    lr: float
     state_dim: int  # rows hold [x, ẋ]: x is the first state_dim columns
 
 
-def _worker_main(rank: int, spec: _WorkerSpec, param: Tensor, grad: Tensor, loss: Tensor,
-                 rows: Tensor, control: Tensor, wake) -> None:
-    """A worker process: gradients of the rows the main process posts, until told to exit."""
+@dataclass(frozen=True)
+class _Shared:
+    """The tensors every process sees (shared memory)."""
+
+    param: Tensor  # flat weights
+    moments: tuple[Tensor, Tensor]  # Adam's m and v, flat
+    grads: list[Tensor]  # one flat gradient buffer per process, the main process's first
+    losses: list[Tensor]  # one 0-dim loss sum per worker
+    rows: Tensor  # [x, ẋ] of the epoch's shuffled data
+    control: Tensor  # (workers, 8) int64: the handshake columns above
+
+
+def _worker_main(rank: int, spec: _WorkerSpec, shared: _Shared, wake) -> None:
+    """A worker process: steps of the rows the main process posts, until told to exit."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is for the main process; it ends us
     torch.set_num_threads(1)
-    ctrl = control.numpy()[rank]
+    everyone = shared.control.numpy()
+    ctrl = everyone[rank]
     parent = os.getppid()
+    me = rank + 1  # process index: the main process is 0
     try:
-        step = FusedStep(spec.encoder, spec.decoder, lr=0.0, odd=spec.odd, matmul_precision=spec.precision,
-                         adopt=(param, grad))
-        step.loss_sum = loss
+        step = FusedStep(spec.encoder, spec.decoder, lr=spec.lr, odd=spec.odd,
+                         matmul_precision=spec.precision, adopt=(shared.param, shared.grads[me]))
+        step.adam.m, step.adam.v = shared.moments
+        step.loss_sum = shared.losses[rank]
+        part = parameter_parts(shared.param.numel(), len(shared.grads))[me]
         d = spec.state_dim
         ctrl[DONE] = 0  # ready
         seen = 0
@@ -97,15 +132,33 @@ def _worker_main(rank: int, spec: _WorkerSpec, param: Tensor, grad: Tensor, loss
             if seq == EXIT:
                 return
             start, stop, batch = int(ctrl[START]), int(ctrl[STOP]), int(ctrl[BATCH])
-            u = rows[start:stop]
-            step.flat.cast_lowp()
-            step.gradients(u, u[:, :d], u[:, d:], batch)
+            if stop > start:
+                u = shared.rows[start:stop]
+                step.flat.cast_lowp()
+                step.gradients(u, u[:, :d], u[:, d:], batch)
+            else:  # a batch shorter than the process count: nothing to add
+                step.flat.param.grad.zero_()
             seen = seq
             ctrl[DONE] = seq
+            if not _wait_for_gradients(everyone, ctrl, seq, parent):
+                return
+            add_part(shared.grads, me, part)
+            step.adam.step(part)
+            ctrl[UPDATED] = seq
     except BaseException:
         traceback.print_exc()
         ctrl[DONE] = FAILED
         raise
+
+
+def _wait_for_gradients(everyone: np.ndarray, ctrl: np.ndarray, seq: int, parent: int) -> bool:
+    """Spin until every process has its gradient of step `seq`; False: stop (told to, or orphaned)."""
+    spins = 0
+    while ctrl[MAIN_DONE] != seq or (everyone[:, DONE] != seq).any():
+        spins += 1
+        if spins & 0x3FF == 0 and (ctrl[SEQ] == EXIT or os.getppid() != parent):
+            return False
+    return True
 
 
 def _wait_for_post(ctrl: np.ndarray, seen: int, wake, parent: int) -> int:
@@ -140,15 +193,21 @@ class DataParallelStep:
         check_processes(processes)
         self.step, self.rows, self.processes = step, rows, processes
         self.d = rows.shape[1] // 2
-        step.flat.share_memory()
+        flat, adam = step.flat, step.adam
+        flat.share_memory()
+        adam.m.share_memory_()
+        adam.v.share_memory_()
         rows.share_memory_()
         n_workers = processes - 1
-        self.control = torch.zeros(n_workers, 6, dtype=torch.int64).share_memory_()
+        self.control = torch.zeros(n_workers, 8, dtype=torch.int64).share_memory_()
         self.control[:, DONE] = EXIT  # not ready yet
         self.ctrl = self.control.numpy()
-        self.grads = [torch.zeros_like(step.flat.param.grad).share_memory_() for _ in range(n_workers)]
+        self.grads = [flat.param.grad] + [torch.zeros_like(flat.param.grad).share_memory_()
+                                          for _ in range(n_workers)]
         self.losses = [torch.zeros(()).share_memory_() for _ in range(n_workers)]
-        spec = _WorkerSpec(encoder, decoder, step.odd, step.matmul_precision, self.d)
+        self.part = parameter_parts(flat.param.numel(), processes)[0]
+        shared = _Shared(flat.param.data, (adam.m, adam.v), self.grads, self.losses, rows, self.control)
+        spec = _WorkerSpec(encoder, decoder, step.odd, step.matmul_precision, adam.lr, self.d)
         ctx = mp.get_context("spawn")  # no fork: the parent may hold threads (OpenMP, DDS)
         self.wake = [ctx.Event() for _ in range(n_workers)]
         self.procs = []
@@ -156,12 +215,11 @@ class DataParallelStep:
         try:
             for r in range(n_workers):
                 proc = ctx.Process(target=_worker_main, name=f"actionmap-train-worker-{r + 1}", daemon=True,
-                                   args=(r, spec, step.flat.param.data, self.grads[r], self.losses[r], rows,
-                                         self.control, self.wake[r]))
+                                   args=(r, spec, shared, self.wake[r]))
                 proc.start()
                 self.procs.append(proc)
             for r in range(n_workers):
-                self._await(r, 0, START_TIMEOUT_S, "start")
+                self._await(r, DONE, 0, START_TIMEOUT_S, "start")
         except BaseException:
             self.close()
             raise
@@ -170,24 +228,24 @@ class DataParallelStep:
     def step_rows(self, start: int, stop: int) -> None:
         """One optimiser step on rows[start:stop] (one mini-batch)."""
         parts = split_rows(start, stop, self.processes)
-        flat = self.step.flat
-        flat.cast_lowp()
-        self.seq += 1
-        posted = []
+        self.step.flat.cast_lowp()
+        self.seq = seq = self.seq + 1
+        ctrl = self.ctrl
         for r, (s, e) in enumerate(parts[1:]):
-            if e > s:  # a batch shorter than the process count leaves some workers out
-                self.ctrl[r, START], self.ctrl[r, STOP], self.ctrl[r, BATCH] = s, e, stop - start
-                self.ctrl[r, SEQ] = self.seq
-                if self.ctrl[r, BLOCKED]:
-                    self.wake[r].set()
-                posted.append(r)
+            ctrl[r, START], ctrl[r, STOP], ctrl[r, BATCH] = s, e, stop - start
+            ctrl[r, SEQ] = seq
+            if ctrl[r, BLOCKED]:
+                self.wake[r].set()
         s, e = parts[0]
         u = self.rows[s:e]
         self.step.gradients(u, u[:, : self.d], u[:, self.d :], stop - start)
-        for r in posted:
-            self._await(r, self.seq, WORKER_TIMEOUT_S, "step")
-            flat.param.grad.add_(self.grads[r])
-        self.step.adam.step()
+        ctrl[:, MAIN_DONE] = seq
+        for r in range(len(self.procs)):
+            self._await(r, DONE, seq, WORKER_TIMEOUT_S, "step")
+        add_part(self.grads, 0, self.part)
+        self.step.adam.step(self.part)
+        for r in range(len(self.procs)):
+            self._await(r, UPDATED, seq, WORKER_TIMEOUT_S, "step")
 
     def take_loss_sum(self) -> float:
         total = self.step.take_loss_sum()
@@ -196,11 +254,11 @@ class DataParallelStep:
             loss.zero_()
         return total
 
-    def _await(self, r: int, seq: int, timeout: float, what: str) -> None:
+    def _await(self, r: int, column: int, seq: int, timeout: float, what: str) -> None:
         ctrl, proc = self.ctrl[r], self.procs[r]
         deadline = time.monotonic() + timeout
         spins = 0
-        while ctrl[DONE] != seq:
+        while ctrl[column] != seq:
             spins += 1
             if spins & 0x3FF:
                 continue

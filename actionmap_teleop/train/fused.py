@@ -375,11 +375,14 @@ class _FlatAdam:
         self.t = torch.zeros((), dtype=torch.float32)
         self.lr, self.betas, self.eps = lr, betas, eps
 
-    def step(self) -> None:
+    def step(self, part: slice = slice(None)) -> None:
+        """One Adam step of the elements `part` of the flat parameter (all by default).
+        Data-parallel processes each step their own part (train.data_parallel)."""
         self.t.add_(1)
         torch._fused_adam_(
-            [self.p], [self.g], [self.m], [self.v], [], [self.t], lr=self.lr, beta1=self.betas[0],
-            beta2=self.betas[1], weight_decay=0.0, eps=self.eps, amsgrad=False, maximize=False,
+            [self.p[part]], [self.g[part]], [self.m[part]], [self.v[part]], [], [self.t], lr=self.lr,
+            beta1=self.betas[0], beta2=self.betas[1], weight_decay=0.0, eps=self.eps, amsgrad=False,
+            maximize=False,
         )
 
 
