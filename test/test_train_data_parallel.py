@@ -11,7 +11,7 @@ import torch
 
 from actionmap_teleop.maps.models import MapConfig, build_map
 from actionmap_teleop.maps.training import TrainConfig, train_map
-from actionmap_teleop.train.data_parallel import DataParallelStep, split_rows
+from actionmap_teleop.train.data_parallel import DataParallelStep, parameter_parts, split_rows
 from actionmap_teleop.train.fused import FusedStep
 
 torch.set_num_threads(1)
@@ -28,6 +28,7 @@ def test_split_rows_covers_the_batch_in_order():
     assert split_rows(0, 139, 2) == [(0, 70), (70, 139)]
     assert split_rows(256, 512, 2) == [(256, 384), (384, 512)]
     assert split_rows(10, 11, 3) == [(10, 11), (11, 11), (11, 11)]  # a 1-row batch: the others idle
+    assert parameter_parts(10, 3) == [slice(0, 4), slice(4, 7), slice(7, 10)]
 
 
 @pytest.mark.parametrize("kind", ["scn", "scl", "ae"])
@@ -62,6 +63,25 @@ def test_two_processes_train_the_same_weights_as_one(kind):
                     [*two.encoder.parameters(), *two.decoder.parameters()], strict=True):
         torch.testing.assert_close(q, p, rtol=0, atol=1e-5)  # rounding of a split sum only
     assert multiprocessing.active_children() == []  # the worker ended with training
+
+
+def test_three_processes_and_batches_shorter_than_the_process_count_step_like_one():
+    torch.manual_seed(0)
+    enc, dec = build_map("scn", SMALL)
+    single = FusedStep(copy.deepcopy(enc), copy.deepcopy(dec), lr=1e-3, odd=True)
+    enc_p, dec_p = copy.deepcopy(enc), copy.deepcopy(dec)
+    parallel = FusedStep(enc_p, dec_p, lr=1e-3, odd=True)
+    rows = torch.randn(300, 14)
+    dp = DataParallelStep(parallel, enc_p, dec_p, rows, processes=3)  # three parts of the weights too
+    try:
+        for start, stop in [(0, 256), (256, 257), (257, 259), (259, 300)]:  # 1 and 2 rows: idle workers
+            u = rows[start:stop]
+            single.step(u, u[:, :7], u[:, 7:])
+            dp.step_rows(start, stop)
+            assert dp.take_loss_sum() == pytest.approx(single.take_loss_sum(), rel=1e-5)
+        torch.testing.assert_close(parallel.flat.param.data, single.flat.param.data, rtol=0, atol=1e-5)
+    finally:
+        dp.close()
 
 
 def test_interrupted_parallel_training_keeps_the_best_weights_and_ends_its_worker():
