@@ -51,8 +51,8 @@ def build_parser() -> argparse.ArgumentParser:
                         help="torch CPU threads (default: torch's); results repeat for a fixed count")
     parser.add_argument("--processes", type=int, default=1,
                         help="split every mini-batch over this many processes, one thread each "
-                        "(e.g. 2 on a 2-core machine: about 1.5x faster than 2 threads); results "
-                        "repeat for a fixed count (default 1)")
+                        "(e.g. 2 on a 2-core machine, usually faster than --threads 2: see "
+                        "bench/bench_training.py); results repeat for a fixed count (default 1)")
     parser.add_argument("--precision", choices=("fp32", "bf16"), default="fp32",
                         help="GEMM operand precision of the fast loop: bf16 is faster on CPUs with bf16 "
                         "matrix units; weights, gradients and Adam stay fp32 (default fp32)")
