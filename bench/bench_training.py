@@ -13,11 +13,13 @@ T > 1 both fast loops again with each mini-batch split over T processes of one t
 share these cores: the load average is printed). Prints, per loop and thread count, the
 median (min–max) seconds per 1000 epochs, samples/s, achieved GFLOP/s (the same FLOP
 count for all: torch.utils.flop_counter on the reference step, forward + backward) next to
-a measured large fp32 matmul rate, the last epoch's training loss (all train the
-same weights from the same start, so these should agree), and each fast loop's speed-up
-over the reference (median of the per-round ratios). Only training epochs are timed, and in
-every round each loop first runs one untimed epoch (in training the worker processes never
-idle for long; here they wait while the other loops run).
+a measured large fp32 matmul rate, the last epoch's training loss (all train the same
+weights from the same start, so these agree up to the drift of rounding differences), and
+each fast loop's speed-up over the reference (median of the per-round ratios, and the
+ratio of the fastest rounds: other tenants of a shared machine only ever add time). Only
+training epochs are timed, and in every round each loop first runs one untimed epoch (in
+training the worker processes never idle for long; here they wait while the other loops
+run).
 """
 
 from __future__ import annotations
@@ -127,7 +129,8 @@ def main() -> int:
         for name in list(loops)[1:]:
             ratios = [r / f for r, f in zip(times["reference"], times[name], strict=True)]
             print(f"  speed-up {name} vs reference: median {statistics.median(ratios):.2f}x "
-                  f"(per-round min {min(ratios):.2f}, max {max(ratios):.2f})")
+                  f"(per-round min {min(ratios):.2f}, max {max(ratios):.2f}; fastest rounds "
+                  f"{min(times['reference']) / min(times[name]):.2f}x)")
     print(f"\nload average at end {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
     return 0
 
