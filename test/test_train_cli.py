@@ -74,5 +74,5 @@ def test_processes_with_other_thread_counts_or_below_one_are_refused(tmp_path, c
     assert main([*common, "--processes", "2", "--threads", "2"]) == 2
     assert main([*common, "--processes", "0"]) == 2
     err = capsys.readouterr().err
-    assert "--processes runs one thread per process" in err and "processes must be at least 1" in err
+    assert "--processes runs one thread per process" in err and "processes must be an integer >= 1" in err
     assert not out.exists()

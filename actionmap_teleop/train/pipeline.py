@@ -38,6 +38,7 @@ from ..maps.model_file import ActionMap, export_map, load_map
 from ..maps.models import KINDS
 from ..maps.training import EpochStats, TrainConfig, TrainResult, train_map
 from ..robot.panda import ARM_JOINTS
+from .data_parallel import check_processes
 from .sources import DataError, load_source, parse_source
 
 REPORT_FORMAT = 1
@@ -67,8 +68,7 @@ class TrainRequest:
             raise ValueError(f"unknown map kind {self.kind!r}; expected one of {', '.join(KINDS)}")
         if self.precision not in ("fp32", "bf16"):
             raise ValueError(f"unknown precision {self.precision!r}; expected fp32 or bf16")
-        if not isinstance(self.processes, int) or self.processes < 1:
-            raise ValueError(f"processes must be at least 1, got {self.processes}")
+        check_processes(self.processes)
         if self.processes > 1 and self.loop != "fast":
             raise ValueError("more than one process needs the fast loop")
         if self.epochs < 1 or self.batch_size < 1:
