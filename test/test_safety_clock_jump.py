@@ -53,8 +53,13 @@ def test_mapper_joint_state_from_sim_time_is_stale(tmp_path) -> None:
             pub.publish(msg)
 
         node.create_timer(0.01, sim_state)
-        assert g.spin_until(lambda: log.last() == StatusCode.STALE_STATE, 3.0)
-        assert "another clock" in log.entries[-1][2]
+
+        def stale_from_another_clock() -> bool:
+            # Before the first state arrives (DDS matching) the mapper is stale with
+            # "no joint state received yet"; the sim-stamped states must then read "another clock".
+            return log.last() == StatusCode.STALE_STATE and "another clock" in log.entries[-1][2]
+
+        assert g.spin_until(stale_from_another_clock, 5.0), log.entries[-3:]
 
 
 def test_mode_switch_treats_joy_from_another_clock_as_stale() -> None:
