@@ -290,29 +290,23 @@ class _FastLoop:
 
     def epoch(self, perm: Tensor) -> float:
         u = torch.index_select(self.u, 0, perm, out=self.u_shuffled)
-        if self.parallel is not None:
-            return self._parallel_epoch(perm.shape[0])
-        x, xdot = u[:, : self.d], u[:, self.d :]
-        bs, steps = self.cfg.batch_size, 0
-        for i in range(0, perm.shape[0], bs):
-            ub = u[i : i + bs]
-            self.step.step(ub, x[i : i + bs], xdot[i : i + bs])
-            self.project()
-            steps += 1
-        return self.step.take_loss_sum() / steps
-
-    def _parallel_epoch(self, n: int) -> float:
+        n, bs = perm.shape[0], self.cfg.batch_size
         threads = torch.get_num_threads()
-        torch.set_num_threads(1)  # one core per process
+        if self.parallel is not None:
+            torch.set_num_threads(1)  # one core per process
         try:
-            bs, steps = self.cfg.batch_size, 0
             for i in range(0, n, bs):
-                self.parallel.step_rows(i, min(i + bs, n))
+                if self.parallel is None:
+                    ub = u[i : i + bs]
+                    self.step.step(ub, ub[:, : self.d], ub[:, self.d :])
+                else:
+                    self.parallel.step_rows(i, min(i + bs, n))
                 self.project()
-                steps += 1
         finally:
-            torch.set_num_threads(threads)
-        return self.parallel.take_loss_sum() / steps
+            if self.parallel is not None:
+                torch.set_num_threads(threads)
+        losses = self.step if self.parallel is None else self.parallel
+        return losses.take_loss_sum() / -(-n // bs)  # the mean over the epoch's steps
 
     def snapshot(self) -> Tensor:
         return self.step.flat.snapshot()
