@@ -28,6 +28,7 @@ setup(
     name=PACKAGE,
     version="0.1.0",
     packages=find_packages(exclude=["test", "test.*"]),
+    package_data={PACKAGE: ["train/*.cpp"]},  # compiled on first use (train --native)
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
@@ -36,7 +37,7 @@ setup(
         (f"share/{PACKAGE}/bags/demo_joy", glob("bags/demo_joy/*")),
     ],
     install_requires=["setuptools"],
-    zip_safe=True,
+    zip_safe=False,
     maintainer="actionmap_teleop developers",
     maintainer_email="actionmap-teleop@example.org",
     description="Joystick teleoperation of a 7-DOF arm through learned action maps.",

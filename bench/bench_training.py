@@ -8,7 +8,9 @@ Trains the same model (same initial weights, same mini-batches) with several loo
 RoboTasks9 task in pose space: the reference (autograd + torch.optim.Adam, fp32), the fast
 loop in fp32 and the fast loop with matmul_precision="bf16", all on T torch threads, and for
 T > 1 both fast loops again with each mini-batch split over T processes of one thread each
-("fast fp32 Tp": TrainConfig.processes, train --processes), in interleaved rounds of
+("fast fp32 Tp": TrainConfig.processes, train --processes), and for SCN without the odd
+regulariser the native step (C++ ATen calls, train --native) on one process and on T, in
+interleaved rounds of
 `--epochs` epochs (the order rotates) so all see the same machine load (other processes
 share these cores: the load average is printed). Prints, per loop and thread count, the
 median (min–max) seconds per 1000 epochs, samples/s, achieved GFLOP/s (the same FLOP
@@ -39,6 +41,8 @@ from actionmap_teleop.data.preprocess import Normalisation
 from actionmap_teleop.maps.losses import map_loss
 from actionmap_teleop.maps.models import build_map
 from actionmap_teleop.maps.training import TrainConfig, _FastLoop, _ReferenceLoop
+from actionmap_teleop.train.native import NativeUnavailableError
+from actionmap_teleop.train.native import load as load_native
 from actionmap_teleop.train.pipeline import prepare_data
 
 DEFAULT_DIR = Path(__file__).resolve().parents[2] / "shared" / "datasets" / "robotasks9"
@@ -87,6 +91,13 @@ def main() -> int:
     print(f"torch {torch.__version__}, {os.cpu_count()} CPUs; load average at start "
           f"{' '.join(f'{v:.2f}' for v in os.getloadavg())} (the machine is shared)")
 
+    native = args.kind == "scn" and not args.odd_loss
+    if native:
+        try:
+            load_native()
+        except NativeUnavailableError as err:
+            print(f"no native loops: {err}")
+            native = False
     for threads in args.threads:
         torch.set_num_threads(threads)
         peak = matmul_gflops()
@@ -98,10 +109,14 @@ def main() -> int:
         if threads > 1:  # the same cores as processes of one thread each (train --processes)
             variants += [(f"fast fp32 {threads}p", _FastLoop, "fp32", threads),
                          (f"fast bf16 {threads}p", _FastLoop, "bf16", threads)]
-        for name, cls, precision, processes in variants:
+        if native:
+            variants += [("native fp32", _FastLoop, "fp32", 1, True)]
+            if threads > 1:
+                variants += [(f"native fp32 {threads}p", _FastLoop, "fp32", threads, True)]
+        for name, cls, precision, processes, *nat in variants:
             e, d = copy.deepcopy(enc), copy.deepcopy(dec)
-            loops[name] = cls(e, d, x, xdot, replace(cfg, matmul_precision=precision, processes=processes),
-                              lambda: None)
+            loops[name] = cls(e, d, x, xdot, replace(cfg, matmul_precision=precision, processes=processes,
+                                                    native=bool(nat)), lambda: None)
         gen = torch.Generator().manual_seed(0)
         times: dict[str, list[float]] = {name: [] for name in loops}
         losses: dict[str, float] = {}

@@ -18,7 +18,8 @@ operands (fp32 master weights, gradients, Adam state and loss; see train.fused):
 on CPUs with bf16 matrix units (AE/SCL most, SCN only in its encoder), the same losses up
 to bf16 rounding. "fp32" (default) is the unchanged fp32 step. TrainConfig.processes > 1
 splits every mini-batch of the fast loop over that many processes of one thread each
-(train.data_parallel): the same step, summed in parts.
+(train.data_parallel): the same step, summed in parts. TrainConfig.native runs SCN's plain
+objective as C++ ATen calls (train.native, built on first use): the same bits, less time.
 
 Data come in physical units (rad, and rad per stride for ẋ), e.g. the parts of a
 data.preprocess.split_tuples TupleSplit. The networks see x_n = (x − mean)/std and
@@ -62,6 +63,7 @@ class TrainConfig:
     loop: str = "fast"  # "fast" (train.fused) or "reference" (autograd + torch.optim.Adam)
     matmul_precision: str = "fp32"  # "bf16": the fast loop's large GEMMs take bf16 operands
     processes: int = 1  # > 1: the fast loop splits each mini-batch over this many processes, 1 thread each
+    native: bool = False  # SCN, plain loss: the fast loop's objective as C++ ATen calls (train.native)
 
 
 @dataclass(frozen=True)
@@ -176,8 +178,8 @@ def train_map(
                          f"{', '.join(PRECISIONS)}")
     if cfg.matmul_precision != "fp32" and cfg.loop != "fast":
         raise ValueError(f"matmul precision {cfg.matmul_precision!r} needs the fast loop")
-    if cfg.processes != 1 and cfg.loop != "fast":
-        raise ValueError(f"processes={cfg.processes} needs the fast loop")
+    if (cfg.processes != 1 or cfg.native) and cfg.loop != "fast":
+        raise ValueError("processes > 1 and the native step need the fast loop")
     from ..train.data_parallel import check_processes  # train/ builds on maps/
 
     check_processes(cfg.processes)
@@ -277,7 +279,8 @@ class _FastLoop:
     def __init__(self, encoder, decoder, x: Tensor, xdot: Tensor, cfg: TrainConfig, project) -> None:
         from ..train.fused import FusedStep  # train/ builds on maps/: import here, not at module load
 
-        self.step = FusedStep(encoder, decoder, cfg.lr, cfg.odd_loss, matmul_precision=cfg.matmul_precision)
+        self.step = FusedStep(encoder, decoder, cfg.lr, cfg.odd_loss, matmul_precision=cfg.matmul_precision,
+                              native=cfg.native)
         self.cfg, self.project = cfg, project
         self.u = torch.cat([x, xdot], dim=1).contiguous()  # the encoder's input [x, ẋ]
         self.u_shuffled = torch.empty_like(self.u)

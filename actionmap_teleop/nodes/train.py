@@ -2,7 +2,7 @@
 
     ros2 run actionmap_teleop train --data <source> --map scn|scl|ae [--odd-loss]
         [--lipschitz λ] [--epochs N] [--seed S] [--threads T | --processes P] [--precision fp32|bf16]
-        --out <file.pt>
+        [--native] --out <file.pt>
 
 Not a ROS node: it reads data, trains (train.pipeline.train_to_file, the fast loop) and
 writes <file.pt>, <stem>.report.json and <stem>.loss.png. Bad data are refused before
@@ -53,6 +53,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="split every mini-batch over this many processes, one thread each "
                         "(e.g. 2 on a 2-core machine, usually faster than --threads 2: see "
                         "bench/bench_training.py); results repeat for a fixed count (default 1)")
+    parser.add_argument("--native", action="store_true",
+                        help="SCN without --odd-loss: run the fused objective as C++ ATen calls (the "
+                        "same results, faster; built on first use with g++ and ninja, about 30 s)")
     parser.add_argument("--precision", choices=("fp32", "bf16"), default="fp32",
                         help="GEMM operand precision of the fast loop: bf16 is faster on CPUs with bf16 "
                         "matrix units; weights, gradients and Adam stay fp32 (default fp32)")
@@ -66,6 +69,7 @@ def main(args: list[str] | None = None) -> int:
     ns = build_parser().parse_args(argv)
     import torch
 
+    from ..train.native import NativeUnavailableError
     from ..train.pipeline import TrainRequest, prepare_data, train_to_file
     from ..train.sources import DataError
 
@@ -82,7 +86,7 @@ def main(args: list[str] | None = None) -> int:
         request = TrainRequest(
             data=ns.data, kind=ns.map, out=ns.out, odd_loss=ns.odd_loss, lipschitz=ns.lipschitz,
             epochs=ns.epochs, seed=ns.seed, batch_size=ns.batch_size, lr=ns.lr, precision=ns.precision,
-            processes=ns.processes,
+            processes=ns.processes, native=ns.native,
             command=shlex.join(["train", *argv]),
         )
     except ValueError as err:
@@ -108,7 +112,7 @@ def main(args: list[str] | None = None) -> int:
         print(f"train: {split.source}: {len(split.train)}/{len(split.val)}/{len(split.test)} tuples "
               f"(train/val/test), {parallel}", file=sys.stderr, flush=True)
         report = train_to_file(request, split=split, progress=not ns.no_progress, stop=stop.is_set)
-    except DataError as err:
+    except (DataError, NativeUnavailableError) as err:
         print(f"train: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:

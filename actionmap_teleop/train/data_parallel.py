@@ -94,6 +94,7 @@ class _WorkerSpec:
     decoder: nn.Module
     odd: bool
     precision: str
+    native: bool
     lr: float
     state_dim: int  # rows hold [x, ẋ]: x is the first state_dim columns
 
@@ -120,7 +121,8 @@ def _worker_main(rank: int, spec: _WorkerSpec, shared: _Shared, wake) -> None:
     me = rank + 1  # process index: the main process is 0
     try:
         step = FusedStep(spec.encoder, spec.decoder, lr=spec.lr, odd=spec.odd,
-                         matmul_precision=spec.precision, adopt=(shared.param, shared.grads[me]))
+                         matmul_precision=spec.precision, adopt=(shared.param, shared.grads[me]),
+                         native=spec.native)
         step.adam.m, step.adam.v = shared.moments
         step.loss_sum = shared.losses[rank]
         part = parameter_parts(shared.param.numel(), len(shared.grads))[me]
@@ -207,7 +209,8 @@ class DataParallelStep:
         self.losses = [torch.zeros(()).share_memory_() for _ in range(n_workers)]
         self.part = parameter_parts(flat.param.numel(), processes)[0]
         shared = _Shared(flat.param.data, (adam.m, adam.v), self.grads, self.losses, rows, self.control)
-        spec = _WorkerSpec(encoder, decoder, step.odd, step.matmul_precision, adam.lr, self.d)
+        spec = _WorkerSpec(encoder, decoder, step.odd, step.matmul_precision, step.native is not None,
+                           adam.lr, self.d)
         ctx = mp.get_context("spawn")  # no fork: the parent may hold threads (OpenMP, DDS)
         self.wake = [ctx.Event() for _ in range(n_workers)]
         self.procs = []

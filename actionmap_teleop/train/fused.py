@@ -396,7 +396,8 @@ class FusedStep:
     """
 
     def __init__(self, encoder: Encoder, decoder: nn.Module, lr: float, odd: bool,
-                 matmul_precision: str = "fp32", adopt: tuple[Tensor, Tensor] | None = None) -> None:
+                 matmul_precision: str = "fp32", adopt: tuple[Tensor, Tensor] | None = None,
+                 native: bool = False) -> None:
         if matmul_precision not in PRECISIONS:
             raise ValueError(f"unknown matmul precision {matmul_precision!r}; expected one of "
                              f"{', '.join(PRECISIONS)}")
@@ -416,6 +417,15 @@ class FusedStep:
             raise TypeError(f"no fused step for {type(decoder).__name__}")
         self.loss_sum = torch.zeros(())
         self._bufs: dict[int, dict[str, Tensor]] = {}
+        # native=True: the plain SCN objective runs as C++ ATen calls (train.native, same bits).
+        self.native = None
+        self._native_args: dict[int, tuple] = {}
+        if native:
+            if self.kind != "scn" or odd or matmul_precision != "fp32":
+                raise ValueError("the native step covers SCN maps without the odd regulariser, in fp32")
+            from . import native as native_step
+
+            self.native = native_step.load()
 
     def _buffers(self, B: int) -> dict[str, Tensor]:
         bufs = self._bufs.get(B)
@@ -464,6 +474,14 @@ class FusedStep:
     # mini-batch of B rows: buffers and slices use R, the batch mean divides by B.
     def _plain(self, u: Tensor, x: Tensor, xdot: Tensor, B: int) -> None:
         diff = self._buffers(x.shape[0])["diff"]
+        if self.native is not None:
+            args = self._native_args.get(x.shape[0])
+            if args is None:
+                from .native import scn_plain_args
+
+                args = self._native_args[x.shape[0]] = scn_plain_args(self, x.shape[0], diff)
+            self.native.scn_plain(*args, u, x, xdot, float(B))
+            return
         a = self.enc.forward(u)
         y, u_dec = self._decode(x, a)
         torch.sub(y, xdot, out=diff)

@@ -60,6 +60,7 @@ class TrainRequest:
     loop: str = "fast"
     precision: str = "fp32"  # TrainConfig.matmul_precision: "bf16" for the fast loop's mixed precision
     processes: int = 1  # TrainConfig.processes: > 1 splits each mini-batch over processes (1 thread each)
+    native: bool = False  # TrainConfig.native: SCN's plain objective as C++ ATen calls
     jacobian_steps: int = 50  # gradient-ascent steps for the ‖∂f/∂x‖ estimate
     command: str = ""  # recorded in the report
 
@@ -69,8 +70,10 @@ class TrainRequest:
         if self.precision not in ("fp32", "bf16"):
             raise ValueError(f"unknown precision {self.precision!r}; expected fp32 or bf16")
         check_processes(self.processes)
-        if self.processes > 1 and self.loop != "fast":
-            raise ValueError("more than one process needs the fast loop")
+        if (self.processes > 1 or self.native) and self.loop != "fast":
+            raise ValueError("more than one process and the native step need the fast loop")
+        if self.native and (self.kind != "scn" or self.odd_loss or self.precision != "fp32"):
+            raise ValueError("--native covers SCN maps without --odd-loss, in fp32")
         if self.epochs < 1 or self.batch_size < 1:
             raise ValueError("epochs and batch size must be at least 1")
         if not (math.isfinite(self.lr) and self.lr > 0):
@@ -160,7 +163,7 @@ def train_to_file(
                                                          batch_size=request.batch_size)
     cfg = TrainConfig(epochs=request.epochs, batch_size=request.batch_size, lr=request.lr, seed=request.seed,
                       odd_loss=request.odd_loss, lipschitz=request.lipschitz, loop=request.loop,
-                      matmul_precision=request.precision, processes=request.processes)
+                      matmul_precision=request.precision, processes=request.processes, native=request.native)
     label = request.kind + (" (Loss)" if request.odd_loss else "")
     bar = _Progress(request.epochs, label, progress)
     stopped = False
@@ -185,7 +188,7 @@ def train_to_file(
     meta = result.metadata(split.sample_period, split.stride, split.fingerprint)
     meta.training.update(epochs_run=len(result.history), interrupted=interrupted, data=request.data,
                          loop=request.loop, matmul_precision=request.precision,
-                         processes=request.processes)
+                         processes=request.processes, native=request.native)
     out = Path(request.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     # Written under its final name in a scratch folder beside it (the archive's inner folder
@@ -221,6 +224,7 @@ def train_to_file(
             "seconds_per_epoch": round(seconds / max(1, len(result.history)), 4),
             "torch_threads": 1 if request.processes > 1 else torch.get_num_threads(),
             "processes": request.processes,
+            "native": request.native,
             "loop": request.loop,
             "matmul_precision": request.precision,
         },

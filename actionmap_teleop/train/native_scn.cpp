@@ -1,8 +1,7 @@
-// One SCN training objective (plain loss, fp32) written with ATen calls from C++: the
-// sequence of train/fused.py's FusedStep._plain for an SCN map, op for op (same buffers,
-// same routes), without Python between the operations. An experiment measured by
-// bench/bench_native_step.py, not used by training: it shows what a native fused step
-// would save (the Python dispatch of ~150 calls per step).
+// SCN's plain training objective (fp32) as ATen calls from C++: train/fused.py's
+// FusedStep._plain for an SCN map, op for op (the same buffers, routes and order, so the
+// same bits), without Python between the ~150 operations of a step. Built on first use by
+// train/native.py; FusedStep(native=True) calls it.
 #include <torch/extension.h>
 using at::Tensor;
 using TL = std::vector<Tensor>;

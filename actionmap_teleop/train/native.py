@@ -1,0 +1,69 @@
+"""The native fused step: native_scn.cpp, SCN's plain objective as ATen calls from C++.
+
+Why: at 128-256 rows a fused step is ~150 short operations, and calling each from Python
+costs about a microsecond; the same sequence from C++ takes 0.79 of the time at 128 rows
+(one half of a two-process batch) and 0.90 at 256 (bench/bench_training.py). It is the
+exact op sequence of FusedStep._plain for SCN, so it writes bit-identical gradients
+(test_train_native.py).
+
+Built on first use with torch.utils.cpp_extension (g++ and ninja; about 30 s) into
+~/.cache/actionmap_teleop/native/<torch version>, then loaded from there. `load()` raises
+NativeUnavailableError with the reason when it cannot be built, so callers can say so.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+from types import ModuleType
+
+import torch
+from torch import Tensor
+
+SOURCE = Path(__file__).with_name("native_scn.cpp")
+_module: ModuleType | None = None
+
+
+class NativeUnavailableError(RuntimeError):
+    """The native step cannot be built or loaded here."""
+
+
+def load() -> ModuleType:
+    """The compiled extension (built once per source and torch version)."""
+    global _module
+    if _module is None:
+        from torch.utils.cpp_extension import load as build
+
+        tag = hashlib.sha256(SOURCE.read_bytes()).hexdigest()[:12]
+        where = Path.home() / ".cache" / "actionmap_teleop" / "native" / f"torch-{torch.__version__}-{tag}"
+        try:
+            where.mkdir(parents=True, exist_ok=True)
+            _module = build("actionmap_native_scn", [str(SOURCE)], extra_cflags=["-O2"],
+                            build_directory=str(where))
+        except Exception as err:  # compiler, ninja or headers missing, or a failed build
+            last = (str(err).strip().splitlines() or [""])[-1]
+            raise NativeUnavailableError(
+                f"cannot build the native step ({type(err).__name__}: {last})") from err
+    return _module
+
+
+def _mlp_args(mlp, B: int) -> tuple:
+    acts, pre, gin = mlp._buffers(B)
+    layers = mlp.layers
+    return ([L[0] for L in layers], [L[1] for L in layers], [L[2] for L in layers], [L[3] for L in layers],
+            acts, pre, gin, [L[4] for L in layers])
+
+
+def scn_plain_args(step, rows: int, diff: Tensor) -> tuple:
+    """native_scn.scn_plain's arguments but the last four (u, x, ẋ, batch size): the
+    FusedStep's weights, gradients and buffers for `rows` rows, referenced, not copied."""
+    dec, none = step.dec, torch.empty(0)
+    bufs = dec._buffers(rows)
+    return (*_mlp_args(step.enc, rows), *_mlp_args(dec.phi, rows),
+            [L[0] for L in dec.layers], [L[1] for L in dec.layers], [L[2] for L in dec.layers],
+            [L[3] for L in dec.layers], dec.outer_forward, dec.go_route,
+            [none if hp is None else hp for hp in dec.hperm],
+            [b["out"] for b in bufs], [b["gz"] for b in bufs], [b["gpre"] for b in bufs],
+            [b["pzf"] if "pzf" in b else b["y"] for b in bufs],
+            [b["go"] if "go" in b else b["pgphi"] for b in bufs],
+            [b.get("pgz", none) for b in bufs], *dec._gphi[rows], diff, step.loss_sum)
