@@ -34,11 +34,17 @@ def load() -> ModuleType:
     if _module is None:
         from torch.utils.cpp_extension import load as build
 
-        tag = hashlib.sha256(SOURCE.read_bytes()).hexdigest()[:12]
+        code = SOURCE.read_bytes()
+        tag = hashlib.sha256(code).hexdigest()[:12]
         where = Path.home() / ".cache" / "actionmap_teleop" / "native" / f"torch-{torch.__version__}-{tag}"
         try:
             where.mkdir(parents=True, exist_ok=True)
-            _module = build("actionmap_native_scn", [str(SOURCE)], extra_cflags=["-O2"],
+            # Built from a copy in the cache, so that every checkout of the same source
+            # shares one build (ninja rebuilds when a source's path changes).
+            source = where / SOURCE.name
+            if not source.exists() or source.read_bytes() != code:
+                source.write_bytes(code)
+            _module = build("actionmap_native_scn", [str(source)], extra_cflags=["-O2"],
                             build_directory=str(where))
         except Exception as err:  # compiler, ninja or headers missing, or a failed build
             last = (str(err).strip().splitlines() or [""])[-1]
