@@ -42,6 +42,7 @@ from actionmap_teleop.maps.losses import map_loss
 from actionmap_teleop.maps.models import build_map
 from actionmap_teleop.maps.training import TrainConfig, _FastLoop, _ReferenceLoop
 from actionmap_teleop.train.native import NativeUnavailableError
+from actionmap_teleop.train.native import covers as covers_native
 from actionmap_teleop.train.native import load as load_native
 from actionmap_teleop.train.pipeline import prepare_data
 
@@ -91,7 +92,7 @@ def main() -> int:
     print(f"torch {torch.__version__}, {os.cpu_count()} CPUs; load average at start "
           f"{' '.join(f'{v:.2f}' for v in os.getloadavg())} (the machine is shared)")
 
-    native = args.kind == "scn" and not args.odd_loss
+    native = covers_native(args.kind, args.odd_loss, "fp32")
     if native:
         try:
             load_native()
@@ -104,19 +105,20 @@ def main() -> int:
         torch.manual_seed(0)
         enc, dec = build_map(args.kind)
         loops = {}
-        variants = [("reference", _ReferenceLoop, "fp32", 1), ("fast fp32", _FastLoop, "fp32", 1),
-                    ("fast bf16", _FastLoop, "bf16", 1)]
+        # (name, loop, matmul precision, processes, native)
+        variants = [("reference", _ReferenceLoop, "fp32", 1, False),
+                    ("fast fp32", _FastLoop, "fp32", 1, False), ("fast bf16", _FastLoop, "bf16", 1, False)]
         if threads > 1:  # the same cores as processes of one thread each (train --processes)
-            variants += [(f"fast fp32 {threads}p", _FastLoop, "fp32", threads),
-                         (f"fast bf16 {threads}p", _FastLoop, "bf16", threads)]
+            variants += [(f"fast fp32 {threads}p", _FastLoop, "fp32", threads, False),
+                         (f"fast bf16 {threads}p", _FastLoop, "bf16", threads, False)]
         if native:
             variants += [("native fp32", _FastLoop, "fp32", 1, True)]
             if threads > 1:
                 variants += [(f"native fp32 {threads}p", _FastLoop, "fp32", threads, True)]
-        for name, cls, precision, processes, *nat in variants:
+        for name, cls, precision, processes, nat in variants:
             e, d = copy.deepcopy(enc), copy.deepcopy(dec)
             loops[name] = cls(e, d, x, xdot, replace(cfg, matmul_precision=precision, processes=processes,
-                                                    native=bool(nat)), lambda: None)
+                                                    native=nat), lambda: None)
         gen = torch.Generator().manual_seed(0)
         times: dict[str, list[float]] = {name: [] for name in loops}
         losses: dict[str, float] = {}

@@ -421,10 +421,10 @@ class FusedStep:
         self.native = None
         self._native_args: dict[int, tuple] = {}
         if native:
-            if self.kind != "scn" or odd or matmul_precision != "fp32":
-                raise ValueError("the native step covers SCN maps without the odd regulariser, in fp32")
             from . import native as native_step
 
+            if not native_step.covers(self.kind, odd, matmul_precision):
+                raise ValueError("the native step covers SCN maps without the odd regulariser, in fp32")
             self.native = native_step.load()
 
     def _buffers(self, B: int) -> dict[str, Tensor]:

@@ -1,13 +1,14 @@
 """The native fused step: native_scn.cpp, SCN's plain objective as ATen calls from C++.
 
 Why: at 128-256 rows a fused step is ~150 short operations, and calling each from Python
-costs about a microsecond; the same sequence from C++ takes 0.79 of the time at 128 rows
-(one half of a two-process batch) and 0.90 at 256 (bench/bench_training.py). It is the
+costs about a microsecond; the same sequence from C++ took 0.79 of the time at 128 rows
+(one half of a two-process batch) and 0.90 at 256 here (one forward + backward, one
+thread; bench/bench_training.py compares whole epochs). It is the
 exact op sequence of FusedStep._plain for SCN, so it writes bit-identical gradients
 (test_train_native.py).
 
 Built on first use with torch.utils.cpp_extension (g++ and ninja; about 30 s) into
-~/.cache/actionmap_teleop/native/<torch version>, then loaded from there. `load()` raises
+~/.cache/actionmap_teleop/native/torch-<version>-<source hash>, then loaded from there. `load()` raises
 NativeUnavailableError with the reason when it cannot be built, so callers can say so.
 """
 
@@ -26,6 +27,11 @@ _module: ModuleType | None = None
 
 class NativeUnavailableError(RuntimeError):
     """The native step cannot be built or loaded here."""
+
+
+def covers(kind: str, odd: bool, precision: str) -> bool:
+    """Whether the native step implements this objective: SCN, plain loss, fp32."""
+    return kind == "scn" and not odd and precision == "fp32"
 
 
 def load() -> ModuleType:

@@ -39,6 +39,7 @@ from ..maps.models import KINDS
 from ..maps.training import EpochStats, TrainConfig, TrainResult, train_map
 from ..robot.panda import ARM_JOINTS
 from .data_parallel import check_processes
+from .native import covers as native_covers
 from .sources import DataError, load_source, parse_source
 
 REPORT_FORMAT = 1
@@ -72,7 +73,7 @@ class TrainRequest:
         check_processes(self.processes)
         if (self.processes > 1 or self.native) and self.loop != "fast":
             raise ValueError("more than one process and the native step need the fast loop")
-        if self.native and (self.kind != "scn" or self.odd_loss or self.precision != "fp32"):
+        if self.native and not native_covers(self.kind, self.odd_loss, self.precision):
             raise ValueError("--native covers SCN maps without --odd-loss, in fp32")
         if self.epochs < 1 or self.batch_size < 1:
             raise ValueError("epochs and batch size must be at least 1")
