@@ -1,6 +1,7 @@
-"""The native step (train.native: SCN's plain objective as C++ ATen calls) writes the same
-bits as the Python fused step, on one process and split over two; it refuses what it
-does not cover. Skipped, with the reason, where it cannot be built (no g++ or ninja)."""
+"""The native step (train.native: SCN's training step and Adam in C++) computes what the
+Python fused step computes, up to rounding, on one process and split over two; it refuses
+what it does not cover and bad rows. Skipped, with the reason, where it cannot be built
+(no g++ or ninja)."""
 
 from __future__ import annotations
 
@@ -16,7 +17,7 @@ from actionmap_teleop.maps.models import MapConfig, build_map
 from actionmap_teleop.maps.training import TrainConfig, train_map
 from actionmap_teleop.nodes.train import main
 from actionmap_teleop.train.fused import FusedStep
-from actionmap_teleop.train.native import NativeUnavailableError, load
+from actionmap_teleop.train.native import NativeUnavailableError, adam, load
 
 torch.set_num_threads(1)
 SMALL = MapConfig(encoder_hidden=64, scn_phi=16, scn_hidden=(16,))
@@ -30,49 +31,104 @@ def native_module():
         pytest.skip(str(err))
 
 
+def relative_error(a: torch.Tensor, b: torch.Tensor) -> float:
+    return float((a - b).abs().max() / b.abs().max())
+
+
+def rows(n: int, seed: int = 0) -> torch.Tensor:
+    g = torch.Generator().manual_seed(seed)
+    return torch.cat([torch.randn(n, 7, generator=g), 0.3 * torch.randn(n, 7, generator=g)], dim=1)
+
+
+@pytest.mark.parametrize("odd", [False, True], ids=["plain", "odd"])
 @pytest.mark.parametrize("cfg", [MapConfig(), SMALL], ids=["default", "small"])
-def test_native_gradients_and_steps_are_bit_identical_to_python(cfg):
+def test_native_gradients_and_losses_match_the_python_step(cfg, odd):
     torch.manual_seed(0)
     enc, dec = build_map("scn", cfg)
-    py = FusedStep(copy.deepcopy(enc), copy.deepcopy(dec), lr=1e-3, odd=False)
-    cx = FusedStep(copy.deepcopy(enc), copy.deepcopy(dec), lr=1e-3, odd=False, native=True)
-    g = torch.Generator().manual_seed(0)
-    u = torch.cat([torch.randn(600, 7, generator=g), 0.3 * torch.randn(600, 7, generator=g)], dim=1)
-    for start in (0, 256, 512, 0):  # the last batch is short (88 rows)
+    py = FusedStep(copy.deepcopy(enc), copy.deepcopy(dec), lr=1e-3, odd=odd)
+    cx = FusedStep(copy.deepcopy(enc), copy.deepcopy(dec), lr=1e-3, odd=odd, native=True)
+    u = rows(600)
+    for start in (0, 256, 512, 0):  # the third batch is short (88 rows)
         b = u[start : start + 256]
         py.step(b, b[:, :7], b[:, 7:])
         cx.step(b, b[:, :7], b[:, 7:])
-        assert cx.take_loss_sum() == py.take_loss_sum()
-        assert torch.equal(cx.flat.param.grad, py.flat.param.grad)
-    assert torch.equal(cx.flat.param.data, py.flat.param.data)
-    assert cx.native is not None and set(cx._native_args) == {256, 88}  # the C++ path ran
+        assert cx.take_loss_sum() == pytest.approx(py.take_loss_sum(), rel=1e-5)
+        assert relative_error(cx.flat.param.grad, py.flat.param.grad) < 1e-4
+        assert cx.flat.param.grad.abs().min() >= 0 and torch.isfinite(cx.flat.param.grad).all()
+    # After four Adam steps of lr 1e-3 the weights differ by rounding only.
+    assert (cx.flat.param.data - py.flat.param.data).abs().max() < 1e-5
 
 
-def test_native_training_split_over_two_processes_matches_python():
+def test_native_gradient_of_a_split_batch_is_the_sum_of_its_parts():
+    torch.manual_seed(0)
+    enc, dec = build_map("scn", SMALL)
+    step = FusedStep(enc, dec, lr=1e-3, odd=False, native=True)
+    u = rows(256)
+    step.gradients(u, None, None, 256)
+    whole = step.flat.param.grad.clone()
+    step.gradients(u[:100], None, None, 256)
+    first = step.flat.param.grad.clone()
+    step.gradients(u[100:], None, None, 256)
+    assert relative_error(first + step.flat.param.grad, whole) < 1e-5
+
+
+def test_native_adam_matches_torch_adam_and_adds_the_other_gradients_first():
+    g = torch.Generator().manual_seed(0)
+    p0, grads = torch.randn(1000, generator=g), [torch.randn(1000, generator=g) for _ in range(3)]
+    ref_p = p0.clone().requires_grad_()
+    ref = torch.optim.Adam([ref_p], lr=1e-3)
+    p, m, v = p0.clone(), torch.zeros(1000), torch.zeros(1000)
+    for t in range(1, 6):
+        ref_p.grad = sum(grads) * t
+        ref.step()
+        own = grads[0] * t
+        adam(p, own, m, v, [grads[1] * t, grads[2] * t], 0, 1000, t, 1e-3, 0.9, 0.999, 1e-8)
+        assert torch.allclose(own, ref_p.grad, rtol=1e-6, atol=1e-6)  # the sum is left in `own`
+    assert torch.allclose(p, ref_p.detach(), rtol=0, atol=1e-6)
+    # A part: only elements [100, 300) change.
+    q = p0.clone()
+    adam(q, grads[0].clone(), torch.zeros(1000), torch.zeros(1000), [], 100, 300, 1, 1e-3, 0.9, 0.999, 1e-8)
+    changed = (q != p0).nonzero().flatten()
+    assert changed.min() >= 100 and changed.max() < 300 and len(changed) > 150
+
+
+def test_native_step_refuses_rows_of_the_wrong_shape():
+    enc, dec = build_map("scn", SMALL)
+    step = FusedStep(enc, dec, lr=1e-3, odd=False, native=True)
+    u = rows(64)
+    for bad in (u[:, :13].contiguous(), u.t().contiguous().t(), u.double(), u[:0]):
+        with pytest.raises(ValueError, match="contiguous"):
+            step.gradients(bad, None, None, 64)
+    assert not step.flat.param.grad.any()  # nothing was written
+
+
+@pytest.mark.parametrize("odd", [False, True], ids=["plain", "odd"])
+def test_native_training_split_over_two_processes_matches_python(odd):
     rng = np.random.default_rng(1)
     x = rng.standard_normal((700, 7))
     xd = 0.01 * np.tanh(x @ rng.standard_normal((7, 7)))
     runs = [train_map("scn", x[:600], xd[:600], x[600:], xd[600:],
-                      TrainConfig(epochs=3, lipschitz=1.5, processes=2, native=native), SMALL)
+                      TrainConfig(epochs=3, lipschitz=1.5, odd_loss=odd, processes=2, native=native), SMALL)
             for native in (False, True)]
-    assert [h.train_loss for h in runs[1].history] == [h.train_loss for h in runs[0].history]
+    np.testing.assert_allclose([h.train_loss for h in runs[1].history],
+                               [h.train_loss for h in runs[0].history], rtol=1e-4)
     for p, q in zip(runs[0].decoder.parameters(), runs[1].decoder.parameters(), strict=True):
-        assert torch.equal(p, q)
+        torch.testing.assert_close(q, p, rtol=0, atol=1e-4)
 
 
-@pytest.mark.parametrize(("kind", "odd", "precision"), [("ae", False, "fp32"), ("scl", False, "fp32"),
-                                                         ("scn", True, "fp32"), ("scn", False, "bf16")])
-def test_native_refuses_what_it_does_not_cover(kind, odd, precision):
+@pytest.mark.parametrize(("kind", "precision"), [("ae", "fp32"), ("scl", "fp32"), ("scn", "bf16")])
+def test_native_refuses_what_it_does_not_cover(kind, precision):
     enc, dec = build_map(kind, SMALL)
     with pytest.raises(ValueError, match="native step covers SCN"):
-        FusedStep(enc, dec, lr=1e-3, odd=odd, matmul_precision=precision, native=True)
+        FusedStep(enc, dec, lr=1e-3, odd=False, matmul_precision=precision, native=True)
 
 
-def test_train_native_writes_it_in_the_report_and_refuses_the_odd_loss(tmp_path, capsys):
+def test_train_native_writes_it_in_the_report_and_refuses_other_maps(tmp_path, capsys):
     data = write_npz(tmp_path / "demos.npz", smooth_demos())
     out = tmp_path / "native.pt"
-    common = ["--data", data, "--map", "scn", "--epochs", "2", "--no-progress", "--native", "--out", str(out)]
-    assert main(common) == 0
-    assert json.loads((tmp_path / "native.report.json").read_text())["training"]["native"] is True
-    assert main([*common, "--odd-loss"]) == 2
-    assert "--native covers SCN maps without --odd-loss" in capsys.readouterr().err
+    common = ["--data", data, "--epochs", "2", "--no-progress", "--native", "--out", str(out)]
+    assert main([*common, "--map", "scn", "--odd-loss"]) == 0
+    report = json.loads((tmp_path / "native.report.json").read_text())
+    assert report["training"]["native"] is True and report["request"]["odd_loss"] is True
+    assert main([*common, "--map", "ae"]) == 2
+    assert "--native covers SCN maps, in fp32" in capsys.readouterr().err

@@ -18,8 +18,8 @@ operands (fp32 master weights, gradients, Adam state and loss; see train.fused):
 on CPUs with bf16 matrix units (AE/SCL most, SCN only in its encoder), the same losses up
 to bf16 rounding. "fp32" (default) is the unchanged fp32 step. TrainConfig.processes > 1
 splits every mini-batch of the fast loop over that many processes of one thread each
-(train.data_parallel): the same step, summed in parts. TrainConfig.native runs SCN's plain
-objective as C++ ATen calls (train.native, built on first use): the same bits, less time.
+(train.data_parallel): the same step, summed in parts. TrainConfig.native runs SCN's
+step and Adam in C++ (train.native, built on first use): the same maths, less time.
 
 Data come in physical units (rad, and rad per stride for ẋ), e.g. the parts of a
 data.preprocess.split_tuples TupleSplit. The networks see x_n = (x − mean)/std and
@@ -63,7 +63,7 @@ class TrainConfig:
     loop: str = "fast"  # "fast" (train.fused) or "reference" (autograd + torch.optim.Adam)
     matmul_precision: str = "fp32"  # "bf16": the fast loop's large GEMMs take bf16 operands
     processes: int = 1  # > 1: the fast loop splits each mini-batch over this many processes, 1 thread each
-    native: bool = False  # SCN, plain loss: the fast loop's objective as C++ ATen calls (train.native)
+    native: bool = False  # SCN, fp32: the fast loop's step and Adam in C++ (train.native)
 
 
 @dataclass(frozen=True)

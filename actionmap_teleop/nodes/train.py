@@ -54,8 +54,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "(e.g. 2 on a 2-core machine, usually faster than --threads 2: see "
                         "bench/bench_training.py); results repeat for a fixed count (default 1)")
     parser.add_argument("--native", action="store_true",
-                        help="SCN without --odd-loss: run the fused objective as C++ ATen calls (the "
-                        "same results, faster; built on first use with g++ and ninja, about 30 s)")
+                        help="SCN, fp32: run the training step and Adam in C++ (the same maths, "
+                        "faster; built on first use with g++ and ninja, about 30 s)")
     parser.add_argument("--precision", choices=("fp32", "bf16"), default="fp32",
                         help="GEMM operand precision of the fast loop: bf16 is faster on CPUs with bf16 "
                         "matrix units; weights, gradients and Adam stay fp32 (default fp32)")

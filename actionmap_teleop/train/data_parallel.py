@@ -79,13 +79,9 @@ def parameter_parts(n: int, processes: int) -> list[slice]:
     return [slice(s, e) for s, e in split_rows(0, n, processes)]
 
 
-def add_part(grads: list[Tensor], own: int, part: slice) -> Tensor:
-    """grads[own][part] += the other processes' gradients of `part`, in process order."""
-    acc = grads[own][part]
-    for q, g in enumerate(grads):
-        if q != own:
-            acc.add_(g[part])
-    return acc
+def others(grads: list[Tensor], own: int) -> list[Tensor]:
+    """The other processes' gradient buffers, in process order (what process `own` adds to its own)."""
+    return [g for q, g in enumerate(grads) if q != own]
 
 
 @dataclass(frozen=True)
@@ -126,6 +122,7 @@ def _worker_main(rank: int, spec: _WorkerSpec, shared: _Shared, wake) -> None:
         step.adam.m, step.adam.v = shared.moments
         step.loss_sum = shared.losses[rank]
         part = parameter_parts(shared.param.numel(), len(shared.grads))[me]
+        theirs = others(shared.grads, me)
         d = spec.state_dim
         ctrl[DONE] = 0  # ready
         seen = 0
@@ -144,8 +141,7 @@ def _worker_main(rank: int, spec: _WorkerSpec, shared: _Shared, wake) -> None:
             ctrl[DONE] = seq
             if not _wait_for_gradients(everyone, ctrl, seq, parent):
                 return
-            add_part(shared.grads, me, part)
-            step.adam.step(part)
+            step.adam.step(part, theirs)  # adds the other gradients of our part first
             ctrl[UPDATED] = seq
     except BaseException:
         traceback.print_exc()
@@ -208,6 +204,7 @@ class DataParallelStep:
                                           for _ in range(n_workers)]
         self.losses = [torch.zeros(()).share_memory_() for _ in range(n_workers)]
         self.part = parameter_parts(flat.param.numel(), processes)[0]
+        self.theirs = others(self.grads, 0)
         shared = _Shared(flat.param.data, (adam.m, adam.v), self.grads, self.losses, rows, self.control)
         spec = _WorkerSpec(encoder, decoder, step.odd, step.matmul_precision, step.native is not None,
                            adam.lr, self.d)
@@ -245,8 +242,7 @@ class DataParallelStep:
         ctrl[:, MAIN_DONE] = seq
         for r in range(len(self.procs)):
             self._await(r, DONE, seq, WORKER_TIMEOUT_S, "step")
-        add_part(self.grads, 0, self.part)
-        self.step.adam.step(self.part)
+        self.step.adam.step(self.part, self.theirs)
         for r in range(len(self.procs)):
             self._await(r, UPDATED, seq, WORKER_TIMEOUT_S, "step")
 

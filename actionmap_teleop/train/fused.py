@@ -367,20 +367,37 @@ class _AE:
 class _FlatAdam:
     """torch.optim.Adam (defaults: betas 0.9/0.999, eps 1e-8, no weight decay) over the flat
     parameter, calling the kernel Adam(fused=True) runs, without the optimiser's per-step
-    Python bookkeeping."""
+    Python bookkeeping; or, native=True, train.native's loop (the same maths)."""
 
-    def __init__(self, flat: FlatParameters, lr: float, betas=(0.9, 0.999), eps: float = 1e-8) -> None:
+    def __init__(self, flat: FlatParameters, lr: float, betas=(0.9, 0.999), eps: float = 1e-8,
+                 native: bool = False) -> None:
         self.p, self.g = flat.param.data, flat.param.grad
         self.m, self.v = torch.zeros_like(self.p), torch.zeros_like(self.p)
         self.t = torch.zeros((), dtype=torch.float32)
+        self.steps = 0
         self.lr, self.betas, self.eps = lr, betas, eps
+        self.native = None
+        if native:
+            from .native import adam
 
-    def step(self, part: slice = slice(None)) -> None:
-        """One Adam step of the elements `part` of the flat parameter (all by default).
+            self.native = adam
+
+    def step(self, part: slice = slice(None), others: list[Tensor] = ()) -> None:
+        """One Adam step of the elements `part` of the flat parameter (all by default), after
+        adding `others` (flat gradients of the same parameter) to the gradient, in that order.
         Data-parallel processes each step their own part (train.data_parallel)."""
+        self.steps += 1
+        if self.native is not None:
+            start, stop, _ = part.indices(self.p.numel())
+            self.native(self.p, self.g, self.m, self.v, list(others), start, stop, self.steps, self.lr,
+                 self.betas[0], self.betas[1], self.eps)
+            return
+        acc = self.g[part]
+        for g in others:
+            acc.add_(g[part])
         self.t.add_(1)
         torch._fused_adam_(
-            [self.p[part]], [self.g[part]], [self.m[part]], [self.v[part]], [], [self.t], lr=self.lr,
+            [self.p[part]], [acc], [self.m[part]], [self.v[part]], [], [self.t], lr=self.lr,
             beta1=self.betas[0], beta2=self.betas[1], weight_decay=0.0, eps=self.eps, amsgrad=False,
             maximize=False,
         )
@@ -404,7 +421,12 @@ class FusedStep:
         self.matmul_precision = matmul_precision
         lowp = torch.bfloat16 if matmul_precision == "bf16" else None
         self.flat = FlatParameters([encoder, decoder], lowp=lowp, adopt=adopt)
-        self.adam = _FlatAdam(self.flat, lr)
+        if native:
+            from . import native as native_step
+
+            if not native_step.covers(getattr(decoder, "kind", ""), odd, matmul_precision):
+                raise ValueError("the native step covers SCN maps, in fp32")
+        self.adam = _FlatAdam(self.flat, lr, native=native)
         self.enc = _MLP(encoder.net, self.flat)
         self.odd = odd
         if isinstance(decoder, SCNDecoder):
@@ -417,15 +439,8 @@ class FusedStep:
             raise TypeError(f"no fused step for {type(decoder).__name__}")
         self.loss_sum = torch.zeros(())
         self._bufs: dict[int, dict[str, Tensor]] = {}
-        # native=True: the plain SCN objective runs as C++ ATen calls (train.native, same bits).
-        self.native = None
-        self._native_args: dict[int, tuple] = {}
-        if native:
-            from . import native as native_step
-
-            if not native_step.covers(self.kind, odd, matmul_precision):
-                raise ValueError("the native step covers SCN maps without the odd regulariser, in fp32")
-            self.native = native_step.load()
+        # native=True: SCN's step runs in C++ on the same weights and gradients (train.native).
+        self.native = native_step.scn_step(self) if native else None
 
     def _buffers(self, B: int) -> dict[str, Tensor]:
         bufs = self._bufs.get(B)
@@ -450,7 +465,9 @@ class FusedStep:
         mini-batch of `batch` rows (the batch mean: their terms / batch), and add that
         share to loss_sum. Rows of one batch split over processes add up to the batch's
         gradient (train.data_parallel). Call flat.cast_lowp() first after a weight change."""
-        if not self.odd:
+        if self.native is not None:
+            self.native.gradients(u, batch, self.loss_sum)
+        elif not self.odd:
             self._plain(u, x, xdot, batch)
         elif self.kind == "ae":
             self._odd_ae(u, x, xdot, batch)
@@ -474,14 +491,6 @@ class FusedStep:
     # mini-batch of B rows: buffers and slices use R, the batch mean divides by B.
     def _plain(self, u: Tensor, x: Tensor, xdot: Tensor, B: int) -> None:
         diff = self._buffers(x.shape[0])["diff"]
-        if self.native is not None:
-            args = self._native_args.get(x.shape[0])
-            if args is None:
-                from .native import scn_plain_args
-
-                args = self._native_args[x.shape[0]] = scn_plain_args(self, x.shape[0], diff)
-            self.native.scn_plain(*args, u, x, xdot, float(B))
-            return
         a = self.enc.forward(u)
         y, u_dec = self._decode(x, a)
         torch.sub(y, xdot, out=diff)

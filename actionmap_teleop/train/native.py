@@ -1,27 +1,29 @@
-"""The native fused step: native_scn.cpp, SCN's plain objective as ATen calls from C++.
+"""The native step: native_scn.cpp, SCN's training step and Adam in C++ over raw buffers.
 
-Why: at 128-256 rows a fused step is ~150 short operations, and calling each from Python
-costs about a microsecond; the same sequence from C++ took 0.79 of the time at 128 rows
-(one half of a two-process batch) and 0.90 at 256 here (one forward + backward, one
-thread; bench/bench_training.py compares whole epochs). It is the
-exact op sequence of FusedStep._plain for SCN, so it writes bit-identical gradients
-(test_train_native.py).
+Why: at 128-256 rows a fused step is ~60 small GEMMs and ~100 elementwise passes, and
+through ATen each one costs a dispatch and a pass of its own. The C++ step calls the BLAS
+torch links directly and does everything between two GEMMs in one loop (module comment
+of native_scn.cpp); Adam, and the data-parallel gradient sum, is one loop too. The maths
+is FusedStep's, both objectives of SCN; only rounding differs (test_train_native.py).
 
-Built on first use with torch.utils.cpp_extension (g++ and ninja; about 30 s) into
-~/.cache/actionmap_teleop/native/torch-<version>-<source hash>, then loaded from there. `load()` raises
-NativeUnavailableError with the reason when it cannot be built, so callers can say so.
+Built on first use with torch.utils.cpp_extension (g++ and ninja; about 30 s) for this
+CPU (-march=native) into ~/.cache/actionmap_teleop/native/torch-<version>-<hash of source
+and CPU>, then loaded from there. `load()` raises NativeUnavailableError with the reason
+when it cannot be built, so callers can say so.
 """
 
 from __future__ import annotations
 
 import hashlib
+import platform
 from pathlib import Path
 from types import ModuleType
 
 import torch
-from torch import Tensor
 
 SOURCE = Path(__file__).with_name("native_scn.cpp")
+# For this CPU; sqrt without errno and `omp simd` reductions, so that those loops vectorise.
+CFLAGS = ["-O3", "-march=native", "-fno-math-errno", "-fopenmp-simd"]
 _module: ModuleType | None = None
 
 
@@ -30,18 +32,31 @@ class NativeUnavailableError(RuntimeError):
 
 
 def covers(kind: str, odd: bool, precision: str) -> bool:
-    """Whether the native step implements this objective: SCN, plain loss, fp32."""
-    return kind == "scn" and not odd and precision == "fp32"
+    """Whether the native step implements this objective: SCN (plain or odd loss), fp32."""
+    return kind == "scn" and precision == "fp32"
+
+
+def _cpu_flags() -> bytes:
+    """What -march=native depends on: the machine and its CPU's feature flags."""
+    flags = b""
+    try:
+        for line in Path("/proc/cpuinfo").read_bytes().splitlines():
+            if line.startswith((b"flags", b"Features")):
+                flags = line
+                break
+    except OSError:
+        pass
+    return platform.machine().encode() + b"\n" + flags
 
 
 def load() -> ModuleType:
-    """The compiled extension (built once per source and torch version)."""
+    """The compiled extension (built once per source, CPU and torch version)."""
     global _module
     if _module is None:
         from torch.utils.cpp_extension import load as build
 
         code = SOURCE.read_bytes()
-        tag = hashlib.sha256(code).hexdigest()[:12]
+        tag = hashlib.sha256(b"\0".join([code, " ".join(CFLAGS).encode(), _cpu_flags()])).hexdigest()[:12]
         where = Path.home() / ".cache" / "actionmap_teleop" / "native" / f"torch-{torch.__version__}-{tag}"
         try:
             where.mkdir(parents=True, exist_ok=True)
@@ -50,32 +65,33 @@ def load() -> ModuleType:
             source = where / SOURCE.name
             if not source.exists() or source.read_bytes() != code:
                 source.write_bytes(code)
-            _module = build("actionmap_native_scn", [str(source)], extra_cflags=["-O2"],
-                            build_directory=str(where))
+            module = build("actionmap_native_scn", [str(source)], extra_cflags=CFLAGS,
+                           build_directory=str(where))
         except Exception as err:  # compiler, ninja or headers missing, or a failed build
             last = (str(err).strip().splitlines() or [""])[-1]
             raise NativeUnavailableError(
                 f"cannot build the native step ({type(err).__name__}: {last})") from err
+        why = module.find_blas()
+        if why:
+            raise NativeUnavailableError(f"cannot use the native step: {why}")
+        _module = module
     return _module
 
 
-def _mlp_args(mlp, B: int) -> tuple:
-    acts, pre, gin = mlp._buffers(B)
-    layers = mlp.layers
-    return ([L[0] for L in layers], [L[1] for L in layers], [L[2] for L in layers], [L[3] for L in layers],
-            acts, pre, gin, [L[4] for L in layers])
+def _dense(mlp) -> tuple[list, list[bool]]:
+    """A train.fused._MLP's weights and gradients, flattened as SCNStep takes them."""
+    return [t for W, b, gW, gb, _ in mlp.layers for t in (W, b, gW, gb)], [L[4] for L in mlp.layers]
 
 
-def scn_plain_args(step, rows: int, diff: Tensor) -> tuple:
-    """native_scn.scn_plain's arguments but the last four (u, x, ẋ, batch size): the
-    FusedStep's weights, gradients and buffers for `rows` rows, referenced, not copied."""
-    dec, none = step.dec, torch.empty(0)
-    bufs = dec._buffers(rows)
-    return (*_mlp_args(step.enc, rows), *_mlp_args(dec.phi, rows),
-            [L[0] for L in dec.layers], [L[1] for L in dec.layers], [L[2] for L in dec.layers],
-            [L[3] for L in dec.layers], dec.outer_forward, dec.go_route,
-            [none if hp is None else hp for hp in dec.hperm],
-            [b["out"] for b in bufs], [b["gz"] for b in bufs], [b["gpre"] for b in bufs],
-            [b["pzf"] if "pzf" in b else b["y"] for b in bufs],
-            [b["go"] if "go" in b else b["pgphi"] for b in bufs],
-            [b.get("pgz", none) for b in bufs], *dec._gphi[rows], diff, step.loss_sum)
+def scn_step(step):
+    """The native SCNStep of a FusedStep of an SCN map: it reads the step's weights and
+    writes its gradients in place (the flat buffers, referenced, not copied)."""
+    enc, enc_tanh = _dense(step.enc)
+    phi, phi_tanh = _dense(step.dec.phi)
+    layers = [t for layer in step.dec.layers for t in layer]  # H, B, ∂H, ∂B per tensor layer
+    return load().SCNStep(enc, enc_tanh, phi, phi_tanh, layers, step.odd)
+
+
+def adam(*args) -> None:
+    """native_scn's Adam: (param, grad, m, v, others, start, stop, t, lr, beta1, beta2, eps)."""
+    load().SCNStep.adam(*args)

@@ -1,107 +1,410 @@
-// SCN's plain training objective (fp32) as ATen calls from C++: train/fused.py's
-// FusedStep._plain for an SCN map, op for op (the same buffers, routes and order, so the
-// same bits), without Python between the ~150 operations of a step. Built on first use by
-// train/native.py; FusedStep(native=True) calls it.
+// SCN's training step (both objectives, fp32) and Adam, hand-written over raw buffers.
+//
+// Why: at 128-256 rows the step is ~60 small GEMMs and ~100 elementwise passes. Through
+// ATen each costs a dispatch, an output check and often a pass of its own; here the GEMMs
+// go straight to the BLAS that torch links (sgemm_), and everything between two GEMMs is
+// one loop: bias + tanh, tanh' + bias gradient, the outer products and the per-row
+// contractions of the tensor layers (which ATen runs as slow 1-row batched products).
+// The maths is FusedStep's (train/fused.py); the summation order differs, so results
+// agree with it up to rounding (test_train_native.py). tanh is ATen's own vector kernel
+// (Sleef), so activations are torch.tanh's. Built for this CPU by train/native.py.
 #include <torch/extension.h>
+
+#include <dlfcn.h>
+#include <immintrin.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <map>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
 using at::Tensor;
-using TL = std::vector<Tensor>;
 
-struct MLP { TL W, b, gW, gb, acts, pre, gin; std::vector<bool> tanh; };
+#if defined(__AVX512F__)
+extern "C" __m512 Sleef_tanhf16_u35(__m512);  // exported by libtorch_cpu: what torch.tanh runs
+#endif
 
-static MLP mk(TL W, TL b, TL gW, TL gb, TL acts, TL pre, TL gin, std::vector<bool> tanh) {
-  return MLP{W, b, gW, gb, acts, pre, gin, tanh};
+namespace {
+
+using sgemm_fn = void (*)(const char*, const char*, const int*, const int*, const int*, const float*,
+                          const float*, const int*, const float*, const int*, const float*, float*,
+                          const int*);
+sgemm_fn sgemm_ptr = nullptr;
+
+// Row-major C (M×N) = alpha·op(A)·op(B) + beta·C, with the column-major BLAS: Cᵀ = op(B)ᵀ op(A)ᵀ.
+void gemm(bool ta, bool tb, int M, int N, int K, float alpha, const float* A, int lda, const float* B,
+          int ldb, float beta, float* C, int ldc) {
+  const char a = ta ? 'T' : 'N', b = tb ? 'T' : 'N';
+  sgemm_ptr(&b, &a, &N, &M, &K, &alpha, B, &ldb, A, &lda, &beta, C, &ldc);
 }
 
-static Tensor mlp_fwd(MLP& n, Tensor u) {
-  for (size_t i = 0; i < n.W.size(); ++i) {
-    at::addmm_out(n.acts[i], n.b[i], u, n.W[i].t());
-    if (n.tanh[i]) n.acts[i].tanh_();
-    u = n.acts[i];
+void tanh_row(float* y, const float* bias, int n) {  // y ← tanh(y + bias), bias may be null
+  int i = 0;
+#if defined(__AVX512F__)
+  for (; i + 16 <= n; i += 16) {
+    __m512 v = _mm512_loadu_ps(y + i);
+    if (bias) v = _mm512_add_ps(v, _mm512_loadu_ps(bias + i));
+    _mm512_storeu_ps(y + i, Sleef_tanhf16_u35(v));
   }
-  return u;
+  if (i < n) {
+    const __mmask16 k = (__mmask16)((1u << (n - i)) - 1);
+    __m512 v = _mm512_maskz_loadu_ps(k, y + i);
+    if (bias) v = _mm512_add_ps(v, _mm512_maskz_loadu_ps(k, bias + i));
+    _mm512_mask_storeu_ps(y + i, k, Sleef_tanhf16_u35(v));
+  }
+#else
+  for (; i < n; ++i) y[i] = std::tanh(bias ? y[i] + bias[i] : y[i]);
+#endif
 }
 
-static void mlp_bwd(MLP& n, Tensor u0, Tensor gout) {
-  for (int i = (int)n.W.size() - 1; i >= 0; --i) {
-    Tensor g = n.tanh[i] ? at::tanh_backward_out(n.pre[i], gout, n.acts[i]) : gout;
-    Tensor u = i > 0 ? n.acts[i - 1] : u0;
-    at::mm_out(n.gW[i], g.t(), u);
-    at::sum_out(n.gb[i], g, {0});
-    if (i == 0) return;
-    gout = at::mm_out(n.gin[i], g, n.W[i]);
+void add_row(float* __restrict y, const float* __restrict b, int n) {
+  for (int i = 0; i < n; ++i) y[i] += b[i];
+}
+
+// g ← g·(1 − y²) (the gradient through y = tanh), row by row, and gb += Σ_rows g.
+void tanh_backward_sum(float* __restrict g, const float* __restrict y, float* __restrict gb, int R, int n,
+                       bool tanh) {
+  std::memset(gb, 0, sizeof(float) * n);
+  for (int r = 0; r < R; ++r) {
+    float* gr = g + (size_t)r * n;
+    const float* yr = y + (size_t)r * n;
+    if (tanh)
+      for (int c = 0; c < n; ++c) gr[c] *= 1.0f - yr[c] * yr[c];
+    for (int c = 0; c < n; ++c) gb[c] += gr[c];
   }
 }
 
-void scn_plain(TL eW, TL eb, TL egW, TL egb, TL eacts, TL epre, TL egin, std::vector<bool> etanh,
-               TL pW, TL pb, TL pgW, TL pgb, TL pacts, TL ppre, TL pgin, std::vector<bool> ptanh,
-               TL H, TL Bm, TL gH, TL gB, std::vector<bool> outer, std::vector<bool> gor, TL hperm,
-               TL out, TL gzb, TL gpre, TL pzf_or_y, TL go_or_pgphi, TL pgz,
-               Tensor gphi, Tensor tmp, Tensor diff, Tensor loss_sum, Tensor u, Tensor x, Tensor xdot,
-               double Bn) {
-  MLP enc = mk(eW, eb, egW, egb, eacts, epre, egin, etanh);
-  MLP phin = mk(pW, pb, pgW, pgb, pacts, ppre, pgin, ptanh);
-  const int64_t B = x.size(0);
-  Tensor a = mlp_fwd(enc, u);
-  Tensor phi = mlp_fwd(phin, x);
-  const int L = H.size();
-  TL inputs(L);
-  Tensor z = a;
-  for (int i = 0; i < L; ++i) {
-    int64_t h = H[i].size(0), w = H[i].size(1), m = H[i].size(2);
-    inputs[i] = z;
-    if (outer[i]) {
-      Tensor p = at::mul_out(pzf_or_y[i], phi.unsqueeze(2), z.unsqueeze(1));
-      at::mm_out(out[i], p.view({B, w * m}), H[i].view({h, w * m}).t());
-    } else {
-      Tensor y = at::mm_out(pzf_or_y[i], z, H[i].view({h * w, m}).t());
-      Tensor o = out[i].unsqueeze(2);
-      at::bmm_out(o, y.view({B, h, w}), phi.unsqueeze(2));
+// Raw pointers into torch tensors are looked up again at every step (bind()): moving the
+// flat buffers to shared memory (train.data_parallel) moves their storage.
+struct Dense {
+  Tensor W_, b_, gW_, gb_;
+  const float* W;  // (out, in)
+  const float* b;
+  float* gW;
+  float* gb;
+  int in, out;
+  bool tanh;
+  void bind() {
+    W = W_.data_ptr<float>(), b = b_.data_ptr<float>(), gW = gW_.data_ptr<float>(), gb = gb_.data_ptr<float>();
+  }
+};
+
+struct Tensorial {  // a tensor layer: H (h, w, m), B (h, m)
+  Tensor H_, Bm_, gH_, gB_;
+  const float* H;
+  const float* Bm;
+  float* gH;
+  float* gB;
+  int h, w, m;
+  bool narrow() const { return m <= h; }  // build φ⊗z (else contract z with H first)
+  void bind() {
+    H = H_.data_ptr<float>(), Bm = Bm_.data_ptr<float>(), gH = gH_.data_ptr<float>(), gB = gB_.data_ptr<float>();
+  }
+};
+
+struct Buffers {  // for R rows
+  std::vector<std::vector<float>> enc_act, phi_act;  // each dense layer's output
+  std::vector<std::vector<float>> out, outer, inner, gz;  // per tensor layer (see buffers())
+  std::vector<float> enc_in, ga, gphi, diff, p0, p1;  // p0/p1: dense layers' input gradients
+};
+
+Dense dense(const Tensor& W, const Tensor& b, const Tensor& gW, const Tensor& gb, bool tanh) {
+  return Dense{W, b, gW, gb, nullptr, nullptr, nullptr, nullptr, (int)W.size(1), (int)W.size(0), tanh};
+}
+
+}  // namespace
+
+class SCNStep {
+ public:
+  SCNStep(std::vector<Tensor> enc, std::vector<bool> enc_tanh, std::vector<Tensor> phi,
+          std::vector<bool> phi_tanh, std::vector<Tensor> layers, bool odd)
+      : odd_(odd) {
+    if (!sgemm_ptr) throw std::runtime_error("no sgemm_ in this torch build");
+    for (const auto* group : {&enc, &phi, &layers})
+      for (const Tensor& t : *group)
+        if (t.scalar_type() != at::kFloat || !t.is_contiguous())
+          throw std::invalid_argument("the native step needs contiguous float32 weights");
+    for (size_t i = 0; i < enc_tanh.size(); ++i)
+      enc_.push_back(dense(enc[4 * i], enc[4 * i + 1], enc[4 * i + 2], enc[4 * i + 3], enc_tanh[i]));
+    for (size_t i = 0; i < phi_tanh.size(); ++i)
+      phi_.push_back(dense(phi[4 * i], phi[4 * i + 1], phi[4 * i + 2], phi[4 * i + 3], phi_tanh[i]));
+    for (size_t i = 0; i + 3 < layers.size(); i += 4) {
+      const Tensor& H = layers[i];
+      tl_.push_back(Tensorial{H, layers[i + 1], layers[i + 2], layers[i + 3], nullptr, nullptr, nullptr,
+                              nullptr, (int)H.size(0), (int)H.size(1), (int)H.size(2)});
     }
-    out[i].addmm_(z, Bm[i].t());
-    if (i < L - 1) out[i].tanh_();
-    z = out[i];
+    d_ = enc_.front().in / 2;
   }
-  at::sub_out(diff, z, xdot);
-  Tensor dv = diff.view({-1});
-  loss_sum.add_(at::dot(dv, dv), 0.5 / Bn);
-  diff.mul_(1.0 / Bn);
-  Tensor g = diff;
-  bool first = true;
-  for (int i = L - 1; i >= 0; --i) {
-    int64_t h = H[i].size(0), w = H[i].size(1), m = H[i].size(2);
-    Tensor zi = inputs[i];
-    Tensor target = first ? gphi : tmp;
-    at::mm_out(gB[i], g.t(), zi);
-    Tensor gz;
-    if (gor[i]) {
-      Tensor gHv = gH[i].view({h, w * m});
-      at::mm_out(gHv, g.t(), pzf_or_y[i].view({B, w * m}));
-      Tensor go = at::mm_out(go_or_pgphi[i], g, H[i].view({h, w * m})).view({B, w, m});
-      Tensor t1 = target.unsqueeze(1);
-      at::bmm_out(t1, zi.unsqueeze(1), go.transpose(1, 2));
-      Tensor g1 = gzb[i].unsqueeze(1);
-      gz = at::bmm_out(g1, phi.unsqueeze(1), go).squeeze(1);
-    } else {
-      Tensor pgphi = at::mul_out(go_or_pgphi[i], g.unsqueeze(2), phi.unsqueeze(1)).view({B, h * w});
-      if (outer[i]) {
-        Tensor gHv = gH[i].view({h, w * m});
-        at::mm_out(gHv, g.t(), pzf_or_y[i].view({B, w * m}));
-      } else {
-        Tensor gHv = gH[i].view({h * w, m});
-        at::mm_out(gHv, pgphi.t(), zi);
+
+  // The gradient of these rows' share of a `batch`-row mini-batch's objective (the batch
+  // mean: their terms / batch) into the gradient buffers; their loss share added to loss_sum
+  // (a 0-dim float32 tensor).
+  void gradients(const Tensor& u, int64_t batch, Tensor loss_sum) {
+    if (u.scalar_type() != at::kFloat || u.dim() != 2 || u.size(1) != 2 * d_ || u.stride(1) != 1 ||
+        u.stride(0) != 2 * d_ || u.size(0) < 1)
+      throw std::invalid_argument("rows must be a contiguous (R, 2d) float32 tensor of [x, xdot]");
+    if (loss_sum.scalar_type() != at::kFloat || loss_sum.numel() != 1)
+      throw std::invalid_argument("loss_sum must be a one-element float32 tensor");
+    for (Dense& l : enc_) l.bind();
+    for (Dense& l : phi_) l.bind();
+    for (Tensorial& t : tl_) t.bind();
+    const int R = (int)u.size(0);
+    const float* rows = u.data_ptr<float>();
+    Buffers& bf = buffers(R);
+    const float inv_b = 1.0f / (float)batch;
+    const int n = enc_.back().out, w = phi_.back().out, ld = 2 * d_;
+    // Encoder on [x, ẋ] (and, for the odd objective, on [x, 0] below it).
+    const float* enc_in = rows;
+    int RE = R;
+    if (odd_) {
+      RE = 2 * R;
+      float* e = bf.enc_in.data();
+      std::memcpy(e, rows, sizeof(float) * R * ld);
+      for (int r = 0; r < R; ++r) std::memcpy(e + (size_t)(R + r) * ld, rows + (size_t)r * ld, sizeof(float) * d_);
+      enc_in = e;
+    }
+    const float* a = mlp_forward(enc_, bf.enc_act, enc_in, ld, RE);
+    const float* phi = mlp_forward(phi_, bf.phi_act, rows, ld, R);
+    // Decoder: tensor layers z ← W(x) z.
+    const int L = (int)tl_.size();
+    std::vector<const float*> zin(L);
+    const float* z = a;
+    for (int i = 0; i < L; ++i) {
+      zin[i] = z;
+      tensor_forward(tl_[i], bf, i, phi, z, R, i < L - 1);
+      z = bf.out[i].data();
+    }
+    // Loss and its gradient wrt the output.
+    const float scale = odd_ ? 1.5f : 0.5f;  // odd: 1.5‖ẋ − f(x, a)‖² + ‖g(x, 0)‖² (FusedStep._odd_exact)
+    float* diff = bf.diff.data();
+    double sq = 0.0;
+    for (int r = 0; r < R; ++r)
+      for (int c = 0; c < d_; ++c) {
+        const float e = z[(size_t)r * d_ + c] - rows[(size_t)r * ld + d_ + c];
+        sq += (double)e * e;
+        diff[(size_t)r * d_ + c] = e * (2.0f * scale * inv_b);
       }
-      gz = at::mm_out(gzb[i], pgphi, H[i].view({h * w, m}));
-      Tensor pg = at::mul_out(pgz[i], g.unsqueeze(2), zi.unsqueeze(1)).view({B, h * m});
-      hperm[i].copy_(H[i].permute({0, 2, 1}));
-      at::mm_out(target, pg, hperm[i].view({h * m, w}));
+    double sq0 = 0.0;
+    float* ga = bf.ga.data();  // (RE, n): ∂/∂a, both halves for odd
+    if (odd_) {
+      const float* a0 = a + (size_t)R * n;
+      for (int k = 0; k < R * n; ++k) {
+        sq0 += (double)a0[k] * a0[k];
+        ga[R * n + k] = a0[k] * (2.0f * inv_b);
+      }
     }
-    if (!first) gphi.add_(tmp);
-    first = false;
-    gz.addmm_(g, Bm[i]);
-    g = i > 0 ? at::tanh_backward_out(gpre[i], gz, zi) : gz;
+    *loss_sum.data_ptr<float>() += (float)((scale * sq + sq0) / (double)batch);
+    // Backward through the tensor layers, last first.
+    float* gphi = bf.gphi.data();
+    std::memset(gphi, 0, sizeof(float) * R * w);
+    const float* gl = diff;
+    for (int i = L - 1; i >= 0; --i) {
+      float* gz = i > 0 ? bf.gz[i].data() : ga;  // the first layer's ∂z is ∂a
+      tensor_backward(tl_[i], bf, i, phi, zin[i], gl, gphi, gz, R);
+      if (i > 0) {  // through the tanh that made z (no bias on the action path)
+        const float* y = zin[i];
+        for (int k = 0; k < R * tl_[i].m; ++k) gz[k] *= 1.0f - y[k] * y[k];
+        gl = gz;
+      }
+    }
+    mlp_backward(phi_, bf.phi_act, rows, ld, gphi, R, bf);
+    mlp_backward(enc_, bf.enc_act, enc_in, ld, ga, RE, bf);
   }
-  mlp_bwd(phin, x, gphi);
-  mlp_bwd(enc, u, g);
+
+  // Adam (torch.optim.Adam's maths, no weight decay) on flat elements [start, stop) at step t,
+  // after adding `others` (the other processes' gradients) to this one, in that order.
+  static void adam(Tensor param, Tensor grad, Tensor m, Tensor v, std::vector<Tensor> others, int64_t start,
+                   int64_t stop, int64_t t, double lr, double beta1, double beta2, double eps) {
+    float* __restrict p = param.data_ptr<float>();
+    float* __restrict g = grad.data_ptr<float>();
+    float* __restrict mm = m.data_ptr<float>();
+    float* __restrict vv = v.data_ptr<float>();
+    for (const Tensor& o : others) {
+      const float* __restrict og = o.data_ptr<float>();
+      for (int64_t e = start; e < stop; ++e) g[e] += og[e];
+    }
+    const float b1 = (float)beta1, b2 = (float)beta2, epsf = (float)eps;
+    const float step_size = (float)(lr / (1.0 - std::pow(beta1, (double)t)));
+    const float bc2_sqrt = (float)std::sqrt(1.0 - std::pow(beta2, (double)t));
+    for (int64_t e = start; e < stop; ++e) {
+      const float ge = g[e];
+      const float me = mm[e] + (1.0f - b1) * (ge - mm[e]);  // lerp, as torch's fused kernel
+      const float ve = b2 * vv[e] + (1.0f - b2) * ge * ge;
+      mm[e] = me;
+      vv[e] = ve;
+      p[e] -= step_size * me / (std::sqrt(ve) / bc2_sqrt + epsf);
+    }
+  }
+
+ private:
+  Buffers& buffers(int R) {
+    auto it = bufs_.find(R);
+    if (it != bufs_.end()) return *it->second;
+    auto b = std::make_unique<Buffers>();
+    const int RE = odd_ ? 2 * R : R;
+    for (const Dense& l : enc_) b->enc_act.emplace_back((size_t)RE * l.out);
+    for (const Dense& l : phi_) b->phi_act.emplace_back((size_t)R * l.out);
+    int widest = 0;
+    for (const Dense& l : enc_) widest = std::max({widest, l.in, l.out});
+    for (const Dense& l : phi_) widest = std::max({widest, l.in, l.out});
+    for (const Tensorial& t : tl_) {
+      b->out.emplace_back((size_t)R * t.h);
+      b->outer.emplace_back((size_t)R * t.w * (t.narrow() ? t.m : t.h));  // φ⊗z, or g⊗φ
+      b->inner.emplace_back((size_t)R * (t.narrow() ? t.w * t.m : t.h * t.w));  // g·H̄, or z·Hᵀ
+      b->gz.emplace_back((size_t)R * t.m);
+    }
+    if (odd_) b->enc_in.assign((size_t)RE * 2 * d_, 0.0f);  // the ẋ columns of the copy stay 0
+    b->ga.resize((size_t)RE * enc_.back().out);
+    b->p0.resize((size_t)RE * widest);
+    b->p1.resize((size_t)RE * widest);
+    b->gphi.resize((size_t)R * phi_.back().out);
+    b->diff.resize((size_t)R * d_);
+    return *(bufs_[R] = std::move(b));
+  }
+
+  static const float* mlp_forward(const std::vector<Dense>& net, std::vector<std::vector<float>>& act,
+                                  const float* in, int ld, int R) {
+    for (size_t i = 0; i < net.size(); ++i) {
+      const Dense& l = net[i];
+      float* y = act[i].data();
+      gemm(false, true, R, l.out, l.in, 1.0f, in, ld, l.W, l.in, 0.0f, y, l.out);
+      for (int r = 0; r < R; ++r) {
+        if (l.tanh)
+          tanh_row(y + (size_t)r * l.out, l.b, l.out);
+        else
+          add_row(y + (size_t)r * l.out, l.b, l.out);
+      }
+      in = y;
+      ld = l.out;
+    }
+    return in;
+  }
+
+  // gout (R, out of the last layer; not p0/p1) is overwritten; gradients go to each layer's gW, gb.
+  static void mlp_backward(const std::vector<Dense>& net, std::vector<std::vector<float>>& act,
+                           const float* in0, int ld0, float* gout, int R, Buffers& bf) {
+    float* g = gout;
+    for (int i = (int)net.size() - 1; i >= 0; --i) {
+      const Dense& l = net[i];
+      tanh_backward_sum(g, act[i].data(), l.gb, R, l.out, l.tanh);
+      const float* in = i > 0 ? act[i - 1].data() : in0;
+      const int ld = i > 0 ? net[i - 1].out : ld0;
+      gemm(true, false, l.out, l.in, R, 1.0f, g, l.out, in, ld, 0.0f, l.gW, l.in);
+      if (i == 0) return;
+      float* gin = g == bf.p0.data() ? bf.p1.data() : bf.p0.data();
+      gemm(false, false, R, l.in, l.out, 1.0f, g, l.out, l.W, l.in, 0.0f, gin, l.in);
+      g = gin;
+    }
+  }
+
+  static void tensor_forward(const Tensorial& t, Buffers& bf, int i, const float* phi, const float* z, int R,
+                             bool tanh) {
+    const int h = t.h, w = t.w, m = t.m;
+    float* out = bf.out[i].data();
+    if (t.narrow()) {  // out = (φ⊗z) H̄ᵀ, H̄ = H as (h, w·m)
+      float* P = bf.outer[i].data();
+      for (int r = 0; r < R; ++r) {
+        const float* zr = z + (size_t)r * m;
+        for (int j = 0; j < w; ++j) {
+          const float pj = phi[(size_t)r * w + j];
+          float* __restrict pr = P + ((size_t)r * w + j) * m;
+          for (int k = 0; k < m; ++k) pr[k] = pj * zr[k];
+        }
+      }
+      gemm(false, true, R, h, w * m, 1.0f, P, w * m, t.H, w * m, 0.0f, out, h);
+    } else {  // Y = z H_(hw×m)ᵀ, then out_i = Σ_j Y_ij φ_j
+      float* Y = bf.inner[i].data();
+      gemm(false, true, R, h * w, m, 1.0f, z, m, t.H, m, 0.0f, Y, h * w);
+      for (int r = 0; r < R; ++r) {
+        const float* pr = phi + (size_t)r * w;
+        for (int o = 0; o < h; ++o) {
+          const float* __restrict yr = Y + ((size_t)r * h + o) * w;
+          float s = 0.0f;
+#pragma omp simd reduction(+ : s)
+          for (int j = 0; j < w; ++j) s += yr[j] * pr[j];
+          out[(size_t)r * h + o] = s;
+        }
+      }
+    }
+    gemm(false, true, R, h, m, 1.0f, z, m, t.Bm, m, 1.0f, out, h);  // + z Bᵀ
+    if (tanh)
+      for (int r = 0; r < R; ++r) tanh_row(out + (size_t)r * h, nullptr, h);
+  }
+
+  // g (R, h): ∂/∂ of the layer's output (before its tanh). Writes ∂H, ∂B, adds ∂φ to gphi,
+  // writes ∂z (R, m) to gz.
+  static void tensor_backward(const Tensorial& t, Buffers& bf, int i, const float* phi, const float* z,
+                              const float* g, float* gphi, float* gz, int R) {
+    const int h = t.h, w = t.w, m = t.m;
+    gemm(true, false, h, m, R, 1.0f, g, h, z, m, 0.0f, t.gB, m);  // ∂B = gᵀ z
+    if (t.narrow()) {
+      const float* P = bf.outer[i].data();
+      gemm(true, false, h, w * m, R, 1.0f, g, h, P, w * m, 0.0f, t.gH, w * m);  // ∂H̄ = gᵀ (φ⊗z)
+      float* GO = bf.inner[i].data();
+      gemm(false, false, R, w * m, h, 1.0f, g, h, t.H, w * m, 0.0f, GO, w * m);  // g H̄: (R, w, m)
+      for (int r = 0; r < R; ++r) {  // ∂φ_j = Σ_k z_k GO_jk, ∂z_k = Σ_j φ_j GO_jk
+        const float* __restrict zr = z + (size_t)r * m;
+        const float* pr = phi + (size_t)r * w;
+        float* __restrict gzr = gz + (size_t)r * m;
+        float* gpr = gphi + (size_t)r * w;
+        for (int k = 0; k < m; ++k) gzr[k] = 0.0f;
+        for (int j = 0; j < w; ++j) {
+          const float* __restrict go = GO + ((size_t)r * w + j) * m;
+          const float pj = pr[j];
+          float s = 0.0f;
+#pragma omp simd reduction(+ : s)
+          for (int k = 0; k < m; ++k) {
+            s += zr[k] * go[k];
+            gzr[k] += pj * go[k];
+          }
+          gpr[j] += s;
+        }
+      }
+    } else {
+      float* PG = bf.outer[i].data();  // g⊗φ: (R, h·w)
+      for (int r = 0; r < R; ++r)
+        for (int o = 0; o < h; ++o) {
+          const float go = g[(size_t)r * h + o];
+          float* __restrict pg = PG + ((size_t)r * h + o) * w;
+          const float* __restrict pr = phi + (size_t)r * w;
+          for (int j = 0; j < w; ++j) pg[j] = go * pr[j];
+        }
+      gemm(true, false, h * w, m, R, 1.0f, PG, h * w, z, m, 0.0f, t.gH, m);  // ∂H = (g⊗φ)ᵀ z
+      gemm(false, false, R, m, h * w, 1.0f, PG, h * w, t.H, m, 0.0f, gz, m);  // ∂z = (g⊗φ) H
+      const float* Y = bf.inner[i].data();  // forward's z Hᵀ: ∂φ_j = Σ_o g_o Y_oj
+      for (int r = 0; r < R; ++r) {
+        float* __restrict gpr = gphi + (size_t)r * w;
+        for (int o = 0; o < h; ++o) {
+          const float go = g[(size_t)r * h + o];
+          const float* __restrict yr = Y + ((size_t)r * h + o) * w;
+          for (int j = 0; j < w; ++j) gpr[j] += go * yr[j];
+        }
+      }
+    }
+    gemm(false, false, R, m, h, 1.0f, g, h, t.Bm, m, 1.0f, gz, m);  // ∂z += g B
+  }
+
+  bool odd_;
+  int d_ = 0;
+  std::vector<Dense> enc_, phi_;
+  std::vector<Tensorial> tl_;
+  std::map<int, std::unique_ptr<Buffers>> bufs_;
+};
+
+std::string find_blas() {
+  if (!sgemm_ptr) sgemm_ptr = reinterpret_cast<sgemm_fn>(dlsym(RTLD_DEFAULT, "sgemm_"));
+  return sgemm_ptr ? "" : "this torch build exports no sgemm_";
 }
 
-PYBIND11_MODULE(TORCH_EXTENSION_NAME, mod) { mod.def("scn_plain", &scn_plain); }
+PYBIND11_MODULE(TORCH_EXTENSION_NAME, mod) {
+  mod.def("find_blas", &find_blas, "'' when the BLAS torch links was found, else why not");
+  pybind11::class_<SCNStep>(mod, "SCNStep")
+      .def(pybind11::init<std::vector<Tensor>, std::vector<bool>, std::vector<Tensor>, std::vector<bool>,
+                          std::vector<Tensor>, bool>())
+      .def("gradients", &SCNStep::gradients, pybind11::call_guard<pybind11::gil_scoped_release>())
+      .def_static("adam", &SCNStep::adam, pybind11::call_guard<pybind11::gil_scoped_release>());
+}

@@ -61,7 +61,7 @@ class TrainRequest:
     loop: str = "fast"
     precision: str = "fp32"  # TrainConfig.matmul_precision: "bf16" for the fast loop's mixed precision
     processes: int = 1  # TrainConfig.processes: > 1 splits each mini-batch over processes (1 thread each)
-    native: bool = False  # TrainConfig.native: SCN's plain objective as C++ ATen calls
+    native: bool = False  # TrainConfig.native: SCN's step and Adam in C++
     jacobian_steps: int = 50  # gradient-ascent steps for the ‖∂f/∂x‖ estimate
     command: str = ""  # recorded in the report
 
@@ -74,7 +74,7 @@ class TrainRequest:
         if (self.processes > 1 or self.native) and self.loop != "fast":
             raise ValueError("more than one process and the native step need the fast loop")
         if self.native and not native_covers(self.kind, self.odd_loss, self.precision):
-            raise ValueError("--native covers SCN maps without --odd-loss, in fp32")
+            raise ValueError("--native covers SCN maps, in fp32")
         if self.epochs < 1 or self.batch_size < 1:
             raise ValueError("epochs and batch size must be at least 1")
         if not (math.isfinite(self.lr) and self.lr > 0):
