@@ -8,9 +8,8 @@ Trains the same model (same initial weights, same mini-batches) with several loo
 RoboTasks9 task in pose space: the reference (autograd + torch.optim.Adam, fp32), the fast
 loop in fp32 and the fast loop with matmul_precision="bf16", all on T torch threads, and for
 T > 1 both fast loops again with each mini-batch split over T processes of one thread each
-("fast fp32 Tp": TrainConfig.processes, train --processes), and for SCN without the odd
-regulariser the native step (C++ ATen calls, train --native) on one process and on T, in
-interleaved rounds of
+("fast fp32 Tp": TrainConfig.processes, train --processes), and for SCN the native step
+(the step and Adam in C++, train --native) on one process and on T, in interleaved rounds of
 `--epochs` epochs (the order rotates) so all see the same machine load (other processes
 share these cores: the load average is printed). Prints, per loop and thread count, the
 median (min–max) seconds per 1000 epochs, samples/s, achieved GFLOP/s (the same FLOP

@@ -55,8 +55,9 @@ def test_native_gradients_and_losses_match_the_python_step(cfg, odd):
         assert cx.take_loss_sum() == pytest.approx(py.take_loss_sum(), rel=1e-5)
         assert relative_error(cx.flat.param.grad, py.flat.param.grad) < 1e-4
         assert cx.flat.param.grad.abs().min() >= 0 and torch.isfinite(cx.flat.param.grad).all()
-    # After four Adam steps of lr 1e-3 the weights differ by rounding only.
-    assert (cx.flat.param.data - py.flat.param.data).abs().max() < 1e-5
+    # Four Adam steps of lr 1e-3 later the weights agree to a tenth of a step (Adam divides by
+    # |∂|, so where a gradient is ~eps its rounding shows in the step; the gradients are checked above).
+    assert (cx.flat.param.data - py.flat.param.data).abs().max() < 1e-4
 
 
 def test_native_gradient_of_a_split_batch_is_the_sum_of_its_parts():

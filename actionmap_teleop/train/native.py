@@ -23,7 +23,7 @@ import torch
 
 SOURCE = Path(__file__).with_name("native_scn.cpp")
 # For this CPU; sqrt without errno and `omp simd` reductions, so that those loops vectorise.
-CFLAGS = ["-O3", "-march=native", "-fno-math-errno", "-fopenmp-simd"]
+CFLAGS = ["-O3", "-march=native", "-mprefer-vector-width=512", "-fno-math-errno", "-fopenmp-simd"]
 _module: ModuleType | None = None
 
 

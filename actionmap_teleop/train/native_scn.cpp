@@ -78,6 +78,55 @@ void tanh_backward_sum(float* __restrict g, const float* __restrict y, float* __
   }
 }
 
+// Per row r of GO (R, w, m): ∂φ_j += Σ_k z_k GO_jk and ∂z_k = Σ_j φ_j GO_jk. With AVX-512 and
+// m a multiple of 16 up to 64 (SCN's 32-wide layers), ∂z stays in registers over j.
+void contract_go(const float* GO, const float* phi, const float* z, float* gphi, float* gz, int R, int w,
+                 int m) {
+#if defined(__AVX512F__)
+  if (m % 16 == 0 && m <= 64) {
+    const int V = m / 16;
+    for (int r = 0; r < R; ++r) {
+      const float* zr = z + (size_t)r * m;
+      const float* pr = phi + (size_t)r * w;
+      float* gpr = gphi + (size_t)r * w;
+      __m512 zv[4], acc[4];
+      for (int c = 0; c < V; ++c) zv[c] = _mm512_loadu_ps(zr + 16 * c), acc[c] = _mm512_setzero_ps();
+      for (int j = 0; j < w; ++j) {
+        const float* go = GO + ((size_t)r * w + j) * m;
+        const __m512 pj = _mm512_set1_ps(pr[j]);
+        __m512 s = _mm512_setzero_ps();
+        for (int c = 0; c < V; ++c) {
+          const __m512 g = _mm512_loadu_ps(go + 16 * c);
+          s = _mm512_fmadd_ps(g, zv[c], s);
+          acc[c] = _mm512_fmadd_ps(g, pj, acc[c]);
+        }
+        gpr[j] += _mm512_reduce_add_ps(s);
+      }
+      for (int c = 0; c < V; ++c) _mm512_storeu_ps(gz + (size_t)r * m + 16 * c, acc[c]);
+    }
+    return;
+  }
+#endif
+  for (int r = 0; r < R; ++r) {
+    const float* __restrict zr = z + (size_t)r * m;
+    const float* pr = phi + (size_t)r * w;
+    float* __restrict gzr = gz + (size_t)r * m;
+    float* gpr = gphi + (size_t)r * w;
+    for (int k = 0; k < m; ++k) gzr[k] = 0.0f;
+    for (int j = 0; j < w; ++j) {
+      const float* __restrict go = GO + ((size_t)r * w + j) * m;
+      const float pj = pr[j];
+      float s = 0.0f;
+#pragma omp simd reduction(+ : s)
+      for (int k = 0; k < m; ++k) {
+        s += zr[k] * go[k];
+        gzr[k] += pj * go[k];
+      }
+      gpr[j] += s;
+    }
+  }
+}
+
 // Raw pointers into torch tensors are looked up again at every step (bind()): moving the
 // flat buffers to shared memory (train.data_parallel) moves their storage.
 struct Dense {
@@ -229,14 +278,14 @@ class SCNStep {
     }
     const float b1 = (float)beta1, b2 = (float)beta2, epsf = (float)eps;
     const float step_size = (float)(lr / (1.0 - std::pow(beta1, (double)t)));
-    const float bc2_sqrt = (float)std::sqrt(1.0 - std::pow(beta2, (double)t));
+    const float inv_bc2_sqrt = (float)(1.0 / std::sqrt(1.0 - std::pow(beta2, (double)t)));
     for (int64_t e = start; e < stop; ++e) {
       const float ge = g[e];
       const float me = mm[e] + (1.0f - b1) * (ge - mm[e]);  // lerp, as torch's fused kernel
       const float ve = b2 * vv[e] + (1.0f - b2) * ge * ge;
       mm[e] = me;
       vv[e] = ve;
-      p[e] -= step_size * me / (std::sqrt(ve) / bc2_sqrt + epsf);
+      p[e] -= step_size * me / (std::sqrt(ve) * inv_bc2_sqrt + epsf);
     }
   }
 
@@ -346,24 +395,7 @@ class SCNStep {
       gemm(true, false, h, w * m, R, 1.0f, g, h, P, w * m, 0.0f, t.gH, w * m);  // ∂H̄ = gᵀ (φ⊗z)
       float* GO = bf.inner[i].data();
       gemm(false, false, R, w * m, h, 1.0f, g, h, t.H, w * m, 0.0f, GO, w * m);  // g H̄: (R, w, m)
-      for (int r = 0; r < R; ++r) {  // ∂φ_j = Σ_k z_k GO_jk, ∂z_k = Σ_j φ_j GO_jk
-        const float* __restrict zr = z + (size_t)r * m;
-        const float* pr = phi + (size_t)r * w;
-        float* __restrict gzr = gz + (size_t)r * m;
-        float* gpr = gphi + (size_t)r * w;
-        for (int k = 0; k < m; ++k) gzr[k] = 0.0f;
-        for (int j = 0; j < w; ++j) {
-          const float* __restrict go = GO + ((size_t)r * w + j) * m;
-          const float pj = pr[j];
-          float s = 0.0f;
-#pragma omp simd reduction(+ : s)
-          for (int k = 0; k < m; ++k) {
-            s += zr[k] * go[k];
-            gzr[k] += pj * go[k];
-          }
-          gpr[j] += s;
-        }
-      }
+      contract_go(GO, phi, z, gphi, gz, R, w, m);
     } else {
       float* PG = bf.outer[i].data();  // g⊗φ: (R, h·w)
       for (int r = 0; r < R; ++r)
