@@ -73,18 +73,17 @@ def test_native_gradient_of_a_split_batch_is_the_sum_of_its_parts():
     assert relative_error(first + step.flat.param.grad, whole) < 1e-5
 
 
-def test_native_adam_matches_torch_adam_and_adds_the_other_gradients_first():
+def test_native_adam_matches_torch_adam_on_the_sum_with_the_other_gradients():
     g = torch.Generator().manual_seed(0)
     p0, grads = torch.randn(1000, generator=g), [torch.randn(1000, generator=g) for _ in range(3)]
     ref_p = p0.clone().requires_grad_()
     ref = torch.optim.Adam([ref_p], lr=1e-3)
     p, m, v = p0.clone(), torch.zeros(1000), torch.zeros(1000)
     for t in range(1, 6):
-        ref_p.grad = sum(grads) * t
+        others = [grads[1] * t, grads[2] * t][: t % 3]  # with 0, 1 and 2 other gradients
+        adam(p, grads[0] * t, m, v, others, 0, 1000, t, 1e-3, 0.9, 0.999, 1e-8)
+        ref_p.grad = (grads[0] + sum(grads[1 : 1 + t % 3])) * t
         ref.step()
-        own = grads[0] * t
-        adam(p, own, m, v, [grads[1] * t, grads[2] * t], 0, 1000, t, 1e-3, 0.9, 0.999, 1e-8)
-        assert torch.allclose(own, ref_p.grad, rtol=1e-6, atol=1e-6)  # the sum is left in `own`
     assert torch.allclose(p, ref_p.detach(), rtol=0, atol=1e-6)
     # A part: only elements [100, 300) change.
     q = p0.clone()

@@ -383,9 +383,10 @@ class _FlatAdam:
             self.native = adam
 
     def step(self, part: slice = slice(None), others: list[Tensor] = ()) -> None:
-        """One Adam step of the elements `part` of the flat parameter (all by default), after
-        adding `others` (flat gradients of the same parameter) to the gradient, in that order.
-        Data-parallel processes each step their own part (train.data_parallel)."""
+        """One Adam step of the elements `part` of the flat parameter (all by default) with the
+        gradient plus `others` (flat gradients of the same parameter), added in that order
+        (the sum may be left in the gradient). Data-parallel processes each step their own
+        part (train.data_parallel)."""
         self.steps += 1
         if self.native is not None:
             start, stop, _ = part.indices(self.p.numel())

@@ -272,21 +272,31 @@ class SCNStep {
     float* __restrict g = grad.data_ptr<float>();
     float* __restrict mm = m.data_ptr<float>();
     float* __restrict vv = v.data_ptr<float>();
-    for (const Tensor& o : others) {
-      const float* __restrict og = o.data_ptr<float>();
+    // All but the last other gradient are added in place; the last one (the only one with
+    // two processes) is added in the Adam pass itself, which saves a pass over the gradient.
+    const float* __restrict last = nullptr;
+    for (size_t q = 0; q < others.size(); ++q) {
+      const float* __restrict og = others[q].data_ptr<float>();
+      if (q + 1 == others.size()) {
+        last = og;
+        break;
+      }
       for (int64_t e = start; e < stop; ++e) g[e] += og[e];
     }
     const float b1 = (float)beta1, b2 = (float)beta2, epsf = (float)eps;
     const float step_size = (float)(lr / (1.0 - std::pow(beta1, (double)t)));
     const float inv_bc2_sqrt = (float)(1.0 / std::sqrt(1.0 - std::pow(beta2, (double)t)));
-    for (int64_t e = start; e < stop; ++e) {
-      const float ge = g[e];
+    auto update = [&](int64_t e, float ge) {
       const float me = mm[e] + (1.0f - b1) * (ge - mm[e]);  // lerp, as torch's fused kernel
       const float ve = b2 * vv[e] + (1.0f - b2) * ge * ge;
       mm[e] = me;
       vv[e] = ve;
       p[e] -= step_size * me / (std::sqrt(ve) * inv_bc2_sqrt + epsf);
-    }
+    };
+    if (last)
+      for (int64_t e = start; e < stop; ++e) update(e, g[e] + last[e]);
+    else
+      for (int64_t e = start; e < stop; ++e) update(e, g[e]);
   }
 
  private:
