@@ -34,6 +34,7 @@ using sgemm_fn = void (*)(const char*, const char*, const int*, const int*, cons
                           const float*, const int*, const float*, const int*, const float*, float*,
                           const int*);
 sgemm_fn sgemm_ptr = nullptr;
+constexpr int GO_ROWS = 32;  // rows of g·H̄ (32 × w·m floats: ~200 kB for SCN) computed and used at a time
 
 // Row-major C (M×N) = alpha·op(A)·op(B) + beta·C, with the column-major BLAS: Cᵀ = op(B)ᵀ op(A)ᵀ.
 void gemm(bool ta, bool tb, int M, int N, int K, float alpha, const float* A, int lda, const float* B,
@@ -313,7 +314,7 @@ class SCNStep {
     for (const Tensorial& t : tl_) {
       b->out.emplace_back((size_t)R * t.h);
       b->outer.emplace_back((size_t)R * t.w * (t.narrow() ? t.m : t.h));  // φ⊗z, or g⊗φ
-      b->inner.emplace_back((size_t)R * (t.narrow() ? t.w * t.m : t.h * t.w));  // g·H̄, or z·Hᵀ
+      b->inner.emplace_back((size_t)(t.narrow() ? std::min(R, GO_ROWS) * t.w * t.m : R * t.h * t.w));  // g·H̄, z·Hᵀ
       b->gz.emplace_back((size_t)R * t.m);
     }
     if (odd_) b->enc_in.assign((size_t)RE * 2 * d_, 0.0f);  // the ẋ columns of the copy stay 0
@@ -403,9 +404,13 @@ class SCNStep {
     if (t.narrow()) {
       const float* P = bf.outer[i].data();
       gemm(true, false, h, w * m, R, 1.0f, g, h, P, w * m, 0.0f, t.gH, w * m);  // ∂H̄ = gᵀ (φ⊗z)
-      float* GO = bf.inner[i].data();
-      gemm(false, false, R, w * m, h, 1.0f, g, h, t.H, w * m, 0.0f, GO, w * m);  // g H̄: (R, w, m)
-      contract_go(GO, phi, z, gphi, gz, R, w, m);
+      float* GO = bf.inner[i].data();  // g H̄: (R, w, m), a block of rows at a time, so it stays in cache
+      for (int r0 = 0; r0 < R; r0 += GO_ROWS) {
+        const int rb = std::min(GO_ROWS, R - r0);
+        gemm(false, false, rb, w * m, h, 1.0f, g + (size_t)r0 * h, h, t.H, w * m, 0.0f, GO, w * m);
+        contract_go(GO, phi + (size_t)r0 * w, z + (size_t)r0 * m, gphi + (size_t)r0 * w, gz + (size_t)r0 * m, rb,
+                    w, m);
+      }
     } else {
       float* PG = bf.outer[i].data();  // g⊗φ: (R, h·w)
       for (int r = 0; r < R; ++r)
@@ -444,7 +449,7 @@ std::string find_blas() {
 
 PYBIND11_MODULE(TORCH_EXTENSION_NAME, mod) {
   mod.def("find_blas", &find_blas, "'' when the BLAS torch links was found, else why not");
-  pybind11::class_<SCNStep>(mod, "SCNStep")
+  pybind11::class_<SCNStep>(mod, "SCNStep", pybind11::module_local())
       .def(pybind11::init<std::vector<Tensor>, std::vector<bool>, std::vector<Tensor>, std::vector<bool>,
                           std::vector<Tensor>, bool>())
       .def("gradients", &SCNStep::gradients, pybind11::call_guard<pybind11::gil_scoped_release>())
