@@ -5,6 +5,8 @@ through ATen each one costs a dispatch and a pass of its own. The C++ step calls
 torch links directly and does everything between two GEMMs in one loop (module comment
 of native_scn.cpp); Adam, and the data-parallel gradient sum, is one loop too. The maths
 is FusedStep's, both objectives of SCN; only rounding differs (test_train_native.py).
+Measured here (one thread, 128 rows: half a batch on two processes): 1540 µs for the
+Python fused step's gradient, 1010 µs native, of which about 870 µs are GEMMs.
 
 Built on first use with torch.utils.cpp_extension (g++ and ninja; about 30 s) for this
 CPU (-march=native) into ~/.cache/actionmap_teleop/native/torch-<version>-<hash of source
