@@ -391,7 +391,7 @@ class _FlatAdam:
         if self.native is not None:
             start, stop, _ = part.indices(self.p.numel())
             self.native(self.p, self.g, self.m, self.v, list(others), start, stop, self.steps, self.lr,
-                 self.betas[0], self.betas[1], self.eps)
+                        self.betas[0], self.betas[1], self.eps)
             return
         acc = self.g[part]
         for g in others:
