@@ -12,16 +12,16 @@ EXECUTABLES = {
     "joy_player": "actionmap_teleop.nodes.joy_player:main",
     "joy_script": "actionmap_teleop.nodes.joy_script:main",
     "joystick": "actionmap_teleop.nodes.joystick:main",
-    "teleop": "actionmap_teleop.nodes.teleop:main",
+    "teleop": "actionmap_teleop.cli.teleop:main",
     "record_demo": "actionmap_teleop.nodes.record_demo:main",
     "task_monitor": "actionmap_teleop.nodes.task_monitor:main",
     "gripper_button": "actionmap_teleop.nodes.gripper_button:main",
-    "train": "actionmap_teleop.nodes.train:main",
-    "study": "actionmap_teleop.nodes.study:main",
-    "analyze": "actionmap_teleop.nodes.analyze:main",
-    "evaluate": "actionmap_teleop.nodes.evaluate:main",
+    "train": "actionmap_teleop.cli.train:main",
+    "study": "actionmap_teleop.cli.study:main",
+    "analyze": "actionmap_teleop.cli.analyze:main",
+    "evaluate": "actionmap_teleop.cli.evaluate:main",
     "sim_user": "actionmap_teleop.nodes.sim_user:main",
-    "study_sim": "actionmap_teleop.nodes.study_sim:main",
+    "study_sim": "actionmap_teleop.cli.study_sim:main",
 }
 
 setup(

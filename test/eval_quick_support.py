@@ -4,8 +4,8 @@ import csv
 import json
 from pathlib import Path
 
+from actionmap_teleop.cli.evaluate import main
 from actionmap_teleop.eval.experiments.runs import VARIANTS
-from actionmap_teleop.nodes.evaluate import main
 
 FILES = ("regression.md", "regression.csv", "linearization.md", "linearization.csv", "linearization.png",
          "teleop_sim.md", "teleop_sim.csv", "teleop_sim_models.png", "teleop_sim_norms.png",

@@ -9,7 +9,7 @@ from pathlib import Path
 import matplotlib.image as mpimg
 import pytest
 
-from actionmap_teleop.nodes.analyze import main
+from actionmap_teleop.cli.analyze import main
 from actionmap_teleop.study.layout import participant_dir
 from actionmap_teleop.study.protocol import load_schedule
 from actionmap_teleop.study.report import analyze

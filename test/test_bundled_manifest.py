@@ -9,9 +9,9 @@ from pathlib import Path
 
 import pytest
 
+from actionmap_teleop.cli.train import build_parser
 from actionmap_teleop.data.demos import file_sha256
 from actionmap_teleop.maps.model_file import load_map
-from actionmap_teleop.nodes.train import build_parser
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
 EXPECTED = {"scn.pt": ("scn", False), "scn_loss.pt": ("scn", True), "scl.pt": ("scl", False),

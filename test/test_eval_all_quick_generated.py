@@ -5,7 +5,7 @@ import json
 import torch
 from eval_quick_support import check_tables, run_quick
 
-from actionmap_teleop.nodes.evaluate import main
+from actionmap_teleop.cli.evaluate import main
 
 torch.set_num_threads(1)
 

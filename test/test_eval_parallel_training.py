@@ -5,7 +5,7 @@ import json
 import torch
 from eval_quick_support import rows
 
-from actionmap_teleop.nodes.evaluate import main
+from actionmap_teleop.cli.evaluate import main
 
 torch.set_num_threads(1)
 ARGS = ["regression", "--quick", "--data", "none", "--generated", "planar", "--maps", "scn", "ae",

@@ -3,8 +3,8 @@
 
 from pathlib import Path
 
+from actionmap_teleop.cli.evaluate import parse_args, settings_from
 from actionmap_teleop.eval.experiments.suite import Lab, plan
-from actionmap_teleop.nodes.evaluate import parse_args, settings_from
 
 
 def planned_datasets(*args: str, tmp: Path, experiment: str = "regression") -> set[str]:

@@ -114,7 +114,7 @@ def test_turning_the_check_off_is_logged_loudly(tmp_path: Path, scn_copy: Path) 
 
 def test_teleop_refuses_untrusted_model_and_keeps_discovery_local(tmp_path: Path, scn_copy: Path,
                                                                    monkeypatch, capsys) -> None:
-    from actionmap_teleop.nodes.teleop import main
+    from actionmap_teleop.cli.teleop import main
 
     allow = write_manifest(tmp_path / "allow.json", {"scn.pt": scn_copy})
     scn_copy.write_bytes(scn_copy.read_bytes() + b"\0")  # no longer the trusted bytes

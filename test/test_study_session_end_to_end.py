@@ -12,8 +12,8 @@ import pytest
 import torch
 from ros_graph import next_domain_id
 
+from actionmap_teleop.cli.study import main
 from actionmap_teleop.joy.bag import bag_topics, iter_messages
-from actionmap_teleop.nodes.study import main
 from actionmap_teleop.resources import model_file
 from actionmap_teleop.study.session import task_monitor_class
 

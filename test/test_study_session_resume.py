@@ -9,7 +9,7 @@ from pathlib import Path
 import torch
 from ros_graph import next_domain_id
 
-from actionmap_teleop.nodes.study import main
+from actionmap_teleop.cli.study import main
 from actionmap_teleop.resources import model_file
 from actionmap_teleop.study.layout import append_outcome, outcome_row, participant_dir
 from actionmap_teleop.study.protocol import ProtocolConfig, make_schedule, save_schedule

@@ -6,8 +6,8 @@ import csv
 
 from ros_graph import next_domain_id
 
+from actionmap_teleop.cli.study_sim import main
 from actionmap_teleop.joy.bag import bag_topics, iter_messages
-from actionmap_teleop.nodes.study_sim import main
 
 
 def test_study_sim_writes_bags_table_and_chart(tmp_path, capsys):

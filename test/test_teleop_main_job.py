@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from actionmap_teleop.nodes.teleop import format_summary, parse_args, run
+from actionmap_teleop.cli.teleop import format_summary, parse_args, run
 
 
 @pytest.mark.parametrize("interface", ["scn", "mode_switching"])
@@ -23,6 +23,6 @@ def test_teleop_moves_the_hand_and_plots(tmp_path: Path, interface: str) -> None
 
 
 def test_unknown_model_is_a_clear_error(tmp_path: Path) -> None:
-    from actionmap_teleop.nodes.teleop import main
+    from actionmap_teleop.cli.teleop import main
 
     assert main(["--model", str(tmp_path / "nope.pt"), "--duration", "1"]) == 1

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from train_support import smooth_demos, write_npz
 
-from actionmap_teleop.nodes.train import main
+from actionmap_teleop.cli.train import main
 
 
 def refused(capsys, tmp_path, data: str) -> str:

@@ -9,9 +9,9 @@ import numpy as np
 import torch
 from train_support import smooth_demos, write_npz
 
+from actionmap_teleop.cli.train import main
 from actionmap_teleop.data.demos import file_sha256
 from actionmap_teleop.maps.model_file import load_map
-from actionmap_teleop.nodes.train import main
 from actionmap_teleop.robot.panda import ARM_JOINTS, READY_POSE
 
 torch.set_num_threads(1)

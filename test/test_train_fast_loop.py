@@ -105,7 +105,7 @@ def test_precision_option_is_checked():
 
 
 def test_train_map_and_cli_pass_the_precision_through():
-    from actionmap_teleop.nodes.train import build_parser
+    from actionmap_teleop.cli.train import build_parser
 
     rng = np.random.default_rng(2)
     x = rng.standard_normal((700, 7))

@@ -13,9 +13,9 @@ import pytest
 import torch
 from train_support import smooth_demos, write_npz
 
+from actionmap_teleop.cli.train import main
 from actionmap_teleop.maps.models import MapConfig, build_map
 from actionmap_teleop.maps.training import TrainConfig, train_map
-from actionmap_teleop.nodes.train import main
 from actionmap_teleop.train.fused import FusedStep
 from actionmap_teleop.train.native import NativeUnavailableError, adam, load
 

@@ -1,8 +1,10 @@
-"""Message helpers shared by the nodes: stamps and ages, joint picking, command arrays."""
+"""Message helpers shared by the nodes: stamps and ages, joint picking, command arrays, JSON strings."""
 
 from __future__ import annotations
 
+import json
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -81,3 +83,12 @@ def velocity_command(qdot: np.ndarray) -> Float64MultiArray:
     if not np.all(np.isfinite(values)):
         raise ValueError("refusing to publish a non-finite joint velocity")
     return Float64MultiArray(data=values.tolist())
+
+
+def parse_json_message(text: str) -> dict[str, Any] | None:
+    """The JSON object in a std_msgs/String, or None (not JSON, or not an object)."""
+    try:
+        doc = json.loads(text)
+    except (json.JSONDecodeError, TypeError):
+        return None
+    return doc if isinstance(doc, dict) else None

@@ -73,12 +73,12 @@ def _progress_listener(node, topic: str):
 
 def build_graph(spec: TrialSpec, context) -> list:
     """The trial's nodes (the recorder is the one named `study`); destroys what it made on error."""
+    from actionmap_teleop.cli.teleop import _interface_nodes
     from actionmap_teleop.nodes.gripper_button import GripperButtonNode
     from actionmap_teleop.nodes.sim_robot import SimRobotNode
     from actionmap_teleop.nodes.sim_user import SimUserNode
     from actionmap_teleop.nodes.study import StudyNode
     from actionmap_teleop.nodes.task_monitor import TaskMonitorNode
-    from actionmap_teleop.nodes.teleop import _interface_nodes
     from actionmap_teleop.resources import config_file
     from actionmap_teleop.ros.params import load_yaml_parameters
 

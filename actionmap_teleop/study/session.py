@@ -237,9 +237,9 @@ def _joy_node(opts: SessionOptions, context):
 
 
 def _build_graph(opts: SessionOptions, trial: Trial, context) -> tuple[list, Any]:
+    from actionmap_teleop.cli.teleop import _interface_nodes
     from actionmap_teleop.nodes.sim_robot import SimRobotNode
     from actionmap_teleop.nodes.study import StudyNode
-    from actionmap_teleop.nodes.teleop import _interface_nodes
 
     nodes: list = []
     try:
@@ -281,7 +281,8 @@ def run_trial(
     from rclpy.executors import SingleThreadedExecutor
 
     from actionmap_teleop.joy.bag import write_messages
-    from actionmap_teleop.nodes.study import parse_json_message, wait_until
+    from actionmap_teleop.nodes.study import wait_until
+    from actionmap_teleop.ros.messages import parse_json_message
 
     block_size = sum(1 for t in schedule.trials if t.block == trial.block)
     scripted_resets = opts.scripted.resets_for(trial.number) if opts.scripted else []

@@ -1,6 +1,6 @@
 """Data source -> checked training tuples -> trained map file + JSON report + loss-curve PNG.
 
-The `train` executable (nodes/train.py) is a thin shell around `train_to_file`; the
+The `train` executable (cli/train.py) is a thin shell around `train_to_file`; the
 bundled maps (scripts/make_bundled_maps.py) are made by the same function. Steps:
 
 1. `prepare_data`: load the --data source (train.sources), refuse bad input before any

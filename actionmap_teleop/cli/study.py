@@ -1,0 +1,129 @@
+"""`study`: runs the user-study protocol with one participant (METHOD.md §6).
+
+    study --participant N [--study-dir study] [--seed S] [--joy joystick|bag|script]
+          [--participant-input FILE] [--trial-seconds S] [--resume] [--show-schedule]
+
+Mode switching first, then the data-driven maps in the participant's balanced, randomised,
+single-blind order (shown only as "interface A/B/C"); per interface two training and two
+testing trials; a reset to the home pose at any time (type r + Enter; e + Enter ends a
+trial early); every trial recorded to a bag with the task monitor's events and outcome; a
+questionnaire (NASA-TLX, Likert) after each interface. Results go to
+STUDY_DIR/participant_<N>/ (see actionmap_teleop.study.layout). The session itself is
+actionmap_teleop.study.session; each trial's graph comes from actionmap_teleop.graph.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def parse_args(argv: list[str]) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog="study", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--participant", type=int, required=True, help="participant id (1, 2, ...)")
+    parser.add_argument(
+        "--study-dir", type=Path, default=Path("study"), help="study folder (default: ./study)"
+    )
+    parser.add_argument("--seed", type=int, help="randomisation seed (default: config/study.yaml)")
+    parser.add_argument("--maps", help="comma-separated data-driven maps (default: config/study.yaml)")
+    parser.add_argument("--no-baseline", action="store_true", help="skip the mode-switching block")
+    parser.add_argument("--training-trials", type=int, help="training trials per interface")
+    parser.add_argument("--testing-trials", type=int, help="testing trials per interface")
+    parser.add_argument("--trial-seconds", type=float, help="make every trial this long (dry runs, tests)")
+    parser.add_argument(
+        "--model",
+        action="append",
+        default=[],
+        metavar="MAP=FILE",
+        help="use this model file for a map (repeatable), e.g. scn=my_scn.pt",
+    )
+    parser.add_argument("--allow-list", help="trusted digests of --model files (manifest JSON or sha256sum)")
+    parser.add_argument(
+        "--joy",
+        choices=("joystick", "bag", "script"),
+        default="joystick",
+        help="joystick source (default: the live joystick)",
+    )
+    parser.add_argument("--joy-file", help="bag folder (--joy bag) or script file (--joy script)")
+    parser.add_argument("--joy-dev", help="joystick device (--joy joystick), e.g. /dev/input/js0")
+    parser.add_argument(
+        "--task-monitor",
+        choices=("internal", "external", "none"),
+        default="internal",
+        help="run the task monitor in this process, use one running elsewhere, or none",
+    )
+    parser.add_argument(
+        "--participant-input",
+        type=Path,
+        help="scripted answers (YAML/JSON) instead of asking on the terminal",
+    )
+    parser.add_argument("--no-wait", action="store_true", help="do not wait for Enter before each trial")
+    parser.add_argument("--resume", action="store_true", help="continue an interrupted session")
+    parser.add_argument(
+        "--show-schedule",
+        action="store_true",
+        help="print the schedule with the true interfaces (experimenter only) and exit",
+    )
+    parser.add_argument("--domain-id", type=int, help="ROS domain id of the trial graphs")
+    return parser.parse_args(argv)
+
+
+def _models(pairs: list[str]) -> dict[str, str]:
+    out = {}
+    for pair in pairs:
+        name, sep, path = pair.partition("=")
+        if not sep or not name or not path:
+            raise ValueError(f"--model expects MAP=FILE, got {pair!r}")
+        out[name] = path
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(sys.argv[1:] if argv is None else argv)
+    from actionmap_teleop.study.protocol import make_schedule
+    from actionmap_teleop.study.questionnaire import ScriptedInput
+    from actionmap_teleop.study.session import SessionOptions, protocol_from_config, run_session
+
+    try:
+        protocol = protocol_from_config(
+            seed=args.seed,
+            maps=args.maps.split(",") if args.maps else None,
+            baseline="" if args.no_baseline else None,
+            training_trials=args.training_trials,
+            testing_trials=args.testing_trials,
+        )
+        if args.show_schedule:
+            schedule = make_schedule(args.participant, protocol)
+            print(json.dumps(schedule.to_json()["blind"]), " order:", " -> ".join(schedule.order))
+            for t in schedule.trials:
+                print(
+                    f"{t.number:2d}  {t.display_name:15s} {t.interface:15s} {t.phase:8s} {t.duration_s:g} s"
+                )
+            return 0
+        options = SessionOptions(
+            study_dir=args.study_dir,
+            participant=args.participant,
+            protocol=protocol,
+            trial_seconds=args.trial_seconds,
+            joy=args.joy,
+            joy_file=args.joy_file,
+            joy_dev=args.joy_dev,
+            task_monitor=args.task_monitor,
+            models=_models(args.model),
+            allow_list=args.allow_list,
+            scripted=ScriptedInput.load(args.participant_input) if args.participant_input else None,
+            wait_for_enter=not args.no_wait and args.participant_input is None,
+            resume=args.resume,
+            domain_id=args.domain_id,
+        )
+        result = run_session(options)
+    except KeyboardInterrupt:
+        print("\nstudy: interrupted; continue later with --resume", file=sys.stderr)
+        return 130
+    except (ValueError, FileNotFoundError, FileExistsError, KeyError) as err:
+        print(f"study: {err}", file=sys.stderr)
+        return 1
+    print(f"study: participant {args.participant} done: {result.folder.root}")
+    return 0
