@@ -2,6 +2,7 @@
 PYTHON ?= python3.11
 VENV := .venv
 STAMP := $(VENV)/.installed
+ROS2CLI := ../shared/tools/ros2cli
 
 .PHONY: demo test lint clean
 
@@ -9,6 +10,8 @@ $(STAMP): requirements.txt requirements-dev.txt setup.py package.xml
 	$(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/pip install --quiet -r requirements-dev.txt
 	$(VENV)/bin/pip install --quiet --no-deps -e .
+	# The real `ros2` CLI (not on PyPI) for the tests that drive the package through it.
+	if [ -x $(ROS2CLI)/install ]; then $(ROS2CLI)/install $(VENV); fi
 	touch $@
 
 demo: $(STAMP)
