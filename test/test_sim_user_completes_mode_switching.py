@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from ros_graph import next_domain_id
 
-from actionmap_teleop.sim_user.trials import TrialSpec, run_trial
+from actionmap_teleop.study.simulated import TrialSpec, run_trial
 
 
 def test_mode_switching_user_does_the_whole_task(tmp_path):

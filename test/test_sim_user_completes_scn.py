@@ -11,7 +11,7 @@ from __future__ import annotations
 import torch
 from ros_graph import next_domain_id
 
-from actionmap_teleop.sim_user.trials import TrialSpec, run_trial
+from actionmap_teleop.study.simulated import TrialSpec, run_trial
 
 SEEDS = (2, 0)  # tried in order until one does the whole task (both did in our runs)
 TIME_LIMIT = 40.0

@@ -15,7 +15,6 @@ from ros_graph import next_domain_id
 from actionmap_teleop.cli.study import main
 from actionmap_teleop.joy.bag import bag_topics, iter_messages
 from actionmap_teleop.resources import model_file
-from actionmap_teleop.study.session import task_monitor_class
 
 torch.set_num_threads(1)
 
@@ -94,7 +93,6 @@ def test_one_participant_end_to_end(tmp_path: Path, capfd) -> None:
         ("4", "scn", "A", "testing"),
     ]
     assert [r["study_resets"] for r in rows] == ["0", "1", "0", "0"]
-    monitored = task_monitor_class() is not None
     for r, trial in zip(rows, ("01_mode_switching", "02_mode_switching", "03_scn", "04_scn"), strict=True):
         bag = folder / "trials" / trial / "bag"
         assert r["bag"] == f"trials/{trial}/bag" and float(r["elapsed_s"]) == pytest.approx(1.5, abs=0.1)
@@ -102,15 +100,11 @@ def test_one_participant_end_to_end(tmp_path: Path, capfd) -> None:
         assert {"/joy", "/joint_states", "/hand_pose"} <= set(topics)
         assert _hand_travel(bag) > 0.002, f"{trial}: the scripted stick did not move the hand"
         record = json.loads((folder / "trials" / trial / "trial.json").read_text())
-        if monitored:
-            assert {"/task/events", "/task/outcome"} <= set(topics)
-            assert r["outcome"] in ("full", "partial", "failure") and r["missing_keys"] == ""
-            assert record["outcome"]["outcome"] == r["outcome"]
-            assert record["events"][0]["event"] == "trial_started"
-        else:
-            assert r["outcome"] == "missing"
-    if monitored:
-        assert rows[1]["resets"] == "1", "the monitor did not see the participant's reset"
+        assert {"/task/events", "/task/outcome"} <= set(topics)
+        assert r["outcome"] in ("full", "partial", "failure") and r["missing_keys"] == ""
+        assert record["outcome"]["outcome"] == r["outcome"]
+        assert record["events"][0]["event"] == "trial_started"
+    assert rows[1]["resets"] == "1", "the monitor did not see the participant's reset"
 
     with (folder / "questionnaire.csv").open() as f:
         q = list(csv.DictReader(f))

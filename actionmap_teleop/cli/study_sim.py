@@ -6,7 +6,7 @@
 
 Each trial runs the full live graph in this process (sim_user -> joy_input -> mapper, or
 mode_switch -> sim_robot; gripper_button; task_monitor; the study recorder: see
-actionmap_teleop.sim_user.trials), with the simulated user's strategy chosen by the
+actionmap_teleop.study.simulated), with the simulated user's strategy chosen by the
 interface (mode switching: the mode-switching user; a learned map: the greedy user through
 that same map file). Trial k of every interface uses seed S + k, so the interfaces see the
 same noise draws. Writes to DIR:
@@ -32,7 +32,7 @@ import yaml
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
-    from actionmap_teleop.sim_user.trials import INTERFACES
+    from actionmap_teleop.study.simulated import INTERFACES
 
     parser = argparse.ArgumentParser(prog="study_sim", description=__doc__.split("\n\n")[0])
     parser.add_argument("--trials", type=int, default=3, help="trials per interface (default 3)")
@@ -73,7 +73,7 @@ def _pairs(pairs: list[str], what: str, parse=str) -> dict:
 def run(args: argparse.Namespace, say=print) -> list[dict[str, str]]:
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     from actionmap_teleop.sim_user import results
-    from actionmap_teleop.sim_user.trials import TrialSpec, run_trial
+    from actionmap_teleop.study.simulated import TrialSpec, run_trial
 
     models = _pairs(args.model, "--model")
     user = _pairs(args.user, "--user", yaml.safe_load)

@@ -16,15 +16,14 @@ bundled models/MANIFEST.json or in `--allow-list` (`--no-model-check`: developme
 from __future__ import annotations
 
 import argparse
-import os
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
-LEARNED_MAPS = ("scn", "scn_loss", "scl", "ae", "ae_loss")
-INTERFACES = (*LEARNED_MAPS, "mode_switching")
+from actionmap_teleop.graph import INTERFACES, Interface, JoySource, LiveGraph, live_loop
+
+SETTLE_S = 0.5  # after the bag ends: let the zero command and the last states through
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
@@ -41,63 +40,22 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     return parser.parse_args(argv)
 
 
-def _interface_nodes(args: argparse.Namespace, context) -> list:
-    if args.map == "mode_switching":
-        from actionmap_teleop.nodes.mode_switch import ModeSwitchNode
-
-        return [ModeSwitchNode(context=context)]
-    from actionmap_teleop.nodes.joy_input import JoyInputNode
-    from actionmap_teleop.nodes.mapper import MapperNode
-
-    model = args.model or ""
-    overrides = {"model": model} if model else {"default_model": f"{args.map}.pt"}
-    if getattr(args, "allow_list", None):
-        overrides["model_allow_list"] = args.allow_list
-    if getattr(args, "no_model_check", False):
-        overrides["verify_model"] = False
-    return [JoyInputNode(context=context), MapperNode(context=context, overrides=overrides)]
-
-
 def run(args: argparse.Namespace) -> dict:
     """Run the graph until the bag ends (or the duration passes); return the summary."""
-    # Teleop traffic stays on this machine unless the user chose otherwise.
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-
-    from actionmap_teleop.eval.hand_path import HandPathRecorder
-    from actionmap_teleop.nodes.joy_player import JoyPlayerNode
-    from actionmap_teleop.nodes.sim_robot import SimRobotNode
     from actionmap_teleop.ros.runner import freeze_startup_objects
 
-    context = rclpy.Context()
-    rclpy.init(args=[], context=context)
-    nodes = []
-    try:
-        nodes.append(SimRobotNode(context=context, overrides={"viewer": args.viewer}))
-        nodes += _interface_nodes(args, context)
-        recorder = HandPathRecorder(context=context)
-        player = JoyPlayerNode(context=context, overrides={"bag_path": args.bag} if args.bag else None)
-        nodes += [recorder, player]
-        executor = SingleThreadedExecutor(context=context)
-        for node in nodes:
-            executor.add_node(node)
+    interface = Interface(args.map, args.model, args.allow_list, verify_model=not args.no_model_check)
+    specs = live_loop(interface, JoySource("bag", args.bag), hand_path=True, sim={"viewer": args.viewer})
+    with LiveGraph(specs) as graph:
+        recorder, player = graph.node("hand_path_recorder"), graph.node("joy_player")
         freeze_startup_objects()
-        end = time.monotonic() + args.duration
-        while time.monotonic() < end and not player.finished:
-            executor.spin_once(timeout_sec=0.05)
-        settle = time.monotonic() + 0.5  # let the zero command and last states through
-        while time.monotonic() < settle:
-            executor.spin_once(timeout_sec=0.05)
-        summary = recorder.summary(interface=args.map)
+        graph.spin_until(lambda: player.finished, args.duration)
+        graph.spin_for(SETTLE_S)
+        summary = recorder.path.summary(interface=args.map)
         if args.plot:
-            recorder.plot(args.plot, title=f"hand path, {args.map}")
+            recorder.path.plot(args.plot, title=f"hand path, {args.map}")
             summary["plot"] = str(args.plot)
         return summary
-    finally:
-        for node in nodes:
-            node.destroy_node()
-        rclpy.shutdown(context=context)
 
 
 def format_summary(s: dict) -> str:

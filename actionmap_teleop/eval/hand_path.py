@@ -1,15 +1,13 @@
-"""Recording the hand's path from `/hand_pose` (and the mode topic), summarising and plotting it."""
+"""The hand's path over a run (poses and modes), summarised and plotted; ROS-free.
+
+Filled by nodes.hand_path_recorder.HandPathRecorderNode from `/hand_pose` and the mode topic.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 import numpy as np
-from geometry_msgs.msg import PoseStamped
-from rclpy.node import Node
-from std_msgs.msg import String
-
-from actionmap_teleop.ros import topics
 
 
 def quaternion_to_rpy(w: float, x: float, y: float, z: float) -> np.ndarray:
@@ -24,25 +22,23 @@ def path_length(points: np.ndarray) -> float:
     return float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1))) if len(points) > 1 else 0.0
 
 
-class HandPathRecorder(Node):
-    def __init__(self, *, context=None) -> None:
-        super().__init__("hand_path_recorder", context=context)
+class HandPath:
+    """Hand positions with their stamps (s), the last orientation, and the modes in the order used."""
+
+    def __init__(self) -> None:
         self.times: list[float] = []
         self.positions: list[np.ndarray] = []
-        self.quaternion = (1.0, 0.0, 0.0, 0.0)
+        self.quaternion = (1.0, 0.0, 0.0, 0.0)  # w, x, y, z
         self.modes: list[str] = []
-        self.create_subscription(PoseStamped, topics.HAND_POSE, self._on_pose, 10)
-        self.create_subscription(String, topics.MODE, self._on_mode, 10)
 
-    def _on_pose(self, msg: PoseStamped) -> None:
-        p, q = msg.pose.position, msg.pose.orientation
-        self.times.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
-        self.positions.append(np.array([p.x, p.y, p.z]))
-        self.quaternion = (q.w, q.x, q.y, q.z)
+    def add_pose(self, t: float, position, quaternion) -> None:
+        self.times.append(t)
+        self.positions.append(np.asarray(position, dtype=float))
+        self.quaternion = tuple(quaternion)
 
-    def _on_mode(self, msg: String) -> None:
-        if not self.modes or self.modes[-1] != msg.data:
-            self.modes.append(msg.data)
+    def add_mode(self, mode: str) -> None:
+        if not self.modes or self.modes[-1] != mode:
+            self.modes.append(mode)
 
     def summary(self, interface: str) -> dict:
         points = np.array(self.positions) if self.positions else np.zeros((1, 3))

@@ -11,7 +11,6 @@ parameters in config/study.yaml. The `study` command is actionmap_teleop.cli.stu
 
 from __future__ import annotations
 
-import time
 from typing import Any
 
 from geometry_msgs.msg import PoseStamped
@@ -172,12 +171,3 @@ class StudyNode(Node):
         future = self.end_client.call_async(Trigger.Request())
         self._pending.append(future)
         return future
-
-
-def wait_until(executor, condition, timeout: float) -> bool:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if condition():
-            return True
-        executor.spin_once(timeout_sec=0.02)
-    return condition()

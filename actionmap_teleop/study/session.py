@@ -1,9 +1,10 @@
 """Running a participant's session: one live graph per trial, a terminal UI, the questionnaires.
 
-Each trial gets a fresh graph in its own rclpy context, like `teleop`: the sim robot (so
-every trial starts at the home pose with the scene as configured), the trial's interface
-(mode_switch, or joy_input + mapper with the map's model), the joystick source, the task
-monitor (when this process runs it) and the `StudyNode` recorder. A trial ends when its
+Each trial gets a fresh graph in its own rclpy context, from actionmap_teleop.graph like
+`teleop`'s: the sim robot (so every trial starts at the home pose with the scene as
+configured), the trial's interface (mode_switch, or joy_input + mapper with the map's
+model), the joystick source, the task monitor (when this process runs it) and the
+`StudyNode` recorder. A trial ends when its
 time is up, when the experimenter types `e`, or when the task monitor publishes an
 outcome on its own (it judged the trial over); otherwise the monitor's end-trial service
 is called and its outcome awaited. The recording is then written to the trial's bag and
@@ -16,18 +17,25 @@ nodes log at WARN so start-up lines ("loaded SCN map ...") do not reveal the map
 
 from __future__ import annotations
 
-import argparse
-import importlib
-import os
 import select
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
+from actionmap_teleop.graph import (
+    Interface,
+    JoySource,
+    LiveGraph,
+    NodeSpec,
+    keep_discovery_local,
+    live_loop,
+    quiet_loggers,
+)
 from actionmap_teleop.resources import config_file
+from actionmap_teleop.ros.messages import parse_json_message
 from actionmap_teleop.ros.params import load_yaml_parameters
 from actionmap_teleop.study.layout import (
     ParticipantDir,
@@ -53,20 +61,6 @@ from actionmap_teleop.study.questionnaire import (
     make_response,
     read_responses,
 )
-
-TASK_MONITOR_MODULE = "actionmap_teleop.nodes.task_monitor"
-GRAPH_LOGGERS = (
-    "sim_robot",
-    "mapper",
-    "joy_input",
-    "mode_switch",
-    "joy_player",
-    "joy_script",
-    "joystick",
-    "task_monitor",
-    "study",
-)
-DISCOVERY_S = 0.3  # let the trial's nodes find each other before the clock starts
 
 
 def protocol_from_config(
@@ -203,63 +197,17 @@ def _stdin_command(stream: TextIO) -> str | None:
 # --- the trial graph -----------------------------------------------------------------------------
 
 
-def task_monitor_class():
-    """The task monitor node class, or None where that module is not installed."""
-    try:
-        module = importlib.import_module(TASK_MONITOR_MODULE)
-    except ModuleNotFoundError as err:
-        if err.name and TASK_MONITOR_MODULE.startswith(err.name):
-            return None
-        raise
-    return getattr(module, "TaskMonitorNode", None)
-
-
-def _joy_node(opts: SessionOptions, context):
-    if opts.joy == "joystick":
-        from actionmap_teleop.nodes.joystick import JoystickNode
-
-        return JoystickNode(context=context, overrides={"dev": opts.joy_dev} if opts.joy_dev else None)
-    if opts.joy == "bag":
-        from actionmap_teleop.nodes.joy_player import JoyPlayerNode
-
-        overrides = {"loop": True, "wait_for_subscribers": 2}  # the interface and the recorder
-        if opts.joy_file:
-            overrides["bag_path"] = opts.joy_file
-        return JoyPlayerNode(context=context, overrides=overrides)
-    if opts.joy == "script":
-        from actionmap_teleop.nodes.joy_script import JoyScriptNode
-
-        overrides = {"loop": True, "wait_for_subscribers": 2}
-        if opts.joy_file:
-            overrides["script_file"] = opts.joy_file
-        return JoyScriptNode(context=context, overrides=overrides)
-    raise ValueError(f"unknown joystick source {opts.joy!r} (joystick, bag or script)")
-
-
-def _build_graph(opts: SessionOptions, trial: Trial, context) -> tuple[list, Any]:
-    from actionmap_teleop.cli.teleop import _interface_nodes
-    from actionmap_teleop.nodes.sim_robot import SimRobotNode
-    from actionmap_teleop.nodes.study import StudyNode
-
-    nodes: list = []
-    try:
-        nodes.append(SimRobotNode(context=context))
-        interface = argparse.Namespace(
-            map=trial.interface, model=opts.models.get(trial.interface), allow_list=opts.allow_list
-        )
-        nodes += _interface_nodes(interface, context)
-        if opts.task_monitor == "internal":
-            cls = task_monitor_class()
-            if cls is not None:  # its trial starts with the countdown (request_start), not at launch
-                nodes.append(cls(context=context, overrides={"start_on_launch": False}))
-        study = StudyNode(context=context, overrides=opts.study_overrides)
-        nodes.append(study)
-        nodes.append(_joy_node(opts, context))
-    except BaseException:
-        for node in nodes:
-            node.destroy_node()
-        raise
-    return nodes, study
+def trial_graph(opts: SessionOptions, trial: Trial) -> list[NodeSpec]:
+    """The trial's nodes: the live loop with the study's recorder and (internal) the task monitor."""
+    interface = Interface(trial.interface, opts.models.get(trial.interface), opts.allow_list)
+    if opts.joy not in ("joystick", "bag", "script"):
+        raise ValueError(f"unknown joystick source {opts.joy!r} (joystick, bag or script)")
+    # A recording starts once the interface and the recorder listen, and goes round again.
+    replay = opts.joy != "joystick"
+    joy = JoySource(opts.joy, opts.joy_file, opts.joy_dev, loop=replay,
+                    wait_for_subscribers=2 if replay else 0)
+    return live_loop(interface, joy, task_monitor=opts.task_monitor == "internal",
+                     recorder=opts.study_overrides)
 
 
 def _spare_path(path: Path) -> Path:
@@ -277,28 +225,17 @@ def run_trial(
     ui: TerminalUI,
     interactive_stdin: TextIO | None,
 ) -> TrialResult:
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-
     from actionmap_teleop.joy.bag import write_messages
-    from actionmap_teleop.nodes.study import wait_until
-    from actionmap_teleop.ros.messages import parse_json_message
 
     block_size = sum(1 for t in schedule.trials if t.block == trial.block)
     scripted_resets = opts.scripted.resets_for(trial.number) if opts.scripted else []
-    context = rclpy.Context()
-    rclpy.init(args=[], context=context, domain_id=opts.domain_id)
-    nodes: list = []
     ended_by, outcome, response_text = "time", None, ""
-    try:
-        nodes, study = _build_graph(opts, trial, context)
-        executor = SingleThreadedExecutor(context=context)
-        for node in nodes:
-            executor.add_node(node)
-        wait_until(executor, lambda: False, DISCOVERY_S)
+    with LiveGraph(trial_graph(opts, trial), domain_id=opts.domain_id) as graph:
+        study = graph.node("study")
+        graph.discover()
         if opts.task_monitor != "none":
             timeout = study.params["service_timeout"]
-            if not wait_until(executor, study.monitor_available, timeout):
+            if not graph.spin_until(study.monitor_available, timeout):
                 ui.say(
                     f"  (no task monitor at {study.params['end_trial_service']}: "
                     "the trial is recorded without an outcome)"
@@ -313,7 +250,7 @@ def run_trial(
         start = time.monotonic()
         elapsed = 0.0
         while elapsed < trial.duration_s:
-            executor.spin_once(timeout_sec=0.02)
+            graph.spin_once(0.02)
             elapsed = time.monotonic() - start
             while scripted_resets and elapsed >= scripted_resets[0]:
                 scripted_resets.pop(0)
@@ -335,7 +272,7 @@ def run_trial(
         if study.outcome is None and opts.task_monitor != "none":
             future = study.request_end()
             if future is not None:
-                wait_until(executor, lambda: study.outcome is not None, study.params["outcome_timeout"])
+                graph.spin_until(lambda: study.outcome is not None, study.params["outcome_timeout"])
                 if future.done() and future.result() is not None:
                     response_text = future.result().message
         outcome = study.outcome
@@ -343,10 +280,6 @@ def run_trial(
             doc = parse_json_message(response_text)
             outcome = doc if doc is not None and "outcome" in doc else None
         messages, events, resets = study.stop(), list(study.events), study.resets
-    finally:
-        for node in nodes:
-            node.destroy_node()
-        rclpy.shutdown(context=context)
 
     bag = folder.bag(trial)
     bag.parent.mkdir(parents=True, exist_ok=True)
@@ -423,24 +356,14 @@ def run_session(
     stdin: TextIO | None = None,
 ) -> SessionResult:
     """The participant's whole session; returns what was recorded."""
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    import rclpy.logging
-    from rclpy.logging import LoggingSeverity
-
+    keep_discovery_local()
     ui = ui or TerminalUI()
     schedule = make_schedule(opts.participant, opts.protocol)
     if opts.trial_seconds is not None:
         schedule = with_trial_seconds(schedule, opts.trial_seconds)
-    if opts.task_monitor == "internal" and task_monitor_class() is None:
-        ui.say(
-            f"note: no task monitor ({TASK_MONITOR_MODULE} is not installed); trials are recorded "
-            "without outcomes"
-        )
-        opts = replace(opts, task_monitor="none")
     folder, done_trials, done_labels = _prepare_folder(opts, schedule)
     if opts.quiet_graph:
-        for name in GRAPH_LOGGERS:
-            rclpy.logging.set_logger_level(name, LoggingSeverity.WARN)
+        quiet_loggers()
     interactive = opts.scripted is None
     stdin = stdin if stdin is not None else (sys.stdin if interactive else None)
     results: list[TrialResult] = []

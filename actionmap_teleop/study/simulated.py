@@ -4,8 +4,9 @@ The graph (one rclpy context, one executor, a fresh one per trial so every trial
 the home pose with a full cup): sim_user -> /joy -> joy_input -> mapper (a learned map) or
 mode_switch -> sim_robot, plus gripper_button (the grasp button), task_monitor (scoring)
 and the study's recorder node (StudyNode: /joy, /joint_states, /hand_pose, the mode, the
-task events and the outcome go to the bag). The interface nodes are `teleop`'s
-(`_interface_nodes`), so a trial runs exactly what a person would drive.
+task events and the outcome go to the bag). The graph is actionmap_teleop.graph's
+`live_loop`, the same as `teleop`'s and the study's, so a trial runs exactly what a person
+would drive.
 
 A trial ends when the task monitor publishes an outcome by itself (the cup stands in the
 bin), or `time_limit` + `settle` s after the start (the user stops at `time_limit`; the
@@ -15,7 +16,6 @@ done: the cup had time to fall).
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import json
 import time
@@ -23,12 +23,19 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-LEARNED = ("scn", "scn_loss", "scl", "ae", "ae_loss")
-MODE_SWITCHING = "mode_switching"
-INTERFACES = (MODE_SWITCHING, *LEARNED)
-GRAPH_LOGGERS = ("sim_robot", "mapper", "joy_input", "mode_switch", "gripper_button", "task_monitor",
-                 "study", "sim_user")
-DISCOVERY_S = 0.5  # let the nodes find each other before the trial starts
+from actionmap_teleop.graph import (
+    LEARNED_MAPS,
+    MODE_SWITCHING,
+    Interface,
+    JoySource,
+    LiveGraph,
+    NodeSpec,
+    live_loop,
+)
+from actionmap_teleop.resources import config_file
+from actionmap_teleop.ros.params import load_yaml_parameters
+
+INTERFACES = (MODE_SWITCHING, *LEARNED_MAPS)  # in study order: the baseline first
 SETTLE_S = 2.0  # after the user lets go: a released cup falls, the monitor sees it land
 
 
@@ -71,83 +78,43 @@ def _progress_listener(node, topic: str):
     return box
 
 
-def build_graph(spec: TrialSpec, context) -> list:
-    """The trial's nodes (the recorder is the one named `study`); destroys what it made on error."""
-    from actionmap_teleop.cli.teleop import _interface_nodes
-    from actionmap_teleop.nodes.gripper_button import GripperButtonNode
-    from actionmap_teleop.nodes.sim_robot import SimRobotNode
-    from actionmap_teleop.nodes.sim_user import SimUserNode
-    from actionmap_teleop.nodes.study import StudyNode
-    from actionmap_teleop.nodes.task_monitor import TaskMonitorNode
-    from actionmap_teleop.resources import config_file
-    from actionmap_teleop.ros.params import load_yaml_parameters
-
-    if spec.interface not in INTERFACES:
-        raise ValueError(f"unknown interface {spec.interface!r}; expected one of {', '.join(INTERFACES)}")
-    user = {"seed": spec.seed, "time_limit": spec.time_limit}
-    if spec.interface == MODE_SWITCHING:
+def user_overrides(spec: TrialSpec) -> dict[str, Any]:
+    """The simulated user's parameters: its strategy, and for a learned map the same map file."""
+    interface = Interface(spec.interface, spec.model, spec.allow_list)
+    user: dict[str, Any] = {"seed": spec.seed, "time_limit": spec.time_limit}
+    if not interface.learned:
         user["strategy"] = "mode_switching"
     else:
         mapper = load_yaml_parameters(config_file("mapper.yaml"), "mapper")
         user.update(strategy="greedy_map", speed_scale=float(mapper["speed_scale"]),
-                    zero_offset=bool(mapper["zero_offset"]))
-        if spec.model:
-            user["model"] = spec.model
-        else:
-            user["default_model"] = f"{spec.interface}.pt"
-        if spec.allow_list:
-            user["model_allow_list"] = spec.allow_list
-    user.update(spec.user_overrides)
-    nodes: list = []
-    try:
-        nodes.append(SimRobotNode(context=context))
-        args = argparse.Namespace(map=spec.interface, model=spec.model, allow_list=spec.allow_list)
-        nodes += _interface_nodes(args, context)
-        nodes.append(GripperButtonNode(context=context))
-        nodes.append(TaskMonitorNode(context=context, overrides={"start_on_launch": False}))
-        nodes.append(StudyNode(context=context))
-        nodes.append(SimUserNode(context=context, overrides=user))
-    except BaseException:
-        for node in nodes:
-            node.destroy_node()
-        raise
-    return nodes
+                    zero_offset=bool(mapper["zero_offset"]), **interface.model_overrides())
+    return {**user, **spec.user_overrides}
+
+
+def trial_graph(spec: TrialSpec) -> list[NodeSpec]:
+    """The trial's nodes: the live loop with gripper, task monitor, recorder and the simulated user."""
+    interface = Interface(spec.interface, spec.model, spec.allow_list)
+    return live_loop(interface, JoySource("sim_user", overrides=user_overrides(spec)),
+                     gripper=True, task_monitor=True, recorder={})
 
 
 def run_trial(spec: TrialSpec, bag: Path | str | None = None, quiet: bool = True) -> TrialRecord:
     """Run one trial in real time; write its bag to `bag` (a new folder) unless None."""
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.logging import LoggingSeverity
-
     from actionmap_teleop.joy.bag import write_messages
-    from actionmap_teleop.nodes.study import wait_until
 
-    if quiet:
-        for name in GRAPH_LOGGERS:
-            rclpy.logging.set_logger_level(name, LoggingSeverity.WARN)
-    context = rclpy.Context()
-    rclpy.init(args=[], context=context, domain_id=spec.domain_id)
-    nodes: list = []
-    try:
-        nodes = build_graph(spec, context)
-        study = next(n for n in nodes if n.get_name() == "study")
-        user = next(n for n in nodes if n.get_name() == "sim_user")
+    with LiveGraph(trial_graph(spec), domain_id=spec.domain_id, quiet=quiet, hold=("sim_user",)) as graph:
+        study, user = graph.node("study"), graph.node("sim_user")
         progress = _progress_listener(study, "/sim_user/progress")
-        executor = SingleThreadedExecutor(context=context)
-        for node in nodes:
-            if node is not user:
-                executor.add_node(node)
-        wait_until(executor, lambda: False, DISCOVERY_S)
-        wait_until(executor, study.monitor_available, 5.0)
+        graph.discover()
+        graph.spin_until(study.monitor_available, 5.0)
         study.start()
         started = study.request_start()  # the monitor's trial starts now (and resets the robot)
-        wait_until(executor, lambda: False, 0.1)
-        executor.add_node(user)  # the user's clock (time_limit) starts with the trial
+        graph.spin_for(0.1)
+        graph.start("sim_user")  # the user's clock (time_limit) starts with the trial
         start = time.monotonic()
         ended_by, done_at = "time", None
         while time.monotonic() - start < spec.time_limit + SETTLE_S:
-            executor.spin_once(timeout_sec=0.01)
+            graph.spin_once(0.01)
             if study.outcome is not None:
                 ended_by = "task"
                 break
@@ -159,15 +126,11 @@ def run_trial(spec: TrialSpec, bag: Path | str | None = None, quiet: bool = True
         elapsed = time.monotonic() - start
         if study.outcome is None and started:
             study.request_end()
-            wait_until(executor, lambda: study.outcome is not None, 3.0)
-        wait_until(executor, lambda: False, 0.1)  # the last progress report
+            graph.spin_until(lambda: study.outcome is not None, 3.0)
+        graph.spin_for(0.1)  # the last progress report
         messages = study.stop()
         record = TrialRecord(spec, study.outcome, dict(progress) or user.progress(), list(study.events),
                              elapsed, ended_by, 0, "")
-    finally:
-        for node in nodes:
-            node.destroy_node()
-        rclpy.shutdown(context=context)
     if bag is not None and messages:
         bag = Path(bag)
         bag.parent.mkdir(parents=True, exist_ok=True)

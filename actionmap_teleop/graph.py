@@ -1,0 +1,300 @@
+"""The live graph, in one place: the package's stand-in for launch files (launch is not on PyPI).
+
+A graph is a list of `NodeSpec`s, each a node of nodes/ with its parameter overrides. The
+same list runs two ways:
+- in this process, on one executor (`LiveGraph`): `teleop`, the study runner, `study_sim`
+  and the multi-node tests;
+- as separate processes (`NodeSpec.command`, `start_processes`): the benchmarks and the
+  tests that kill a node, exactly as `ros2 run actionmap_teleop <node>` would start them.
+
+`live_loop` assembles the teleop loop: the sim robot, the interface (joy_input + mapper for
+a learned map, or mode_switch), a joystick source, and on request the gripper button, the
+task monitor, the study's recorder and the hand-path recorder. The discovery wait and the
+loggers quietened for a participant (blinding) are defined here once.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from typing import IO, Any
+
+LEARNED_MAPS = ("scn", "scn_loss", "scl", "ae", "ae_loss")
+MODE_SWITCHING = "mode_switching"
+INTERFACES = (*LEARNED_MAPS, MODE_SWITCHING)
+JOY_SOURCES = ("bag", "script", "joystick", "sim_user", "none")
+
+DISCOVERY_S = 0.5  # let a new graph's nodes find each other before a trial's clock starts
+
+# Node name -> (module under actionmap_teleop.nodes, class). The executables of setup.py
+# are these modules' `main`; the classes are what an in-process graph builds.
+NODES: dict[str, tuple[str, str]] = {
+    "sim_robot": ("sim_robot", "SimRobotNode"),
+    "joy_input": ("joy_input", "JoyInputNode"),
+    "mapper": ("mapper", "MapperNode"),
+    "mode_switch": ("mode_switch", "ModeSwitchNode"),
+    "joy_player": ("joy_player", "JoyPlayerNode"),
+    "joy_script": ("joy_script", "JoyScriptNode"),
+    "joystick": ("joystick", "JoystickNode"),
+    "gripper_button": ("gripper_button", "GripperButtonNode"),
+    "task_monitor": ("task_monitor", "TaskMonitorNode"),
+    "record_demo": ("record_demo", "RecordDemoNode"),
+    "sim_user": ("sim_user", "SimUserNode"),
+    "study": ("study", "StudyNode"),
+    "hand_path_recorder": ("hand_path_recorder", "HandPathRecorderNode"),
+}
+GRAPH_LOGGERS = tuple(NODES)  # every node a graph may hold logs under its own name
+
+
+def node_class(name: str) -> type:
+    module, cls = NODES[name]
+    return getattr(importlib.import_module(f"actionmap_teleop.nodes.{module}"), cls)
+
+
+@dataclass(frozen=True)
+class NodeSpec:
+    """One node of a graph: which (a key of NODES) and its parameter overrides."""
+
+    name: str
+    overrides: dict[str, Any] = field(default_factory=dict)
+
+    def build(self, context) -> Any:
+        return node_class(self.name)(context=context, overrides=dict(self.overrides) or None)
+
+    def command(self, python: str = sys.executable) -> list[str]:
+        """The node as its own process, as its executable would run it, overrides as `-p`."""
+        cmd = [python, "-m", f"actionmap_teleop.nodes.{NODES[self.name][0]}"]
+        if self.overrides:
+            cmd.append("--ros-args")
+            for key, value in self.overrides.items():
+                cmd += ["-p", f"{key}:={_ros_arg_value(value)}"]
+        return cmd
+
+
+def _ros_arg_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_ros_arg_value(v) for v in value) + "]"
+    return str(value)
+
+
+# --- the interfaces ------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Interface:
+    """What turns the joystick into joint velocities: a learned map or mode switching."""
+
+    name: str  # one of INTERFACES
+    model: str | None = None  # a map file instead of the bundled models/<name>.pt
+    allow_list: str | None = None  # trusted digests for `model`
+    verify_model: bool = True  # False: load without checking the SHA-256 (development only)
+
+    def __post_init__(self) -> None:
+        if self.name not in INTERFACES:
+            raise ValueError(f"unknown interface {self.name!r}; expected one of {', '.join(INTERFACES)}")
+
+    @property
+    def learned(self) -> bool:
+        return self.name != MODE_SWITCHING
+
+    def model_overrides(self) -> dict[str, Any]:
+        """The model parameters of the mapper (and of a simulated user driving the same map)."""
+        overrides: dict[str, Any] = (
+            {"model": self.model} if self.model else {"default_model": f"{self.name}.pt"})
+        if self.allow_list:
+            overrides["model_allow_list"] = self.allow_list
+        if not self.verify_model:
+            overrides["verify_model"] = False
+        return overrides
+
+    def nodes(self) -> list[NodeSpec]:
+        if not self.learned:
+            return [NodeSpec("mode_switch")]
+        return [NodeSpec("joy_input"), NodeSpec("mapper", self.model_overrides())]
+
+
+# --- the joystick sources ------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class JoySource:
+    """Where /joy comes from: a bag, a script, a real joystick, a simulated user, or nobody."""
+
+    kind: str = "bag"  # one of JOY_SOURCES
+    file: str | None = None  # the bag folder (bag) or script file (script)
+    device: str | None = None  # joystick device, e.g. /dev/input/js0
+    loop: bool = False  # bag and script: start again at the end
+    wait_for_subscribers: int = 0  # bag and script: start once this many subscribers matched
+    overrides: dict[str, Any] = field(default_factory=dict)  # more parameters of that node
+
+    def __post_init__(self) -> None:
+        if self.kind not in JOY_SOURCES:
+            raise ValueError(f"unknown joystick source {self.kind!r} ({', '.join(JOY_SOURCES)})")
+
+    def nodes(self) -> list[NodeSpec]:
+        if self.kind == "none":
+            return []
+        overrides: dict[str, Any] = {}
+        if self.kind in ("bag", "script"):
+            if self.loop:
+                overrides["loop"] = True
+            if self.wait_for_subscribers:
+                overrides["wait_for_subscribers"] = self.wait_for_subscribers
+            if self.file:
+                overrides["bag_path" if self.kind == "bag" else "script_file"] = self.file
+        elif self.kind == "joystick" and self.device:
+            overrides["dev"] = self.device
+        name = {"bag": "joy_player", "script": "joy_script", "joystick": "joystick", "sim_user": "sim_user"}
+        return [NodeSpec(name[self.kind], {**overrides, **self.overrides})]
+
+
+def live_loop(
+    interface: Interface,
+    joy: JoySource,
+    *,
+    gripper: bool = False,
+    task_monitor: bool = False,
+    recorder: dict[str, Any] | None = None,
+    hand_path: bool = False,
+    sim: dict[str, Any] | None = None,
+) -> list[NodeSpec]:
+    """The teleop loop: sim robot, interface, the optional nodes, and the joystick source last.
+
+    task_monitor: its trial starts when asked (its reset-trial service), not at launch.
+    recorder: the study's StudyNode with these parameter overrides (None: no recorder).
+    The joystick source comes last so that it is created once its subscribers exist.
+    """
+    specs = [NodeSpec("sim_robot", dict(sim or {})), *interface.nodes()]
+    if gripper:
+        specs.append(NodeSpec("gripper_button"))
+    if task_monitor:
+        specs.append(NodeSpec("task_monitor", {"start_on_launch": False}))
+    if recorder is not None:
+        specs.append(NodeSpec("study", dict(recorder)))
+    if hand_path:
+        specs.append(NodeSpec("hand_path_recorder"))
+    return specs + joy.nodes()
+
+
+# --- running a graph in this process -------------------------------------------------------------
+
+
+def keep_discovery_local() -> None:
+    """Teleop traffic stays on this machine unless the user chose otherwise."""
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+
+def quiet_loggers(names: Iterable[str] = GRAPH_LOGGERS) -> None:
+    """Let these nodes log only warnings and errors (start-up lines name the map: blinding)."""
+    import rclpy.logging
+    from rclpy.logging import LoggingSeverity
+
+    for name in names:
+        rclpy.logging.set_logger_level(name, LoggingSeverity.WARN)
+
+
+class LiveGraph:
+    """Nodes on one executor in a private rclpy context: `with LiveGraph(specs) as g: g.spin_for(1.0)`.
+
+    Nodes are built in the order given; if one fails to build, those already built are
+    destroyed and the error propagates. `hold` names nodes that are built but not added to
+    the executor until `start(name)` (a simulated user whose clock starts with the trial).
+    """
+
+    def __init__(self, specs: Iterable[NodeSpec] = (), *, domain_id: int | None = None,
+                 quiet: bool = False, hold: Iterable[str] = ()) -> None:
+        self.specs = list(specs)
+        self.domain_id = domain_id
+        self.quiet = quiet
+        self.hold = set(hold)
+        self.nodes: list = []
+
+    def __enter__(self) -> LiveGraph:
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+
+        keep_discovery_local()
+        if self.quiet:
+            quiet_loggers()
+        self.context = Context()
+        rclpy.init(args=[], context=self.context, domain_id=self.domain_id)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        try:
+            for spec in self.specs:
+                node = spec.build(self.context)
+                self.nodes.append(node)
+                if spec.name not in self.hold:
+                    self.executor.add_node(node)
+        except BaseException:
+            self.__exit__()
+            raise
+        return self
+
+    def __exit__(self, *exc) -> None:
+        import rclpy
+
+        self.executor.shutdown()
+        for node in self.nodes:
+            node.destroy_node()
+        self.nodes = []
+        rclpy.shutdown(context=self.context)
+
+    def add(self, node):
+        """Add a node built elsewhere (a test's probe); it is destroyed with the graph."""
+        self.nodes.append(node)
+        self.executor.add_node(node)
+        return node
+
+    def node(self, name: str):
+        """The graph's node of that name."""
+        return next(n for n in self.nodes if n.get_name() == name)
+
+    def has(self, name: str) -> bool:
+        return any(n.get_name() == name for n in self.nodes)
+
+    def start(self, name: str) -> None:
+        """Add a held node to the executor."""
+        self.executor.add_node(self.node(name))
+
+    def spin_once(self, timeout: float = 0.02) -> None:
+        self.executor.spin_once(timeout_sec=timeout)
+
+    def spin_for(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=min(0.01, max(end - time.monotonic(), 0.0)))
+
+    def spin_until(self, condition: Callable[[], bool], timeout: float) -> bool:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if condition():
+                return True
+            self.executor.spin_once(timeout_sec=0.01)
+        return condition()
+
+    def discover(self) -> None:
+        """Let the nodes find each other (DDS matching) before anything is timed."""
+        self.spin_for(DISCOVERY_S)
+
+
+# --- running a graph as processes ----------------------------------------------------------------
+
+
+def start_processes(specs: Iterable[NodeSpec], env: dict[str, str] | None = None,
+                    logs: dict[str, IO] | None = None) -> dict[str, subprocess.Popen]:
+    """Each node as its own process (stdout and stderr to logs[name], else discarded)."""
+    env = dict(os.environ if env is None else env)
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    procs = {}
+    for spec in specs:
+        out = (logs or {}).get(spec.name, subprocess.DEVNULL)
+        procs[spec.name] = subprocess.Popen(spec.command(), env=env, stdout=out, stderr=subprocess.STDOUT)
+    return procs
