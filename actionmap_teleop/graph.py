@@ -183,6 +183,11 @@ def live_loop(
     return specs + joy.nodes()
 
 
+def with_overrides(specs: Iterable[NodeSpec], overrides: dict[str, dict[str, Any]]) -> list[NodeSpec]:
+    """The same graph with more parameter overrides for the nodes named in `overrides`."""
+    return [NodeSpec(s.name, {**s.overrides, **overrides.get(s.name, {})}) for s in specs]
+
+
 # --- running a graph in this process -------------------------------------------------------------
 
 
@@ -201,7 +206,7 @@ def quiet_loggers(names: Iterable[str] = GRAPH_LOGGERS) -> None:
 
 
 class LiveGraph:
-    """Nodes on one executor in a private rclpy context: `with LiveGraph(specs) as g: g.spin_for(1.0)`.
+    """Nodes on one executor in a private rclpy context: `with LiveGraph(specs) as g: g["mapper"]`.
 
     Nodes are built in the order given; if one fails to build, those already built are
     destroyed and the error propagates. `hold` names nodes that are built but not added to
@@ -248,21 +253,23 @@ class LiveGraph:
         rclpy.shutdown(context=self.context)
 
     def add(self, node):
-        """Add a node built elsewhere (a test's probe); it is destroyed with the graph."""
+        """Add a node (or build one from its NodeSpec) once the graph runs; destroyed with the graph."""
+        if isinstance(node, NodeSpec):
+            node = node.build(self.context)
         self.nodes.append(node)
         self.executor.add_node(node)
         return node
 
-    def node(self, name: str):
+    def __getitem__(self, name: str):
         """The graph's node of that name."""
-        return next(n for n in self.nodes if n.get_name() == name)
-
-    def has(self, name: str) -> bool:
-        return any(n.get_name() == name for n in self.nodes)
+        found = [n for n in self.nodes if n.get_name() == name]
+        if not found:
+            raise KeyError(f"the graph has no node {name!r}")
+        return found[0]
 
     def start(self, name: str) -> None:
         """Add a held node to the executor."""
-        self.executor.add_node(self.node(name))
+        self.executor.add_node(self[name])
 
     def spin_once(self, timeout: float = 0.02) -> None:
         self.executor.spin_once(timeout_sec=timeout)
@@ -272,7 +279,7 @@ class LiveGraph:
         while time.monotonic() < end:
             self.executor.spin_once(timeout_sec=min(0.01, max(end - time.monotonic(), 0.0)))
 
-    def spin_until(self, condition: Callable[[], bool], timeout: float) -> bool:
+    def spin_until(self, condition: Callable[[], bool], timeout: float = 5.0) -> bool:
         end = time.monotonic() + timeout
         while time.monotonic() < end:
             if condition():

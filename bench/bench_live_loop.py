@@ -32,13 +32,14 @@ from __future__ import annotations
 import argparse
 import os
 import subprocess
-import sys
 import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from actionmap_teleop.graph import Interface, JoySource, live_loop, start_processes, with_overrides
 
 DOMAIN = "43"
 LOG_DIR = Path(tempfile.gettempdir()) / "bench_live_loop"  # each node's stderr, for a node that died
@@ -58,21 +59,14 @@ class Recording:
 
 def start_nodes(rate: float, rt_priority: int = 0,
                 nodes: tuple[str, ...] = NODES) -> dict[str, subprocess.Popen]:
-    env = dict(os.environ, ROS_DOMAIN_ID=DOMAIN, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    """The live loop's sim, joy_input and mapper (bundled SCN map) as processes, as `ros2 run` starts them."""
     LOG_DIR.mkdir(exist_ok=True)
-    code = ("import rclpy; from actionmap_teleop.ros.runner import spin; "
-            "from actionmap_teleop.nodes.{mod} import {node}; "
-            "rclpy.init(); spin({node}(overrides={over}))")
-    classes = {"sim_robot": "SimRobotNode", "joy_input": "JoyInputNode", "mapper": "MapperNode"}
     rt = {"realtime_priority": rt_priority}
-    overrides = {"sim_robot": {"rate_hz": rate, **rt}, "joy_input": rt, "mapper": {"rate_hz": rate, **rt}}
-    return {
-        name: subprocess.Popen(
-            [sys.executable, "-c", code.format(mod=name, node=classes[name], over=overrides[name])],
-            env=env, stdout=subprocess.DEVNULL, stderr=(LOG_DIR / f"{name}.log").open("w"),
-        )
-        for name in nodes
-    }
+    loop = with_overrides(live_loop(Interface("scn"), JoySource("none")), {
+        "sim_robot": {"rate_hz": rate, **rt}, "joy_input": rt, "mapper": {"rate_hz": rate, **rt}})
+    specs = [spec for spec in loop if spec.name in nodes]
+    logs = {spec.name: (LOG_DIR / f"{spec.name}.log").open("w") for spec in specs}
+    return start_processes(specs, dict(os.environ, ROS_DOMAIN_ID=DOMAIN), logs)
 
 
 def cpu_seconds(pid: int) -> float:

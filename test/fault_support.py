@@ -24,6 +24,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState, Joy
 from std_msgs.msg import Float64MultiArray
 
+from actionmap_teleop.graph import Interface, JoySource, NodeSpec, live_loop, with_overrides
 from actionmap_teleop.resources import model_file
 from actionmap_teleop.ros import topics
 from actionmap_teleop.ros.status import StatusCode, read_status
@@ -43,6 +44,13 @@ def trusted_manifest(folder: Path) -> Path:
 
 def mapper_overrides(folder: Path, **more) -> dict:
     return {"model_manifest": str(trusted_manifest(folder)), **more}
+
+
+def scn_loop(folder: Path) -> list[NodeSpec]:
+    """The live loop with the bundled SCN map (sim, joy_input, mapper; the test is the joystick),
+    the mapper trusting a manifest written to `folder`."""
+    loop = live_loop(Interface("scn"), JoySource("none"))
+    return with_overrides(loop, {"mapper": mapper_overrides(folder)})
 
 
 class StatusLog:
@@ -119,8 +127,12 @@ def process_env(domain: int) -> dict:
 
 
 def spawn(args: list[str], domain: int, log: Path) -> subprocess.Popen:
-    """This file as a child process (`joy` / `flood`), or a package module (`-m ...`)."""
-    cmd = [sys.executable, *args] if args[0] == "-m" else [sys.executable, str(Path(__file__)), *args]
+    """This file as a child process (`joy` / `flood`), a package module (`-m ...`) or a whole command
+    (a graph.NodeSpec's)."""
+    if args[0] == sys.executable:
+        cmd = args
+    else:
+        cmd = [sys.executable, *args] if args[0] == "-m" else [sys.executable, str(Path(__file__)), *args]
     with log.open("w") as out:
         return subprocess.Popen(cmd, env=process_env(domain), stdout=out, stderr=subprocess.STDOUT)
 

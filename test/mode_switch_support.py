@@ -102,12 +102,11 @@ class Recorder:
 def sim_teleop(mode_overrides: dict | None = None) -> Iterator[tuple]:
     """The real sim robot and mode_switch on one executor, plus the test's joystick and
     recorder; yields (graph, mode_switch node, joystick, recorder) once the sim is heard."""
-    from actionmap_teleop.nodes.mode_switch import ModeSwitchNode
-    from actionmap_teleop.nodes.sim_robot import SimRobotNode
+    from actionmap_teleop.graph import Interface, JoySource, live_loop, with_overrides
 
-    with RosGraph() as g:
-        g.add(SimRobotNode(context=g.context))
-        node = g.add(ModeSwitchNode(context=g.context, overrides=mode_overrides))
+    loop = live_loop(Interface("mode_switching"), JoySource("none"))
+    with RosGraph(with_overrides(loop, {"mode_switch": mode_overrides or {}})) as g:
+        node = g["mode_switch"]
         test = g.node("mode_switch_test")
         joy, rec = Joystick(test), Recorder(test)
         heard = g.spin_until(lambda: rec.arm_q() is not None and rec.hand() is not None and rec.modes, 10.0)

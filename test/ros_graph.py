@@ -1,17 +1,16 @@
-"""Shared test helper: several real nodes on one executor, in a private context and domain."""
+"""Shared test helper: the package's live graph (actionmap_teleop.graph) and the test's own nodes on one
+executor, in a private context and DDS domain."""
 
 from __future__ import annotations
 
 import itertools
 import os
 import subprocess
-import time
-from collections.abc import Callable
+from collections.abc import Iterable
 
-import rclpy
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+
+from actionmap_teleop.graph import LiveGraph, NodeSpec
 
 _domains = itertools.count((os.getpid() * 7) % 90 + 1)
 
@@ -21,46 +20,19 @@ def next_domain_id() -> int:
     return next(_domains) % 100 + 1
 
 
-class RosGraph:
-    """`with RosGraph() as g: node = g.add(SomeNode(context=g.context)); g.spin_until(...)`."""
+class RosGraph(LiveGraph):
+    """`with RosGraph(specs) as g: probe = g.node("probe"); g.spin_until(...)`.
 
-    def __init__(self, domain_id: int | None = None) -> None:
-        self.domain_id = domain_id if domain_id is not None else next_domain_id()
-        self.context = Context()
-        self.nodes: list[Node] = []
+    The package's LiveGraph (the nodes of `specs`, e.g. graph.live_loop(...)) in a domain of
+    its own, plus the test's helper nodes.
+    """
 
-    def __enter__(self) -> RosGraph:
-        rclpy.init(context=self.context, domain_id=self.domain_id)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.executor.shutdown()
-        for node in self.nodes:
-            node.destroy_node()
-        rclpy.shutdown(context=self.context)
-
-    def add(self, node: Node) -> Node:
-        self.nodes.append(node)
-        self.executor.add_node(node)
-        return node
+    def __init__(self, specs: Iterable[NodeSpec] = (), domain_id: int | None = None) -> None:
+        super().__init__(specs, domain_id=domain_id if domain_id is not None else next_domain_id())
 
     def node(self, name: str) -> Node:
         """A plain helper node (publishers/subscribers of the test itself)."""
         return self.add(Node(name, context=self.context))
-
-    def spin_for(self, seconds: float) -> None:
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=min(0.01, max(end - time.monotonic(), 0.0)))
-
-    def spin_until(self, condition: Callable[[], bool], timeout: float = 5.0) -> bool:
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            if condition():
-                return True
-            self.executor.spin_once(timeout_sec=0.01)
-        return condition()
 
     def call(self, client, request=None, timeout: float = 5.0, settle: float = 0.0):
         """Call a service and spin until it answers; fails with the service's name if it does not.

@@ -8,12 +8,9 @@ import sys
 import time
 from pathlib import Path
 
-from fault_support import CommandLog, StatusLog, mapper_overrides, rss_bytes, spawn
+from fault_support import CommandLog, StatusLog, rss_bytes, scn_loop, spawn
 from ros_graph import RosGraph, next_domain_id, stop_process
 
-from actionmap_teleop.nodes.joy_input import JoyInputNode
-from actionmap_teleop.nodes.mapper import MapperNode
-from actionmap_teleop.nodes.sim_robot import SimRobotNode
 from actionmap_teleop.ros.status import HALTING
 
 FLOOD_S, RATE = 3.0, 10_000.0
@@ -22,10 +19,8 @@ INPUT_TIMEOUT, CONTROL_HZ = 0.2, 100.0
 
 def run_flood(folder: Path, seconds: float) -> dict:
     domain = next_domain_id()
-    with RosGraph(domain_id=domain) as g:
-        g.add(SimRobotNode(context=g.context))
-        g.add(JoyInputNode(context=g.context))
-        mapper = g.add(MapperNode(context=g.context, overrides=mapper_overrides(folder)))
+    with RosGraph(scn_loop(folder), domain_id=domain) as g:
+        mapper = g["mapper"]
         node = g.node("flood_test")
         cmds, status = CommandLog(node), StatusLog(node, "/mapper/status")
         samples: list[tuple[float, str, float, int]] = []  # (t, frame_id, action age s, rss)

@@ -8,13 +8,10 @@ import os
 import signal
 
 import numpy as np
-from fault_support import RECORD_QOS, mapper_overrides, spawn
+from fault_support import RECORD_QOS, scn_loop, spawn
 from ros_graph import RosGraph, next_domain_id, stop_process
 from sensor_msgs.msg import JointState, Joy
 
-from actionmap_teleop.nodes.joy_input import JoyInputNode
-from actionmap_teleop.nodes.mapper import MapperNode
-from actionmap_teleop.nodes.sim_robot import SimRobotNode
 from actionmap_teleop.ros import topics
 
 INPUT_TIMEOUT, PERIOD = 0.2, 0.01  # config/mapper.yaml; the mapper's and the sim's period
@@ -28,10 +25,7 @@ def stamp_s(msg) -> float:
 
 def test_killed_joy_source_halts_and_never_resumes_from_old_input(tmp_path, capsys) -> None:
     domain = next_domain_id()
-    with RosGraph(domain_id=domain) as g:
-        g.add(SimRobotNode(context=g.context))
-        g.add(JoyInputNode(context=g.context))
-        g.add(MapperNode(context=g.context, overrides=mapper_overrides(tmp_path)))
+    with RosGraph(scn_loop(tmp_path), domain_id=domain) as g:
         node = g.node("kill_joy_test")
         states: list[JointState] = []
         actions: list[Joy] = []

@@ -7,14 +7,12 @@ import os
 import signal
 
 import numpy as np
-from fault_support import RECORD_QOS, CommandLog, StatusLog, spawn, trusted_manifest
+from fault_support import RECORD_QOS, CommandLog, StatusLog, scn_loop, spawn
 from mode_switch_support import Joystick
 from ros_graph import RosGraph, next_domain_id, stop_process
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from actionmap_teleop.nodes.joy_input import JoyInputNode
-from actionmap_teleop.nodes.sim_robot import SimRobotNode
 from actionmap_teleop.ros import topics
 from actionmap_teleop.ros.status import StatusCode
 
@@ -29,11 +27,9 @@ def stamp_s(msg) -> float:
 
 def test_sim_halts_when_the_mapper_dies_and_resumes_with_a_new_one(tmp_path, capsys) -> None:
     domain = next_domain_id()
-    manifest = trusted_manifest(tmp_path)
-    mapper_cmd = ["-m", "actionmap_teleop.nodes.mapper", "--ros-args", "-p", f"model_manifest:={manifest}"]
-    with RosGraph(domain_id=domain) as g:
-        g.add(SimRobotNode(context=g.context))
-        g.add(JoyInputNode(context=g.context))
+    loop = scn_loop(tmp_path)
+    mapper_cmd = next(spec for spec in loop if spec.name == "mapper").command()  # its own process
+    with RosGraph([spec for spec in loop if spec.name != "mapper"], domain_id=domain) as g:
         node = g.node("kill_mapper_test")
         joy = Joystick(node)
         joy.stick(0.0, 1.0)

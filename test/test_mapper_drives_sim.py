@@ -10,9 +10,8 @@ from mode_switch_support import Joystick
 from ros_graph import RosGraph
 from sim_probe import SimProbe
 
+from actionmap_teleop.graph import LEARNED_MAPS, Interface
 from actionmap_teleop.maps.model_file import load_map
-from actionmap_teleop.nodes.joy_input import JoyInputNode
-from actionmap_teleop.nodes.mapper import MapperNode
 from actionmap_teleop.resources import model_file
 from actionmap_teleop.robot.panda import ARM_JOINTS, READY_POSE, joint_limits
 
@@ -26,7 +25,7 @@ def push(graph: RosGraph, probe: SimProbe, joy: Joystick, h: float, v: float, se
     assert graph.spin_until(lambda: np.allclose(probe.velocities()[:7], 0.0), timeout=2.0)
 
 
-KINDS = ["scn", "scn_loss", "scl", "ae", "ae_loss"]
+KINDS = list(LEARNED_MAPS)
 TIMING_SLACK = 0.2  # two unsynchronised 100 Hz timers and DDS: a few periods of 50
 
 
@@ -52,8 +51,8 @@ def offline_return_ratio(action_map, zero_offset: bool, period: float = 0.01) ->
 def test_push_moves_as_predicted_and_reverse_returns(kind: str) -> None:
     with RosGraph() as g:
         probe = SimProbe(g)
-        g.add(JoyInputNode(context=g.context))
-        g.add(MapperNode(context=g.context, overrides={"default_model": f"{kind}.pt"}))
+        for spec in Interface(kind).nodes():  # joy_input + mapper with the bundled map
+            g.add(spec)
         joy = Joystick(g.node("stick"))
         g.spin_for(0.3)
         start = probe.positions()[:7].copy()

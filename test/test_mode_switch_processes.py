@@ -4,46 +4,30 @@ driven by Joy from this test process: stick up moves the hand forward."""
 from __future__ import annotations
 
 import os
-import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 from mode_switch_support import Hand, Joystick, Recorder
 from ros_graph import RosGraph, next_domain_id, stop_process
 
+from actionmap_teleop.graph import Interface, JoySource, live_loop, start_processes
+
 STARTUP_S = 60.0  # imports (MuJoCo, Pinocchio) and discovery on a busy 2-core machine
-
-
-def sim_robot_command() -> list[str]:
-    script = Path(sys.executable).with_name("sim_robot")
-    if script.is_file():
-        return [str(script)]
-    found = shutil.which("sim_robot")
-    if found:
-        return [found]
-    code = "import sys; from actionmap_teleop.nodes.sim_robot import main; sys.exit(main())"
-    return [sys.executable, "-c", code]
 
 
 def test_stick_up_moves_the_hand_across_processes(tmp_path: Path) -> None:
     domain = next_domain_id()
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                PYTHONUNBUFFERED="1")
-    commands = {
-        "sim_robot": sim_robot_command(),
-        "mode_switch": [sys.executable, "-m", "actionmap_teleop.nodes.mode_switch"],
-    }
+    specs = live_loop(Interface("mode_switching"), JoySource("none"))  # sim_robot, mode_switch
     procs: dict[str, subprocess.Popen] = {}
-    logs = {name: tmp_path / f"{name}.log" for name in commands}
+    logs = {spec.name: tmp_path / f"{spec.name}.log" for spec in specs}
 
     def output() -> str:
         return "\n".join(f"--- {n} (rc {procs[n].poll()}):\n{logs[n].read_text()[-2000:]}" for n in procs)
 
     try:
-        for name, cmd in commands.items():
-            with logs[name].open("w") as log:
-                procs[name] = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT)
+        procs.update(start_processes(specs, env, {name: path.open("w") for name, path in logs.items()}))
         with RosGraph(domain_id=domain) as g:
             test = g.node("mode_switch_process_test")
             joy, rec = Joystick(test), Recorder(test)

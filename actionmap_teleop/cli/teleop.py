@@ -47,7 +47,7 @@ def run(args: argparse.Namespace) -> dict:
     interface = Interface(args.map, args.model, args.allow_list, verify_model=not args.no_model_check)
     specs = live_loop(interface, JoySource("bag", args.bag), hand_path=True, sim={"viewer": args.viewer})
     with LiveGraph(specs) as graph:
-        recorder, player = graph.node("hand_path_recorder"), graph.node("joy_player")
+        recorder, player = graph["hand_path_recorder"], graph["joy_player"]
         freeze_startup_objects()
         graph.spin_until(lambda: player.finished, args.duration)
         graph.spin_for(SETTLE_S)

@@ -85,3 +85,7 @@ class GripperButtonNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     return run_node(GripperButtonNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -264,3 +264,7 @@ class SimRobotNode(Node):
 
 def main(args=None) -> int:
     return run_node(lambda: SimRobotNode(), args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -218,3 +218,7 @@ class TaskMonitorNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     return run_node(TaskMonitorNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -231,7 +231,7 @@ def run_trial(
     scripted_resets = opts.scripted.resets_for(trial.number) if opts.scripted else []
     ended_by, outcome, response_text = "time", None, ""
     with LiveGraph(trial_graph(opts, trial), domain_id=opts.domain_id) as graph:
-        study = graph.node("study")
+        study = graph["study"]
         graph.discover()
         if opts.task_monitor != "none":
             timeout = study.params["service_timeout"]

@@ -103,7 +103,7 @@ def run_trial(spec: TrialSpec, bag: Path | str | None = None, quiet: bool = True
     from actionmap_teleop.joy.bag import write_messages
 
     with LiveGraph(trial_graph(spec), domain_id=spec.domain_id, quiet=quiet, hold=("sim_user",)) as graph:
-        study, user = graph.node("study"), graph.node("sim_user")
+        study, user = graph["study"], graph["sim_user"]
         progress = _progress_listener(study, "/sim_user/progress")
         graph.discover()
         graph.spin_until(study.monitor_available, 5.0)
