@@ -11,6 +11,7 @@ from actionmap_teleop.joy.mapping import (
     clip_norm,
     pick_axes,
 )
+from actionmap_teleop.status_codes import Problem, StatusCode
 
 
 def test_apply_deadzone_is_continuous_and_reaches_one():
@@ -25,10 +26,13 @@ def test_apply_deadzone_is_continuous_and_reaches_one():
 
 def test_pick_axes_and_errors():
     assert pick_axes([0.1, 0.2, 0.3], [2, -1, 0]).tolist() == [0.3, 0.0, 0.1]
-    with pytest.raises(JoyInputError, match="needs at least 3"):
+    with pytest.raises(JoyInputError, match="needs at least 3") as err:
         pick_axes([0.1, 0.2], [2])
-    with pytest.raises(JoyInputError, match="nan"):
+    assert err.value.code is StatusCode.INVALID_INPUT
+    assert err.value.problem == Problem(StatusCode.INVALID_INPUT, str(err.value))
+    with pytest.raises(JoyInputError, match="nan") as err:
         pick_axes([float("nan")], [0])
+    assert err.value.code is StatusCode.NONFINITE_INPUT
     assert pick_axes([float("nan"), 0.5], [1]).tolist() == [0.5]  # unused axes are not checked
 
 

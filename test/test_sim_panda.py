@@ -6,6 +6,7 @@ import pytest
 from actionmap_teleop.robot.panda import ARM_JOINTS, READY_POSE, PandaKinematics, joint_limits
 from actionmap_teleop.sim.panda_sim import FINGER_CLOSED, FINGER_OPEN, PandaSim
 from actionmap_teleop.sim.scene import load_scene
+from actionmap_teleop.status_codes import Problem, StatusCode
 
 DT = 0.01
 
@@ -70,17 +71,20 @@ def test_joint_limit_clamps_the_position():
 
 
 @pytest.mark.parametrize(
-    ("command", "reason"),
+    ("command", "code", "reason"),
     [
-        ([np.nan, 0, 0, 0, 0, 0, 0], "non-finite velocity for panda_joint1"),
-        ([0, 0, 0, 0, 0, 0, np.inf], "non-finite velocity for panda_joint7"),
-        ([0.1] * 6, "expected 7 joint velocities, got 6"),
-        ([0.1] * 9, "expected 7 joint velocities, got 9"),
-        ([], "expected 7 joint velocities, got 0"),
-        (["a"] * 7, "not a numeric array"),
+        ([np.nan, 0, 0, 0, 0, 0, 0], StatusCode.NONFINITE_INPUT, "non-finite velocity for panda_joint1"),
+        ([0, 0, 0, 0, 0, 0, np.inf], StatusCode.NONFINITE_INPUT, "non-finite velocity for panda_joint7"),
+        ([0.1] * 6, StatusCode.INVALID_INPUT, "expected 7 joint velocities, got 6"),
+        ([0.1] * 9, StatusCode.INVALID_INPUT, "expected 7 joint velocities, got 9"),
+        ([], StatusCode.INVALID_INPUT, "expected 7 joint velocities, got 0"),
+        (["a"] * 7, StatusCode.INVALID_INPUT, "not a numeric array"),
     ],
 )
-def test_invalid_commands_move_nothing(sim, command, reason):
+def test_invalid_commands_move_nothing(sim, command, code, reason):
+    # The validation hands on the code as an enum with the reason: nothing reads it from the text.
+    _, problem = sim.validate(command)
+    assert problem == Problem(code, reason) and problem.code is code
     r = sim.step(command, DT)
     assert r.invalid_command == reason
     np.testing.assert_array_equal(r.q, READY_POSE)

@@ -18,9 +18,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from actionmap_teleop.status_codes import Problem, StatusCode
+
 
 class JoyInputError(ValueError):
-    """A Joy message that cannot be mapped (too short, NaN/Inf): the caller sends zero."""
+    """A Joy message that cannot be mapped (too short, NaN/Inf): the caller sends zero.
+
+    `code` says which: INVALID_INPUT (too few axes) or NONFINITE_INPUT (a NaN/Inf axis).
+    """
+
+    def __init__(self, reason: str, code: StatusCode = StatusCode.INVALID_INPUT) -> None:
+        super().__init__(reason)
+        self.code = code
+
+    @property
+    def problem(self) -> Problem:
+        return Problem(self.code, str(self))
 
 
 def apply_deadzone(values: np.ndarray | float, deadzone: float) -> np.ndarray:
@@ -41,10 +54,11 @@ def pick_axes(axes: Sequence[float], indices: Sequence[int]) -> np.ndarray:
         if idx < 0:
             continue
         if idx >= len(axes):
-            raise JoyInputError(f"Joy has {len(axes)} axes, axis index {idx} needs at least {idx + 1}")
+            raise JoyInputError(f"Joy has {len(axes)} axes, axis index {idx} needs at least {idx + 1}",
+                                StatusCode.INVALID_INPUT)
         value = float(axes[idx])
         if not math.isfinite(value):
-            raise JoyInputError(f"Joy axis {idx} is {value}")
+            raise JoyInputError(f"Joy axis {idx} is {value}", StatusCode.NONFINITE_INPUT)
         out[k] = value
     return out
 

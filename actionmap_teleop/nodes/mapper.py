@@ -38,11 +38,11 @@ from actionmap_teleop.ros.messages import joint_problem, stamp_problem, velocity
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.realtime import REALTIME_PRIORITY, CycleMonitor, request_realtime
 from actionmap_teleop.ros.runner import run_node
-from actionmap_teleop.ros.status import StatusCode, StatusPublisher, read_status
+from actionmap_teleop.ros.status import StatusCode, StatusPublisher, fresh_refusal, read_status
 from actionmap_teleop.ros.throttled_log import ThrottledLogger
 from actionmap_teleop.safety.halt import ZeroLatch
-from actionmap_teleop.safety.limits import scale_text
 from actionmap_teleop.safety.model_check import check_model_file
+from actionmap_teleop.safety.motion_status import motion_status
 
 PARAMS = [
     Param("model", str, "TorchScript action-map file; empty = the bundled default_model"),
@@ -138,12 +138,13 @@ class MapperNode(Node):
             return StatusCode.STALE_INPUT, "no action received yet"
         problem = stamp_problem(now, self.action.header.stamp, self.timeout, "action")
         if problem:
-            return StatusCode.STALE_INPUT, problem
+            return problem
         if self.state is None:
             return StatusCode.STALE_STATE, "no joint state received yet"
-        problem = stamp_problem(now, self.state.header.stamp, self.timeout, "joint state")
+        problem = stamp_problem(now, self.state.header.stamp, self.timeout, "joint state",
+                                StatusCode.STALE_STATE)
         if problem:
-            return StatusCode.STALE_STATE, problem
+            return problem
         if len(self.action.buttons) > 0 and self.action.buttons[0] == 0:
             return StatusCode.DEADMAN_RELEASED, "deadman released"
         a = np.asarray(self.action.axes, dtype=float)
@@ -153,8 +154,7 @@ class MapperNode(Node):
             return StatusCode.NONFINITE_INPUT, f"non-finite action {a.tolist()}"
         q, problem = joint_problem(self.state, self.joints)
         if q is None:
-            code = StatusCode.NONFINITE_INPUT if "non-finite" in problem else StatusCode.INVALID_INPUT
-            return code, problem
+            return problem
         return q, a
 
     def _tick(self) -> None:
@@ -173,21 +173,11 @@ class MapperNode(Node):
         self._report_motion(command)
 
     def _report_motion(self, command) -> None:
-        robot = self.robot_status
-        if (robot is not None and robot[0] == StatusCode.COLLISION_REFUSED
-                and (self.get_clock().now() - robot[2]).nanoseconds * 1e-9 <= self.timeout):
-            self.status.publish(StatusCode.COLLISION_REFUSED, f"the robot refused the motion: {robot[1]}",
-                                halted=False)
-        elif command.limit_scale < 1.0:
-            self.throttled.warn("joint-limit", f"near a position limit at {', '.join(command.joint_limit)}: "
-                                f"command scaled by {scale_text(command.limit_scale)}")
-            self.status.publish(StatusCode.JOINT_LIMIT, "near the position limit of "
-                                + ", ".join(command.joint_limit), scale=f"{command.limit_scale:.4f}")
-        elif command.scale < 1.0:
-            self.status.publish(StatusCode.VELOCITY_SCALED, "command scaled to the joint velocity limits",
-                                scale=f"{command.scale:.4f}")
-        else:
-            self.status.publish(StatusCode.OK, "commanding motion")
+        refused = fresh_refusal(self.robot_status, self.get_clock().now(), self.timeout)
+        status = motion_status(command.limit_scale, command.joint_limit, command.scale, refused=refused)
+        if status.warning is not None:
+            self.throttled.warn(*status.warning)
+        self.status.publish(status.code, status.reason, **status.values)
 
     def _halt(self, code: StatusCode, reason: str) -> None:
         """Publish zero `zero_repeats` times on the transition to halted, then nothing."""

@@ -45,17 +45,18 @@ from actionmap_teleop.cartesian import (
     next_mode,
     twist_from_axes,
 )
-from actionmap_teleop.joy.mapping import apply_deadzone, button_held, pick_axes
+from actionmap_teleop.joy.mapping import JoyInputError, apply_deadzone, button_held, pick_axes
 from actionmap_teleop.robot.panda import ARM_JOINTS, PandaKinematics
 from actionmap_teleop.ros import topics
 from actionmap_teleop.ros.messages import joint_problem, stamp_problem, velocity_command
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.realtime import REALTIME_PRIORITY, CycleMonitor, request_realtime
 from actionmap_teleop.ros.runner import run_node
-from actionmap_teleop.ros.status import StatusCode, StatusPublisher, read_status
+from actionmap_teleop.ros.status import StatusCode, StatusPublisher, fresh_refusal, read_status
 from actionmap_teleop.ros.throttled_log import ThrottledLogger
 from actionmap_teleop.safety.halt import ZeroLatch
-from actionmap_teleop.safety.limits import safe_velocity, scale_text
+from actionmap_teleop.safety.limits import safe_velocity
+from actionmap_teleop.safety.motion_status import motion_status
 
 NODE_NAME = "mode_switch"
 RESET_TIMEOUT_S = 5.0  # a reset call unanswered this long is given up (the sim may have died)
@@ -156,15 +157,14 @@ class ModeSwitchNode(Node):
         now = self.get_clock().now()
         problem = stamp_problem(now, msg.header.stamp, self._param("input_timeout"), "Joy")
         if problem:  # late, from the future or from another clock: untrusted, like no input
-            self.throttled.warn("stale-joy", f"{problem}: stopping")
-            self._joy_time, self._joy_problem = None, (StatusCode.STALE_INPUT, problem)
+            self.throttled.warn("stale-joy", f"{problem.reason}: stopping")
+            self._joy_time, self._joy_problem = None, problem
             return
         try:
             axes = pick_axes(msg.axes, (self._param("axis_horizontal"), self._param("axis_vertical")))
-        except ValueError as err:  # joy.mapping's JoyInputError: too few axes, NaN/Inf
+        except JoyInputError as err:  # too few axes (INVALID_INPUT), NaN/Inf (NONFINITE_INPUT)
             self.throttled.warn("bad-joy", f"{err}: stopping")
-            code = StatusCode.INVALID_INPUT if "needs at least" in str(err) else StatusCode.NONFINITE_INPUT
-            self._joy_time, self._joy_problem = None, (code, str(err))
+            self._joy_time, self._joy_problem = None, err.problem
             return
         stick = apply_deadzone(np.clip(axes, -1.0, 1.0), self._param("deadzone"))
         self._h, self._v = float(stick[0]), float(stick[1])
@@ -198,9 +198,8 @@ class ModeSwitchNode(Node):
     def _on_joint_state(self, msg: JointState) -> None:
         q, problem = joint_problem(msg, ARM_JOINTS)
         if q is None:
-            self.throttled.warn("bad-joint-state", f"{problem}: stopping")
-            code = StatusCode.NONFINITE_INPUT if "non-finite" in problem else StatusCode.INVALID_INPUT
-            self._q_time, self._q_problem = None, (code, problem)
+            self.throttled.warn("bad-joint-state", f"{problem.reason}: stopping")
+            self._q_time, self._q_problem = None, problem
             return
         self._q = q
         self._q_time = self.get_clock().now()
@@ -294,27 +293,13 @@ class ModeSwitchNode(Node):
             self.get_logger().info("input fresh: commanding motion")
         self._cmd_pub.publish(velocity_command(safe.velocity))
         singular = info.manipulability < self._param("singularity_threshold") and np.any(twist)
-        robot = self._robot_status
-        if robot is not None and robot[0] == StatusCode.COLLISION_REFUSED and \
-                (self.get_clock().now() - robot[2]).nanoseconds * 1e-9 <= self._param("input_timeout"):
-            self.status.publish(StatusCode.COLLISION_REFUSED, f"the robot refused the motion: {robot[1]}",
-                                halted=False)
-        elif safe.limit_scale < 1.0:
-            joints = ", ".join(safe.limited_joints)
-            self.throttled.warn("joint-limit", f"near a position limit at {joints}: command scaled by "
-                                f"{scale_text(safe.limit_scale)}")
-            self.status.publish(StatusCode.JOINT_LIMIT, f"near the position limit of {joints}",
-                                scale=f"{safe.limit_scale:.4f}")
-        elif singular:
-            self.throttled.warn("singularity",
-                f"near a singularity (manipulability {info.manipulability:.3f}): slowing down")
-            self.status.publish(StatusCode.SINGULARITY_SLOWDOWN,
-                                f"manipulability {info.manipulability:.4f}: damping raised")
-        elif safe.velocity_scale < 1.0:
-            self.status.publish(StatusCode.VELOCITY_SCALED, "command scaled to the joint velocity limits",
-                                scale=f"{safe.velocity_scale:.4f}")
-        else:
-            self.status.publish(StatusCode.OK, f"commanding motion in mode {self._mode.label}")
+        refused = fresh_refusal(self._robot_status, self.get_clock().now(), self._param("input_timeout"))
+        status = motion_status(safe.limit_scale, safe.limited_joints, safe.velocity_scale, refused=refused,
+                               manipulability=info.manipulability if singular else None,
+                               ok_reason=f"commanding motion in mode {self._mode.label}")
+        if status.warning is not None:
+            self.throttled.warn(*status.warning)
+        self.status.publish(status.code, status.reason, **status.values)
 
     def _halt(self, code: StatusCode, reason: str) -> None:
         """Zero `zero_repeats` times (one per period) on the transition to halted, then nothing."""

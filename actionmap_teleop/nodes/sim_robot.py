@@ -49,7 +49,7 @@ from actionmap_teleop.ros import topics
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.realtime import REALTIME_PRIORITY, CycleMonitor, request_realtime
 from actionmap_teleop.ros.runner import run_node
-from actionmap_teleop.ros.status import StatusCode, StatusPublisher
+from actionmap_teleop.ros.status import Problem, StatusCode, StatusPublisher
 from actionmap_teleop.ros.throttled_log import ThrottledLogger
 from actionmap_teleop.safety.limits import scale_text
 from actionmap_teleop.sim.panda_sim import JOINT_NAMES, PandaSim, StepResult
@@ -99,7 +99,7 @@ class SimRobotNode(Node):
         self._command_ns = 0  # node-clock time the held command arrived
         self._command_src_ns = 0  # its DDS source timestamp (wall clock of the sender), 0: unknown
         self._reset_wall_ns = 0  # commands sent (DDS source time) before this are discarded
-        self._invalid: str | None = None  # why the last command was rejected, until a valid one
+        self._invalid: Problem | None = None  # why the last command was rejected, until a valid one
         self.state_pub = topics.advertise(self, JointState, p["joint_state_topic"], topics.CONTROL_QOS)
         self.pose_pub = topics.advertise(self, PoseStamped, p["hand_pose_topic"], topics.CONTROL_QOS)
         self.cycles = CycleMonitor(1.0 / p["rate_hz"], self.throttled)
@@ -139,7 +139,7 @@ class SimRobotNode(Node):
                 return
             if invalid:
                 self._command, self._invalid = None, invalid  # halt now rather than keep the previous one
-                self.throttled.warn("invalid-command", f"rejected velocity command: {invalid}")
+                self.throttled.warn("invalid-command", f"rejected velocity command: {invalid.reason}")
                 return
             self._command, self._command_ns, self._command_src_ns = qdot, now, sent
             self._invalid = None
@@ -194,15 +194,14 @@ class SimRobotNode(Node):
             self.throttled.info("velocity-scaled",
                                 f"command scaled by {scale_text(r.velocity_scale)} to the limits")
 
-    def _publish_status(self, r: StepResult, fresh: bool, invalid: str | None) -> None:
+    def _publish_status(self, r: StepResult, fresh: bool, invalid: Problem | None) -> None:
         if r.collision_refused:
             self.status.publish(StatusCode.COLLISION_REFUSED, r.contact.describe(), halted=False)
         elif r.joint_limit:
             self.status.publish(StatusCode.JOINT_LIMIT, "position limit at " + ", ".join(r.joint_limit),
                                 halted=False)
         elif invalid:
-            code = StatusCode.NONFINITE_INPUT if "non-finite" in invalid else StatusCode.INVALID_INPUT
-            self.status.publish(code, f"rejected command: {invalid}")
+            self.status.publish(invalid.code, f"rejected command: {invalid.reason}")
         elif not fresh:
             limit = self.params["command_timeout"]
             self.status.publish(StatusCode.COMMAND_TIMEOUT, f"no command younger than {limit:g} s: holding")

@@ -186,7 +186,7 @@ class SimUserNode(Node):
     def _on_joints(self, msg: JointState) -> None:
         q, problem = joint_problem(msg, ARM_JOINTS)
         if q is None:
-            self.throttled.warn("bad-joint-state", f"ignored a joint state: {problem}")
+            self.throttled.warn("bad-joint-state", f"ignored a joint state: {problem.reason}")
             return
         fingers, _ = joint_problem(msg, FINGER_JOINTS)  # None: the gripper is not seen
         self.user.observe_joints(self._now(), q, fingers)

@@ -12,6 +12,8 @@ from rclpy.time import Time as RclTime
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from actionmap_teleop.status_codes import Problem, StatusCode
+
 
 def stamp_age(now: RclTime, stamp: Time) -> float:
     """Seconds from a header stamp to `now` (negative for a stamp in the future)."""
@@ -32,22 +34,28 @@ def is_fresh(now: RclTime, stamp: Time, timeout: float) -> bool:
 OTHER_CLOCK_S = 600.0
 
 
-def stamp_problem(now: RclTime, stamp: Time, timeout: float, what: str = "input") -> str | None:
-    """None when the stamp is fresh (see is_fresh), else why not, for the log and status."""
+def stamp_problem(
+    now: RclTime, stamp: Time, timeout: float, what: str = "input", code: StatusCode = StatusCode.STALE_INPUT
+) -> Problem | None:
+    """None when the stamp is fresh (see is_fresh), else why not, for the log and status.
+
+    Any stale stamp is `code` (STALE_INPUT; STALE_STATE for a joint state): the caller
+    says what the stamp belongs to.
+    """
     age = stamp_age(now, stamp)
     if abs(age) <= timeout:
         return None
     when = stamp.sec + stamp.nanosec * 1e-9
     if stamp.sec == 0 and stamp.nanosec == 0:
-        return f"{what} is not stamped (stamp 0): its age is unknown"
+        return Problem(code, f"{what} is not stamped (stamp 0): its age is unknown")
     if abs(age) > OTHER_CLOCK_S:
-        return (
+        return Problem(code, (
             f"{what} stamp {when:.3f} s is {age:+.0f} s off this node's clock "
             f"({now.nanoseconds * 1e-9:.3f} s): another clock (sim time vs wall time?)"
-        )
+        ))
     if age < 0:
-        return f"{what} stamp is {-age:.3f} s in the future (limit {timeout:g} s)"
-    return f"{what} is {age:.3f} s old (timeout {timeout:g} s)"
+        return Problem(code, f"{what} stamp is {-age:.3f} s in the future (limit {timeout:g} s)")
+    return Problem(code, f"{what} is {age:.3f} s old (timeout {timeout:g} s)")
 
 
 def pick_joints(msg: JointState, names: Sequence[str]) -> np.ndarray | None:
@@ -56,24 +64,26 @@ def pick_joints(msg: JointState, names: Sequence[str]) -> np.ndarray | None:
     return q
 
 
-def joint_problem(msg: JointState, names: Sequence[str]) -> tuple[np.ndarray | None, str | None]:
+def joint_problem(msg: JointState, names: Sequence[str]) -> tuple[np.ndarray | None, Problem | None]:
     """(positions of `names` in that order, None) or (None, what is wrong with the message).
 
     Extra and reordered joints are fine (picked by name); a missing, duplicated or
-    non-finite one is not, nor a position array that does not match the names.
+    non-finite one is not, nor a position array that does not match the names. The
+    problem's code is NONFINITE_INPUT for a NaN/Inf position, INVALID_INPUT for the rest.
     """
     if len(msg.position) != len(msg.name):
-        return None, f"joint state has {len(msg.name)} names but {len(msg.position)} positions"
+        return None, Problem(StatusCode.INVALID_INPUT,
+                             f"joint state has {len(msg.name)} names but {len(msg.position)} positions")
     index = {n: i for i, n in enumerate(msg.name)}
     missing = [n for n in names if n not in index]
     if missing:
-        return None, "joint state lacks " + ", ".join(missing)
+        return None, Problem(StatusCode.INVALID_INPUT, "joint state lacks " + ", ".join(missing))
     if len(index) != len(msg.name) and any(list(msg.name).count(n) > 1 for n in names):
-        return None, "joint state names a joint twice"
+        return None, Problem(StatusCode.INVALID_INPUT, "joint state names a joint twice")
     q = np.array([msg.position[index[n]] for n in names], dtype=float)
     if not np.all(np.isfinite(q)):
         bad = [n for n, v in zip(names, q, strict=True) if not np.isfinite(v)]
-        return None, "non-finite joint position for " + ", ".join(bad)
+        return None, Problem(StatusCode.NONFINITE_INPUT, "non-finite joint position for " + ", ".join(bad))
     return q, None
 
 

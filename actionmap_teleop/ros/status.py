@@ -15,39 +15,27 @@ is the standard **diagnostic_msgs/DiagnosticStatus**:
 
 `read_status(msg)` turns one back into (code, reason). The topic is the node's private
 `~/status` (/mapper/status, /mode_switch/status, /sim_robot/status), QoS STATUS_QOS.
+The codes themselves (StatusCode, HALTING, Problem) live in the ROS-free
+actionmap_teleop.status_codes, so the cores that detect a problem can name its code; they
+are re-exported here.
 """
 
 from __future__ import annotations
 
 import time
-from enum import IntEnum
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from rclpy.node import Node
+from rclpy.time import Time
 
 from actionmap_teleop.ros import topics
 from actionmap_teleop.ros.realtime import CycleMonitor
+from actionmap_teleop.status_codes import HALTING, Problem, StatusCode
+
+__all__ = ["HALTING", "HARDWARE_ID", "LEVELS", "Problem", "StatusCode", "StatusPublisher", "fresh_refusal",
+           "read_status", "status_message"]
 
 HARDWARE_ID = "actionmap_teleop"
-
-
-class StatusCode(IntEnum):
-    OK = 0
-    # moving, but changed on the way
-    VELOCITY_SCALED = 1  # the command was scaled down to the joint velocity limits
-    JOINT_LIMIT = 2  # the command was scaled down (to zero at the bound) near a position limit
-    SINGULARITY_SLOWDOWN = 3  # damping raised near a singularity (mode_switch)
-    COLLISION_REFUSED = 4  # the sim refused a step that would collide
-    # halted: zero sent, then nothing
-    STALE_INPUT = 10  # action / Joy too old, from the future, or from another clock
-    STALE_STATE = 11  # joint state too old (or from another clock)
-    DEADMAN_RELEASED = 12
-    NONFINITE_INPUT = 13  # NaN/Inf in the action, Joy axes or joint positions
-    INVALID_INPUT = 14  # wrong length, missing joint: well-formed numbers, wrong shape
-    NONFINITE_MODEL_OUTPUT = 15  # the map (or the DLS solve) returned NaN/Inf
-    RESETTING = 16  # a reset is pending, or the node holds until the stick is centred
-    COMMAND_TIMEOUT = 17  # the sim: no command younger than command_timeout
-
 
 LEVELS: dict[StatusCode, bytes] = {
     StatusCode.OK: DiagnosticStatus.OK,
@@ -64,10 +52,6 @@ LEVELS: dict[StatusCode, bytes] = {
     StatusCode.RESETTING: DiagnosticStatus.OK,
     StatusCode.COMMAND_TIMEOUT: DiagnosticStatus.STALE,
 }
-
-# Codes under which a node commands no motion (its output is zero or nothing).
-HALTING = frozenset(c for c in StatusCode if c >= 10)
-
 
 def status_message(
     name: str, code: StatusCode, reason: str, halted: bool, **values: object
@@ -91,6 +75,14 @@ def read_status(msg: DiagnosticStatus) -> tuple[StatusCode | None, str]:
         return StatusCode[code or head], reason
     except KeyError:
         return None, msg.message
+
+
+def fresh_refusal(robot: tuple[StatusCode | None, str, Time] | None, now: Time, timeout: float) -> str | None:
+    """The robot's reason when its last status (code, reason, arrival on the node clock) is a
+    COLLISION_REFUSED at most `timeout` s old, else None: what safety.motion_status relays."""
+    if robot is None or robot[0] != StatusCode.COLLISION_REFUSED:
+        return None
+    return robot[1] if (now - robot[2]).nanoseconds * 1e-9 <= timeout else None
 
 
 class StatusPublisher:

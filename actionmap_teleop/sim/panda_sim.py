@@ -45,6 +45,7 @@ from actionmap_teleop.sim.scene import (
     geom_name,
     load_scene,
 )
+from actionmap_teleop.status_codes import Problem, StatusCode
 from actionmap_teleop.task.snapshot import TaskSnapshot
 
 GRIP_BODY = "panda_hand_tcp"  # the grip point, between the fingertips
@@ -312,17 +313,19 @@ class PandaSim:
         return found
 
     # --- stepping --------------------------------------------------------------------------------
-    def validate(self, qdot) -> tuple[np.ndarray, str | None]:
-        """(qdot as 7 floats, None) or (zeros, the reason it is not a valid command)."""
+    def validate(self, qdot) -> tuple[np.ndarray, Problem | None]:
+        """(qdot as 7 floats, None) or (zeros, why it is not a valid command: NONFINITE_INPUT
+        for a NaN/Inf velocity, INVALID_INPUT for the rest)."""
+        zero = np.zeros(7)
         try:
             v = np.asarray(qdot, dtype=float).reshape(-1)
         except (TypeError, ValueError):
-            return np.zeros(7), "not a numeric array"
+            return zero, Problem(StatusCode.INVALID_INPUT, "not a numeric array")
         if v.shape != (7,):
-            return np.zeros(7), f"expected 7 joint velocities, got {v.size}"
+            return zero, Problem(StatusCode.INVALID_INPUT, f"expected 7 joint velocities, got {v.size}")
         bad = [ARM_JOINTS[i] for i in np.flatnonzero(~np.isfinite(v))]
         if bad:
-            return np.zeros(7), "non-finite velocity for " + ", ".join(bad)
+            return zero, Problem(StatusCode.NONFINITE_INPUT, "non-finite velocity for " + ", ".join(bad))
         return v, None
 
     def step(self, qdot: np.ndarray, dt: float) -> StepResult:
@@ -332,7 +335,7 @@ class PandaSim:
         info: dict = {}
         v, invalid = self.validate(qdot)
         if invalid:
-            info["invalid_command"] = invalid
+            info["invalid_command"] = invalid.reason
         v, scale = self.limits.scale_velocity(v)
         if scale < 1.0:
             info.update(velocity_scaled=True, velocity_scale=scale)
