@@ -20,7 +20,7 @@ def test_bad_observations_are_ignored():
         joys: list[Joy] = []
         probe.create_subscription(Joy, "/joy", joys.append, topics.JOY_QOS)
         states = probe.create_publisher(JointState, "/joint_states", topics.CONTROL_QOS)
-        cup = probe.create_publisher(String, "/cup_state", topics.TASK_STATE_QOS)
+        cup = probe.create_publisher(String, "/cup_state", topics.STATUS_QOS)
         mode = probe.create_publisher(String, "/mode_switch/mode", topics.MODE_QOS)
         mode.publish(String(data="xy"))
 

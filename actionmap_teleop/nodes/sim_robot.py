@@ -40,7 +40,6 @@ import time
 import numpy as np
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64MultiArray, String
 from std_srvs.srv import Trigger
@@ -78,12 +77,6 @@ PARAMS = [
           None, True),
     Param("cup_pose_topic", str, "the cup's pose out (geometry_msgs/PoseStamped)", None, True),
 ]
-# The task state: a short queue so the monitor sees every grasp/release transition.
-CUP_STATE_QOS = QoSProfile(
-    depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE
-)
-
-
 class SimRobotNode(Node):
     def __init__(self, *, context=None, overrides: dict | None = None) -> None:
         super().__init__("sim_robot", context=context)
@@ -111,7 +104,7 @@ class SimRobotNode(Node):
         if p["cup_object"] and not self.cup:
             self.get_logger().warn(f"no graspable {p['cup_object']!r} in the scene: no cup state published")
         if self.cup:
-            self.cup_state_pub = topics.advertise(self, String, p["cup_state_topic"], CUP_STATE_QOS)
+            self.cup_state_pub = topics.advertise(self, String, p["cup_state_topic"], topics.STATUS_QOS)
             self.cup_pose_pub = topics.advertise(self, PoseStamped, p["cup_pose_topic"], topics.CONTROL_QOS)
         self.viewer = self._open_viewer() if p["viewer"] else None
         self.timer = self.create_timer(self.dt, self._tick)

@@ -162,7 +162,7 @@ class SimUserNode(Node):
         self.joy_pub = topics.advertise(self, Joy, p["joy_topic"], topics.JOY_QOS)
         self.progress_pub = self.create_publisher(String, "~/progress", PROGRESS_QOS)
         topics.subscribe(self, JointState, p["joint_state_topic"], self._on_joints, topics.SENSOR_QOS)
-        topics.subscribe(self, String, p["cup_state_topic"], self._on_cup, topics.TASK_STATE_QOS)
+        topics.subscribe(self, String, p["cup_state_topic"], self._on_cup, topics.STATUS_QOS)
         topics.subscribe(self, String, p["mode_topic"], self._on_mode, topics.MODE_QOS)
         self.create_timer(1.0 / p["rate_hz"], self._tick)
         self.get_logger().info(

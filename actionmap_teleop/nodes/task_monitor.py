@@ -30,6 +30,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
+from actionmap_teleop.ros import topics
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.runner import run_node
 from actionmap_teleop.ros.throttled_log import ThrottledLogger
@@ -44,12 +45,6 @@ EVENTS_QOS = QoSProfile(
 OUTCOME_QOS = QoSProfile(
     depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
 )  # a late logger gets the last one
-SNAPSHOT_QOS = QoSProfile(
-    depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE
-)
-MODE_QOS = QoSProfile(
-    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
-)
 
 PARAMS = [
     Param("snapshot_topic", str, "the sim's cup state in (std_msgs/String, JSON)", read_only=True),
@@ -126,8 +121,8 @@ class TaskMonitorNode(Node):
         self._last_snapshot_s: float | None = None
         self.events_pub = self.create_publisher(String, p["events_topic"], EVENTS_QOS)
         self.outcome_pub = self.create_publisher(String, p["outcome_topic"], OUTCOME_QOS)
-        self.create_subscription(String, p["snapshot_topic"], self._on_snapshot, SNAPSHOT_QOS)
-        self.create_subscription(String, p["mode_topic"], self._on_mode, MODE_QOS)
+        self.create_subscription(String, p["snapshot_topic"], self._on_snapshot, topics.STATUS_QOS)
+        self.create_subscription(String, p["mode_topic"], self._on_mode, topics.MODE_QOS)
         self.create_service(Trigger, p["end_trial_service"], self._on_end_trial)
         self.create_service(Trigger, p["reset_trial_service"], self._on_reset_trial)
         self.robot_reset = (

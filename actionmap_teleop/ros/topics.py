@@ -50,16 +50,9 @@ MODE_QOS = QoSProfile(
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 
-# Status at the control rate: a short queue so a monitor sees every transition.
+# Status at the control rate and the sim's task state (/cup_state): every change matters,
+# so a short reliable queue lets a monitor see every transition (a code, a grasp, a release).
 STATUS_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=10,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)
-
-# The sim's task state (cup): every change matters, a short reliable queue.
-TASK_STATE_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=10,
     reliability=ReliabilityPolicy.RELIABLE,
@@ -94,7 +87,7 @@ QOS_TABLE: tuple[TopicQoS, ...] = (
     TopicQoS(HAND_POSE, "geometry_msgs/PoseStamped", CONTROL_QOS, {}, ("sim_robot",)),
     TopicQoS(GRIPPER_COMMAND, "std_msgs/Bool", CONTROL_QOS, {"sim_robot": CONTROL_QOS}, ()),
     TopicQoS(MODE, "std_msgs/String", MODE_QOS, {}, ("mode_switch",)),
-    TopicQoS("/cup_state", "std_msgs/String (JSON)", TASK_STATE_QOS, {}, ("sim_robot",)),
+    TopicQoS("/cup_state", "std_msgs/String (JSON)", STATUS_QOS, {}, ("sim_robot",)),
     TopicQoS("/cup_pose", "geometry_msgs/PoseStamped", CONTROL_QOS, {}, ("sim_robot",)),
     TopicQoS("/mapper/status", "diagnostic_msgs/DiagnosticStatus", STATUS_QOS, {}, ("mapper",)),
     TopicQoS("/mode_switch/status", "diagnostic_msgs/DiagnosticStatus", STATUS_QOS, {}, ("mode_switch",)),
