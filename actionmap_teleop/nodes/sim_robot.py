@@ -40,7 +40,6 @@ import time
 import numpy as np
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64MultiArray, String
 from std_srvs.srv import Trigger
@@ -49,7 +48,7 @@ from actionmap_teleop.ros import topics
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.realtime import REALTIME_PRIORITY, CycleMonitor, request_realtime
 from actionmap_teleop.ros.runner import run_node
-from actionmap_teleop.ros.status import StatusCode, StatusPublisher
+from actionmap_teleop.ros.status import Problem, StatusCode, StatusPublisher
 from actionmap_teleop.ros.throttled_log import ThrottledLogger
 from actionmap_teleop.safety.limits import scale_text
 from actionmap_teleop.sim.panda_sim import JOINT_NAMES, PandaSim, StepResult
@@ -78,12 +77,6 @@ PARAMS = [
           None, True),
     Param("cup_pose_topic", str, "the cup's pose out (geometry_msgs/PoseStamped)", None, True),
 ]
-# The task state: a short queue so the monitor sees every grasp/release transition.
-CUP_STATE_QOS = QoSProfile(
-    depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE
-)
-
-
 class SimRobotNode(Node):
     def __init__(self, *, context=None, overrides: dict | None = None) -> None:
         super().__init__("sim_robot", context=context)
@@ -99,7 +92,7 @@ class SimRobotNode(Node):
         self._command_ns = 0  # node-clock time the held command arrived
         self._command_src_ns = 0  # its DDS source timestamp (wall clock of the sender), 0: unknown
         self._reset_wall_ns = 0  # commands sent (DDS source time) before this are discarded
-        self._invalid: str | None = None  # why the last command was rejected, until a valid one
+        self._invalid: Problem | None = None  # why the last command was rejected, until a valid one
         self.state_pub = topics.advertise(self, JointState, p["joint_state_topic"], topics.CONTROL_QOS)
         self.pose_pub = topics.advertise(self, PoseStamped, p["hand_pose_topic"], topics.CONTROL_QOS)
         self.cycles = CycleMonitor(1.0 / p["rate_hz"], self.throttled)
@@ -111,7 +104,7 @@ class SimRobotNode(Node):
         if p["cup_object"] and not self.cup:
             self.get_logger().warn(f"no graspable {p['cup_object']!r} in the scene: no cup state published")
         if self.cup:
-            self.cup_state_pub = topics.advertise(self, String, p["cup_state_topic"], CUP_STATE_QOS)
+            self.cup_state_pub = topics.advertise(self, String, p["cup_state_topic"], topics.STATUS_QOS)
             self.cup_pose_pub = topics.advertise(self, PoseStamped, p["cup_pose_topic"], topics.CONTROL_QOS)
         self.viewer = self._open_viewer() if p["viewer"] else None
         self.timer = self.create_timer(self.dt, self._tick)
@@ -139,7 +132,7 @@ class SimRobotNode(Node):
                 return
             if invalid:
                 self._command, self._invalid = None, invalid  # halt now rather than keep the previous one
-                self.throttled.warn("invalid-command", f"rejected velocity command: {invalid}")
+                self.throttled.warn("invalid-command", f"rejected velocity command: {invalid.reason}")
                 return
             self._command, self._command_ns, self._command_src_ns = qdot, now, sent
             self._invalid = None
@@ -194,15 +187,14 @@ class SimRobotNode(Node):
             self.throttled.info("velocity-scaled",
                                 f"command scaled by {scale_text(r.velocity_scale)} to the limits")
 
-    def _publish_status(self, r: StepResult, fresh: bool, invalid: str | None) -> None:
+    def _publish_status(self, r: StepResult, fresh: bool, invalid: Problem | None) -> None:
         if r.collision_refused:
             self.status.publish(StatusCode.COLLISION_REFUSED, r.contact.describe(), halted=False)
         elif r.joint_limit:
             self.status.publish(StatusCode.JOINT_LIMIT, "position limit at " + ", ".join(r.joint_limit),
                                 halted=False)
         elif invalid:
-            code = StatusCode.NONFINITE_INPUT if "non-finite" in invalid else StatusCode.INVALID_INPUT
-            self.status.publish(code, f"rejected command: {invalid}")
+            self.status.publish(invalid.code, f"rejected command: {invalid.reason}")
         elif not fresh:
             limit = self.params["command_timeout"]
             self.status.publish(StatusCode.COMMAND_TIMEOUT, f"no command younger than {limit:g} s: holding")
