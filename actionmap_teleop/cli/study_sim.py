@@ -72,7 +72,7 @@ def _pairs(pairs: list[str], what: str, parse=str) -> dict:
 
 def run(args: argparse.Namespace, say=print) -> list[dict[str, str]]:
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    from actionmap_teleop.sim_user import results
+    from actionmap_teleop.study import sim_results as results
     from actionmap_teleop.study.simulated import TrialSpec, run_trial
 
     models = _pairs(args.model, "--model")

@@ -1,5 +1,4 @@
-"""Simulated joystick users for the cup task: the `sim_user` node and `study_sim` (no ROS in here
-except trials.py).
+"""Simulated joystick users for the cup task: the core of the `sim_user` node (no ROS in here).
 
 - plan.py: `cup_task_plan(scene, home, PlanConfig)` -> [Target] (the scripted demos' grip-point
   via-points with tolerances, gripper presses at the grasp and release, the pour held until the
@@ -11,6 +10,7 @@ except trials.py).
 - stick.py: `StickModel(JoyMapping)` inverts the Joy mapping (joy_input's or mode_switch's dead
   zone, scale, invert) so the interface receives the chosen value; stick noise on the raw axes.
 - user.py: `SimUser(tracker, policy, stick, UserConfig)`: delayed observations in, Joy out.
-- trials.py: `run_trial(TrialSpec, bag)` one real-time trial through the full live graph.
-- results.py: results.csv rows, the Markdown table and the bar chart with Wilson intervals.
+
+The trials of `study_sim` (a simulated user through the full live graph) and their results
+table are in actionmap_teleop.study (simulated.py, sim_results.py).
 """

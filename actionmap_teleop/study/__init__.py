@@ -3,7 +3,9 @@
 Pure parts (no ROS): `protocol` (schedule from participant id + seed, balanced order),
 `questionnaire` (NASA-TLX and Likert schema, validation, prompting, CSV), `layout`
 (study folder and outcome CSV), `stats` (Kruskal–Wallis, Dunn, Wilson), `plots`,
-`report` (the `analyze` command's work) and `synthetic` (a generated study folder).
-ROS parts: `session` runs trials on the live graph; the recorder node is
+`report` (the `analyze` command's work), `synthetic` (a generated study folder) and
+`sim_results` (study_sim's results.csv, table and chart).
+ROS parts: `session` runs a participant's trials and `simulated` a simulated user's, both
+on the live graph of actionmap_teleop.graph; the recorder node is
 `actionmap_teleop.nodes.study.StudyNode`.
 """
