@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import gc
+import signal
 import sys
 from collections.abc import Callable
 
@@ -63,7 +64,16 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None) -> in
         rclpy.logging.get_logger(name).fatal(f"cannot start: {err}")
         return 1
     finally:
+        _ignore_further_signals()
         if node is not None:
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
+
+
+def _ignore_further_signals() -> None:
+    """Finish the teardown whatever else arrives: a second Ctrl-C or a SIGTERM during
+    destroy_node() used to end the process with a KeyboardInterrupt traceback (or killed by
+    the signal) instead of exit 0; the node has already stopped commanding by then."""
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_IGN)

@@ -1,0 +1,109 @@
+"""The README's ROS-native path through the real `ros2` CLI: colcon build, `ros2 pkg executables`,
+`ros2 run` of sim_robot, joy_input and mapper (and mode_switch), `ros2 topic pub /joy` moves the
+arm and stopping halts it, `ros2 service call /reset`, `ros2 param list/get/describe`, and a
+clean Ctrl-C exit. Skipped, with the reason, where the ros2 CLI is not installed."""
+
+from __future__ import annotations
+
+import re
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from ros2_cli import STARTUP_S, Workspace, executables, interrupt, require_cli
+from ros_graph import RosGraph, next_domain_id
+from sensor_msgs.msg import JointState
+
+from actionmap_teleop.robot.panda import READY_POSE
+from actionmap_teleop.ros import topics
+
+JOY_UP_NOW = '{header: {stamp: now}, axes: [0.0, 0.5]}'
+
+
+@pytest.fixture(scope="module")
+def ws(tmp_path_factory) -> Workspace:
+    require_cli()
+    return Workspace(tmp_path_factory.mktemp("ws"), next_domain_id())
+
+
+class Arm:
+    """The test's own view of the arm: the latest /joint_states."""
+
+    def __init__(self, graph: RosGraph) -> None:
+        self.states: list[JointState] = []
+        graph.node("cli_test").create_subscription(JointState, topics.JOINT_STATES, self.states.append, 10)
+
+    def q(self) -> np.ndarray | None:
+        return np.array(self.states[-1].position[:7]) if self.states else None
+
+    def moving(self) -> bool:
+        return bool(self.states) and bool(np.any(np.abs(self.states[-1].velocity[:7]) > 1e-6))
+
+
+def test_ros2_pkg_executables_lists_every_executable(ws: Workspace) -> None:
+    out = ws.run("ros2 pkg executables actionmap_teleop")
+    assert out.returncode == 0, out.stderr
+    listed = {line.split()[1] for line in out.stdout.splitlines() if line.startswith("actionmap_teleop ")}
+    assert listed == set(executables())
+
+
+def test_ros2_run_topic_pub_service_call_and_params(ws: Workspace, tmp_path: Path) -> None:
+    logs = {name: tmp_path / f"{name}.log" for name in ("sim_robot", "joy_input", "mapper")}
+    procs = {name: ws.start(f"ros2 run actionmap_teleop {name}", log) for name, log in logs.items()}
+
+    def output() -> str:
+        return "\n".join(f"--- {n} (rc {p.poll()}):\n{logs[n].read_text()[-1500:]}" for n, p in procs.items())
+
+    try:
+        with RosGraph(domain_id=ws.domain) as g:
+            arm = Arm(g)
+            up = g.spin_until(lambda: arm.q() is not None and "trusted by" in logs["mapper"].read_text(),
+                              STARTUP_S)
+            assert up, "the nodes did not come up\n" + output()
+            np.testing.assert_allclose(arm.q(), READY_POSE, atol=1e-6)
+
+            # `ros2 topic pub` with a stamp of now, 20 Hz for 2 s: the arm moves, then halts.
+            pub = ws.start(f"ros2 topic pub -r 20 -t 40 /joy sensor_msgs/msg/Joy '{JOY_UP_NOW}'",
+                           tmp_path / "pub.log")
+            assert g.spin_until(arm.moving, 30.0), "ros2 topic pub did not move the arm\n" + output()
+            moved_from = arm.q()
+            assert pub.wait(timeout=30.0) == 0, (tmp_path / "pub.log").read_text()
+            assert g.spin_until(lambda: not arm.moving(), 5.0), "the arm kept moving after the input stopped"
+            assert np.linalg.norm(arm.q() - READY_POSE) > 1e-3 and np.linalg.norm(arm.q() - moved_from) > 0
+
+            reset = ws.run("ros2 service call /reset std_srvs/srv/Trigger")
+            assert reset.returncode == 0 and "success=True" in reset.stdout, reset.stdout + reset.stderr
+            assert g.spin_until(lambda: np.linalg.norm(arm.q() - READY_POSE) < 1e-6, 5.0)
+
+        listed = ws.param("list", "/mapper")
+        assert listed.returncode == 0, listed.stderr
+        for name in ("speed_scale", "input_timeout", "rate_hz", "model", "default_model"):
+            assert re.search(rf"^\s+{name}$", listed.stdout, re.M), f"{name} not listed:\n{listed.stdout}"
+        got = ws.param("get", "/mapper", "input_timeout")
+        assert got.returncode == 0 and "0.2" in got.stdout, got.stdout + got.stderr
+        described = ws.param("describe", "/mapper", "speed_scale")
+        assert described.returncode == 0 and "Min value" in described.stdout, described.stdout
+    finally:
+        codes = {name: interrupt(proc) for name, proc in procs.items()}
+    assert codes == dict.fromkeys(procs, 0), output()
+    for name, log in logs.items():
+        assert "Traceback" not in log.read_text(), f"{name} printed a traceback on Ctrl-C:\n{output()}"
+
+
+def test_ros2_run_mode_switch_moves_the_hand(ws: Workspace, tmp_path: Path) -> None:
+    logs = {name: tmp_path / f"{name}.log" for name in ("sim_robot", "mode_switch")}
+    procs = {name: ws.start(f"ros2 run actionmap_teleop {name}", log) for name, log in logs.items()}
+    try:
+        with RosGraph(domain_id=ws.domain) as g:
+            arm = Arm(g)
+            assert g.spin_until(lambda: arm.q() is not None, STARTUP_S), logs["sim_robot"].read_text()
+            time.sleep(2.0)  # mode_switch imports Pinocchio
+            pub = ws.start(f"ros2 topic pub -r 20 -t 60 /joy sensor_msgs/msg/Joy '{JOY_UP_NOW}'",
+                           tmp_path / "pub.log")
+            moved = g.spin_until(lambda: np.linalg.norm(arm.q() - READY_POSE) > 1e-2, 40.0)
+            assert moved, "\n".join(log.read_text()[-1500:] for log in logs.values())
+            interrupt(pub)
+    finally:
+        codes = {name: interrupt(proc) for name, proc in procs.items()}
+    assert codes == dict.fromkeys(procs, 0), {n: logs[n].read_text()[-1500:] for n in logs}
