@@ -21,6 +21,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import hashlib
+import io
 import json
 import math
 import warnings
@@ -36,6 +37,7 @@ from torch import Tensor, nn
 
 from .. import __version__
 from ..robot.panda import ARM_JOINTS
+from ..safety.model_check import read_file_once
 from .lipschitz import strip_power_vectors
 from .models import DECODERS, parameter_count
 
@@ -157,11 +159,16 @@ class ActionMap:
     """A loaded, validated map. Call it with numpy arrays: map(q (d,), a (n,)) -> (d,) per stride."""
 
     def __init__(
-        self, module: torch.jit.ScriptModule, metadata: MapMetadata, path: Path | None = None
+        self,
+        module: torch.jit.ScriptModule,
+        metadata: MapMetadata,
+        path: Path | None = None,
+        sha256: str | None = None,
     ) -> None:
         self.module = module
         self.metadata = metadata
-        self.path = path
+        self.path = path  # the file it was loaded from (symlinks resolved)
+        self.sha256 = sha256  # of the file bytes it was loaded from
         self.state_dim = len(metadata.joint_names)
         self.action_dim = metadata.action_dim
         self._per_second = 1.0 / (metadata.stride * metadata.sample_period)
@@ -216,18 +223,40 @@ class ActionMap:
 
 
 def load_map(path: Path | str, joint_names: Sequence[str] | None = ARM_JOINTS) -> ActionMap:
-    """Load and validate a model file; joint_names=None skips the robot check."""
+    """Load and validate a model file; joint_names=None skips the robot check.
+
+    The file is read once and everything (archive check, TorchScript module, metadata.json)
+    comes from those bytes. To load only a trusted file use
+    safety.model_check.load_trusted_map, which checks the digest of the same bytes.
+    """
     path = Path(path)
     if not path.is_file():
         raise ModelFileError(path, ["file does not exist" if not path.exists() else "not a regular file"])
-    problem = _archive_problem(path)
+    try:
+        raw = read_file_once(path, "model file")
+    except FileNotFoundError as err:  # gone or replaced by a non-file since the check above
+        raise ModelFileError(path, [str(err)]) from err
+    return load_map_bytes(raw.data, raw.real_path, joint_names)
+
+
+def load_map_bytes(
+    data: bytes, path: Path | str, joint_names: Sequence[str] | None = ARM_JOINTS
+) -> ActionMap:
+    """Load and validate a map from the bytes of a model file; `path` names it in errors.
+
+    torch.jit.load reads the module AND the metadata.json extra file from these bytes
+    (an in-memory buffer), never from the file system.
+    """
+    path = Path(path)
+    data = bytes(data)
+    problem = _archive_problem(data)
     if problem:
         raise ModelFileError(path, [problem])
     extra = {METADATA_NAME: ""}
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", DeprecationWarning)
-            module = torch.jit.load(str(path), map_location="cpu", _extra_files=extra)
+            module = torch.jit.load(io.BytesIO(data), map_location="cpu", _extra_files=extra)
     except Exception as err:  # noqa: BLE001 - any failure to load means an unusable file
         raise ModelFileError(path, [f"torch.jit.load failed: {str(err).splitlines()[0]}"]) from err
     module.eval()
@@ -239,20 +268,23 @@ def load_map(path: Path | str, joint_names: Sequence[str] | None = ARM_JOINTS) -
         problems.append(f"joint names {meta.joint_names} do not match the robot's {list(joint_names)}")
     if problems:
         raise ModelFileError(path, problems)
-    return ActionMap(module, meta, path)
+    return ActionMap(module, meta, path, sha256=hashlib.sha256(data).hexdigest())
 
 
-def _archive_problem(path: Path) -> str | None:
-    with path.open("rb") as f:
-        head = f.read(4)
+def _archive_problem(data: bytes) -> str | None:
+    head = data[:4]
     if head[:1] == b"\x80":
         return (
             "this is a pickle file, not a TorchScript archive; pickles are never loaded (they can run code)"
         )
-    if head != b"PK\x03\x04" or not zipfile.is_zipfile(path):
+    buffer = io.BytesIO(data)
+    if head != b"PK\x03\x04" or not zipfile.is_zipfile(buffer):
         return "not a TorchScript archive (not a zip file)"
-    with zipfile.ZipFile(path) as z:
-        names = {n.split("/", 1)[-1] for n in z.namelist()}
+    try:
+        with zipfile.ZipFile(buffer) as z:
+            names = {n.split("/", 1)[-1] for n in z.namelist()}
+    except zipfile.BadZipFile as err:
+        return f"not a TorchScript archive (broken zip file: {err})"
     if "constants.pkl" not in names or "code" not in {n.split("/", 1)[0] for n in names}:
         if "data.pkl" in names:
             return "this is a torch.save() checkpoint, not a TorchScript model; export maps with export_map"

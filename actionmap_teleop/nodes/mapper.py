@@ -17,6 +17,8 @@ command is scaled so no joint moves towards its bound (actionmap_teleop.safety.l
 The model file is loaded only after its SHA-256 is found in the bundled
 models/MANIFEST.json or in `model_allow_list` (actionmap_teleop.safety.model_check);
 `verify_model: false` skips that, with an error-level log line, for development only.
+The file is read once: the digest checked and the map loaded are of the same bytes, and
+the log names the real path (symlinks resolved) of the file they came from.
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ from sensor_msgs.msg import JointState, Joy
 from std_msgs.msg import Float64MultiArray
 
 from actionmap_teleop.control.map_command import MapCommand
-from actionmap_teleop.maps.model_file import load_map
+from actionmap_teleop.maps.model_file import ActionMap
 from actionmap_teleop.resources import model_file
 from actionmap_teleop.robot.panda import ARM_JOINTS
 from actionmap_teleop.ros import topics
@@ -42,7 +44,7 @@ from actionmap_teleop.ros.status import StatusCode, StatusPublisher, read_status
 from actionmap_teleop.ros.throttled_log import ThrottledLogger
 from actionmap_teleop.safety.halt import ZeroLatch
 from actionmap_teleop.safety.limits import scale_text
-from actionmap_teleop.safety.model_check import check_model_file
+from actionmap_teleop.safety.model_check import load_trusted_map
 
 PARAMS = [
     Param("model", str, "TorchScript action-map file; empty = the bundled default_model"),
@@ -76,8 +78,7 @@ class MapperNode(Node):
         # One state per step: extra intra-op threads only spin and steal the other nodes' CPU.
         torch.set_num_threads(1)
         path = p["model"] or str(model_file(p["default_model"]))
-        self._verify(path)
-        self.map = load_map(path, joint_names=ARM_JOINTS)
+        self.map = self._load_model(path)
         self.command = MapCommand(self.map, p["speed_scale"], p["zero_offset"],
                                   limit_margin=p["joint_limit_margin"], dt=1.0 / p["rate_hz"])
         self.joints = list(self.map.metadata.joint_names)
@@ -97,7 +98,7 @@ class MapperNode(Node):
         self.timer = self.create_timer(1.0 / p["rate_hz"], self._tick)
         meta = self.map.metadata
         self.get_logger().info(
-            f"loaded {meta.kind.upper()} map {path} ({self.map.parameter_count} parameters, "
+            f"loaded {meta.kind.upper()} map {self.map.path} ({self.map.parameter_count} parameters, "
             f"Lipschitz bound {meta.lipschitz_bound:.3g}); {p['action_topic']} + "
             f"{p['joint_state_topic']} -> {p['command_topic']} at {p['rate_hz']:g} Hz"
         )
@@ -106,16 +107,23 @@ class MapperNode(Node):
     def halted(self) -> bool:
         return self.latch.halted
 
-    def _verify(self, path: str) -> None:
+    def _load_model(self, path: str) -> ActionMap:
+        """Read the model file once; check the digest of those bytes and load the map from them."""
         p = self.params
         if not p["verify_model"]:
             self.get_logger().error(
                 f"MODEL CHECK OFF (verify_model: false): loading {path} without checking its SHA-256. "
                 "A model file is code; do this only for development."
             )
-            return
-        digest, source = check_model_file(path, p["model_manifest"] or None, p["model_allow_list"] or None)
-        self.get_logger().info(f"model {path} sha256 {digest[:16]}... trusted by {source}")
+        trusted = load_trusted_map(path, ARM_JOINTS, verify=p["verify_model"],
+                                   manifest=p["model_manifest"] or None,
+                                   allow_list=p["model_allow_list"] or None)
+        if p["verify_model"]:
+            self.get_logger().info(
+                f"model {trusted.real_path} sha256 {trusted.sha256[:16]}... trusted by {trusted.trusted_by}"
+                + (f" (given as {path})" if str(trusted.real_path) != path else "")
+            )
+        return trusted.map
 
     def _on_action(self, msg: Joy) -> None:
         self.action = msg  # the latest to arrive wins; its stamp decides whether it is used

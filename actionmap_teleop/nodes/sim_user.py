@@ -27,9 +27,10 @@ Actions and deflections are bounded by `action_norm`. After `time_limit` s from 
 decision, or when the plan is done, the user lets go of the stick (zero axes, still published).
 
 A model file is code: it is loaded only if its SHA-256 is trusted (models/MANIFEST.json or
-`model_allow_list`), as in the mapper. Bad input (a joint state without the arm joints or
-with NaN, an unreadable cup state) is ignored with a throttled warning; the user then acts
-on what it saw last, and never publishes a non-finite axis.
+`model_allow_list`), as in the mapper (read once: the bytes checked are the bytes loaded).
+Bad input (a joint state without the arm joints or with NaN, an unreadable cup state) is
+ignored with a throttled warning; the user then acts on what it saw last, and never
+publishes a non-finite axis.
 """
 
 from __future__ import annotations
@@ -43,7 +44,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState, Joy
 from std_msgs.msg import String
 
-from actionmap_teleop.maps.model_file import load_map
+from actionmap_teleop.maps.model_file import ActionMap
 from actionmap_teleop.resources import model_file
 from actionmap_teleop.robot.panda import ARM_JOINTS, FINGER_JOINTS
 from actionmap_teleop.ros import topics
@@ -51,7 +52,7 @@ from actionmap_teleop.ros.messages import joint_problem
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.runner import run_node
 from actionmap_teleop.ros.throttled_log import ThrottledLogger
-from actionmap_teleop.safety.model_check import check_model_file
+from actionmap_teleop.safety.model_check import load_trusted_map
 from actionmap_teleop.sim.scene import load_scene
 from actionmap_teleop.sim_user.plan import PlanConfig, PlanTracker, cup_task_plan
 from actionmap_teleop.sim_user.policies import GreedyConfig, GreedyMapPolicy, ModeConfig, ModeSwitchingPolicy
@@ -136,8 +137,7 @@ class SimUserNode(Node):
                            compensate_delay=p["compensate_delay"])
         if p["strategy"] == GREEDY:
             path = p["model"] or str(model_file(p["default_model"]))
-            self._verify(path)
-            action_map = load_map(path, joint_names=ARM_JOINTS)
+            action_map = self._load_model(path)
             policy = GreedyMapPolicy(action_map, GreedyConfig(
                 samples=p["samples"], horizon=p["horizon"], steps=p["steps"], action_norm=p["action_norm"],
                 rotation_weight=p["rotation_weight"], speed_scale=p["speed_scale"],
@@ -145,7 +145,7 @@ class SimUserNode(Node):
             stick = StickModel(joy_input_mapping(p["joy_input_config"]), n_axes=p["joy_axes"])
             if stick.mapping.enable_button >= 0:  # a deadman: the user holds it all along
                 user_config["hold_buttons"] = (stick.mapping.enable_button,)
-            what = f"map {path}"
+            what = f"map {action_map.path}"
         else:
             ms = mode_switch_settings(p["mode_switch_config"])
             policy = ModeSwitchingPolicy(ModeConfig(
@@ -171,13 +171,20 @@ class SimUserNode(Node):
             f"seed {p['seed']} -> {p['joy_topic']}"
         )
 
-    def _verify(self, path: str) -> None:
+    def _load_model(self, path: str) -> ActionMap:
+        """Read the model file once; check the digest of those bytes and load the map from them."""
         p = self.params
         if not p["verify_model"]:
             self.get_logger().error(f"MODEL CHECK OFF (verify_model: false): loading {path} unchecked")
-            return
-        digest, source = check_model_file(path, p["model_manifest"] or None, p["model_allow_list"] or None)
-        self.get_logger().info(f"model {path} sha256 {digest[:16]}... trusted by {source}")
+        trusted = load_trusted_map(path, ARM_JOINTS, verify=p["verify_model"],
+                                   manifest=p["model_manifest"] or None,
+                                   allow_list=p["model_allow_list"] or None)
+        if p["verify_model"]:
+            self.get_logger().info(
+                f"model {trusted.real_path} sha256 {trusted.sha256[:16]}... trusted by {trusted.trusted_by}"
+                + (f" (given as {path})" if str(trusted.real_path) != path else "")
+            )
+        return trusted.map
 
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9

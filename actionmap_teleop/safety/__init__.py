@@ -2,5 +2,6 @@
 
 - `limits`: joint-limit-aware scaling of a whole joint-velocity command.
 - `halt`: the zero-on-halt latch (zero repeated N times on each halt, then nothing).
-- `model_check`: SHA-256 of a model file against the bundled manifest or an allow list.
+- `model_check`: SHA-256 of a model file against the bundled manifest or an allow list;
+  `load_trusted_map` checks and loads the same bytes (one read).
 """

@@ -1,7 +1,7 @@
 """Only model files whose SHA-256 is trusted are ever loaded.
 
-A TorchScript file is code: `torch.jit.load` runs what is in it. Before the mapper loads
-a map it hashes the file and looks the digest up in
+A TorchScript file is code: `torch.jit.load` runs what is in it. Before a node loads a map
+it hashes the file and looks the digest up in
 
 - the bundled manifest, models/MANIFEST.json: {"format": 1, "files": {"scn.pt":
   {"sha256": "<hex of the file bytes>", ...}, ...}}, and
@@ -11,16 +11,31 @@ a map it hashes the file and looks the digest up in
 A match on the digest is enough (the name does not matter: a copy of scn.pt elsewhere is
 as good as scn.pt). Anything else is refused with a ModelCheckError (a ValueError, so the
 node exits with "cannot start").
+
+Verify what you load: every trusted file (the model, the manifest, the allow list) is read
+ONCE, and what is checked, parsed and loaded are those same bytes. Checking a path and then
+opening it again lets the file (or a symlink) be swapped in between, so an untrusted map
+would be loaded while the log says it was trusted. `load_trusted_map` is the one entry
+point that checks and loads; `read_file_once` gives the bytes and the real path of the file
+they came from (symlinks resolved), which is what the logs name.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import os
 import re
+import stat
+from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from actionmap_teleop.resources import package_file
+
+if TYPE_CHECKING:
+    from actionmap_teleop.maps.model_file import ActionMap
 
 MANIFEST_NAME = "MANIFEST.json"
 MANIFEST_FORMAT = 1
@@ -29,6 +44,47 @@ _HEX = re.compile(r"^[0-9a-f]{64}$")
 
 class ModelCheckError(ValueError):
     pass
+
+
+@dataclass(frozen=True)
+class FileBytes:
+    """The bytes of a file as read by one open(), and the real path of what was opened."""
+
+    data: bytes
+    path: Path  # as given
+    real_path: Path  # symlinks resolved: the file the bytes came from
+
+    @property
+    def sha256(self) -> str:
+        return hashlib.sha256(self.data).hexdigest()
+
+
+def read_file_once(path: Path | str, what: str = "file") -> FileBytes:
+    """Open `path` once and read all of it; FileNotFoundError when it is not a regular file.
+
+    The real path is that of the open descriptor (/proc/self/fd on Linux), so it names the
+    file actually read even if the path or a symlink on it changes during the call.
+    """
+    path = Path(path)
+    try:
+        # O_NONBLOCK: a FIFO at the path must not hang the open (it is refused below).
+        f = open(path, "rb", opener=lambda p, flags: os.open(p, flags | os.O_NONBLOCK))  # noqa: SIM115
+    except (FileNotFoundError, NotADirectoryError, IsADirectoryError) as err:
+        raise FileNotFoundError(f"{what} {path} does not exist") from err
+    with f:
+        if not stat.S_ISREG(os.fstat(f.fileno()).st_mode):
+            raise FileNotFoundError(f"{what} {path} is not a regular file")
+        real = _descriptor_path(f.fileno(), path)
+        data = f.read()
+    return FileBytes(data, path, real)
+
+
+def _descriptor_path(fd: int, path: Path) -> Path:
+    try:
+        real = os.readlink(f"/proc/self/fd/{fd}")
+    except OSError:  # no procfs: resolve the name (racy, but only the log line depends on it)
+        return path.resolve()
+    return Path(real)
 
 
 def sha256_file(path: Path | str) -> str:
@@ -48,10 +104,16 @@ def bundled_manifest() -> Path | None:
 
 def read_digests(path: Path | str) -> dict[str, str]:
     """{digest: name} of a manifest (JSON, format 1) or a sha256sum-style allow list."""
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"model allow list {path} does not exist")
-    text = path.read_text()
+    return parse_digests(read_file_once(path, "model allow list"))
+
+
+def parse_digests(source: FileBytes) -> dict[str, str]:
+    """{digest: name} from the bytes of a manifest or allow list (read once: read_file_once)."""
+    path = source.real_path
+    try:
+        text = source.data.decode()
+    except UnicodeDecodeError as err:
+        raise ModelCheckError(f"{path} is not UTF-8 text: {err}") from err
     if text.lstrip().startswith("{"):
         return _read_manifest(path, text)
     digests = {}
@@ -65,8 +127,6 @@ def read_digests(path: Path | str) -> dict[str, str]:
             raise ModelCheckError(f"{path}:{n}: not '<sha256 hex>  <name>': {line!r}")
         digests[digest] = name.strip().lstrip("*") or "?"
     return digests
-
-
 def _read_manifest(path: Path, text: str) -> dict[str, str]:
     try:
         doc = json.loads(text)
@@ -84,16 +144,7 @@ def _read_manifest(path: Path, text: str) -> dict[str, str]:
     return digests
 
 
-def check_model_file(
-    path: Path | str, manifest: Path | str | None = None, allow_list: Path | str | None = None
-) -> tuple[str, str]:
-    """(digest, where it was trusted) for a trusted file; raises ModelCheckError otherwise.
-
-    `manifest` None means the bundled models/MANIFEST.json; `allow_list` None means none.
-    """
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"model file {path} does not exist")
+def _trust_sources(manifest: Path | str | None, allow_list: Path | str | None, what: Path) -> list[Path]:
     sources = []
     manifest = Path(manifest) if manifest else bundled_manifest()
     if manifest is not None:
@@ -102,14 +153,71 @@ def check_model_file(
         sources.append(Path(allow_list))
     if not sources:
         raise ModelCheckError(
-            f"cannot verify {path}: no models/{MANIFEST_NAME} is installed and no allow list was given"
+            f"cannot verify {what}: no models/{MANIFEST_NAME} is installed and no allow list was given"
         )
-    trusted = [(source, read_digests(source)) for source in sources]  # a broken list is an error, always
-    digest = sha256_file(path)
+    return sources
+
+
+def check_model_bytes(
+    model: FileBytes, manifest: Path | str | None = None, allow_list: Path | str | None = None
+) -> tuple[str, str]:
+    """(digest, where it was trusted) of bytes read once; raises ModelCheckError otherwise.
+
+    `manifest` None means the bundled models/MANIFEST.json; `allow_list` None means none.
+    Each list is read once and parsed from those bytes; its real path is what is reported.
+    """
+    sources = _trust_sources(manifest, allow_list, model.path)
+    trusted = []
+    for source in sources:  # a broken list is an error, always
+        raw = read_file_once(source, "model allow list")
+        trusted.append((raw.real_path, parse_digests(raw)))
+    digest = model.sha256
     for source, digests in trusted:
         if digest in digests:
             return digest, f"{source} ({digests[digest]})"
+    shown = str(model.path) + (f" (-> {model.real_path})" if model.real_path != model.path else "")
     raise ModelCheckError(
-        f"model file {path} (sha256 {digest}) is in none of " + ", ".join(map(str, sources))
+        f"model file {shown} (sha256 {digest}) is in none of " + ", ".join(str(s) for s, _ in trusted)
         + ": refusing to load it (add its digest to an allow list, or turn the check off for development)"
     )
+
+
+def check_model_file(
+    path: Path | str, manifest: Path | str | None = None, allow_list: Path | str | None = None
+) -> tuple[str, str]:
+    """(digest, where it was trusted) for a trusted file; raises ModelCheckError otherwise.
+
+    Only a check: never check a path and then load it by path (the file can change in
+    between); load with `load_trusted_map`, which checks and loads the same bytes.
+    """
+    return check_model_bytes(read_file_once(path, "model file"), manifest, allow_list)
+
+
+@dataclass(frozen=True)
+class TrustedMap:
+    map: ActionMap
+    sha256: str  # of the file bytes that were checked and loaded
+    trusted_by: str  # "<real path of the list> (<name in it>)", or "" when not verified
+    real_path: Path  # the file the bytes came from (symlinks resolved)
+
+
+def load_trusted_map(
+    path: Path | str,
+    joint_names: Sequence[str] | None,
+    *,
+    verify: bool = True,
+    manifest: Path | str | None = None,
+    allow_list: Path | str | None = None,
+) -> TrustedMap:
+    """Read the model file once, check the digest of those bytes, load the map from them.
+
+    Raises ModelCheckError (untrusted), FileNotFoundError (missing) or ModelFileError
+    (not a valid map). `verify=False` skips the digest check (development only; the caller
+    says so loudly) but still loads from one read.
+    """
+    from actionmap_teleop.maps.model_file import load_map_bytes
+
+    model = read_file_once(path, "model file")
+    digest, source = check_model_bytes(model, manifest, allow_list) if verify else (model.sha256, "")
+    amap = load_map_bytes(model.data, model.real_path, joint_names=joint_names)
+    return TrustedMap(amap, digest, source, model.real_path)
