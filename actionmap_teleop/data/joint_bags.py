@@ -7,8 +7,12 @@ zero, by the bag's receive time, drops unusable samples (NaN/Inf, a joint missin
 that message, name/position length mismatch) and resamples to one fixed period by
 linear interpolation, because training and preprocessing assume a uniform period.
 
-A bag is a directory with a `metadata.yaml`; `find_bags` accepts bags, directories of
-bags (`record_demo`'s `output_dir` with demo_000, demo_001, ...) or a list of either.
+A bag is a directory with a `metadata.yaml`, or an unfinished one: a directory with the
+.db3 file of a writer that died before closing it (`record_demo` killed mid-recording).
+An unfinished bag is read from its database, everything committed before the writer
+stopped, with a warning that says how many messages were recovered. `find_bags` accepts
+bags, directories of bags (`record_demo`'s `output_dir` with demo_000, demo_001, ...) or a
+list of either.
 
 The recording side's ROS-free pieces live here too: demo directory naming
 (`next_demo_index`, `demo_name`) and the motion detector of auto-segmentation.
@@ -16,6 +20,7 @@ The recording side's ROS-free pieces live here too: demo directory naming
 
 from __future__ import annotations
 
+import logging
 import math
 import re
 from collections import deque
@@ -26,8 +31,16 @@ from pathlib import Path
 import numpy as np
 
 from actionmap_teleop.data.demos import Demonstrations
-from actionmap_teleop.joy.bag import JOINT_STATE_TYPE, bag_topics, iter_messages, stamp_ns
+from actionmap_teleop.joy.bag import (
+    JOINT_STATE_TYPE,
+    bag_topics,
+    iter_messages,
+    stamp_ns,
+    unfinished_storage,
+)
 from actionmap_teleop.robot.panda import ARM_JOINTS
+
+log = logging.getLogger(__name__)
 
 DEFAULT_TOPIC = "/joint_states"
 DEFAULT_PERIOD = 0.01  # s; the sim's and a typical joint_state_broadcaster's 100 Hz
@@ -38,7 +51,8 @@ _DEMO_RE = re.compile(r"^demo_(\d+)$")
 
 
 def is_bag(path: str | Path) -> bool:
-    return (Path(path) / "metadata.yaml").is_file()
+    """A finished bag (metadata.yaml) or an unfinished one (a .db3 file, no metadata.yaml)."""
+    return (Path(path) / "metadata.yaml").is_file() or bool(unfinished_storage(path))
 
 
 def _natural_key(path: Path) -> list:
@@ -79,7 +93,8 @@ def find_bags(paths_or_dir: str | Path | Iterable[str | Path]) -> list[Path]:
     if not bags:
         named = ", ".join(str(Path(i)) for i in items) or "(nothing)"
         raise FileNotFoundError(
-            f"joint-state bags: no rosbag2 bag (a directory with metadata.yaml) found in {named}"
+            f"joint-state bags: no rosbag2 bag (a directory with metadata.yaml or a .db3 file) "
+            f"found in {named}"
         )
     return bags
 
@@ -135,6 +150,11 @@ def read_joint_state_bag(
         t_ns = stamp_ns(m.msg.header.stamp) or m.t_ns  # a zero stamp means "not stamped"
         stamped.append((t_ns, q))
 
+    if unfinished_storage(path):
+        log.warning(
+            f"bag {path} is unfinished (no metadata.yaml: its writer stopped without closing it): "
+            f"recovered {total} {topic} message(s) committed before it stopped"
+        )
     never = [n for n in names if n not in seen]
     if never:
         raise ValueError(

@@ -8,16 +8,26 @@ Two layers:
   `iter_raw` gives them. `iter_raw`'s bytes also feed `rclpy.serialization.deserialize_message`.
   Do not pass `rclpy.serialization.serialize_message` output: with Fast DDS it carries
   trailing bytes that rosbags' strict reader rejects.
+- streaming: `BagStream` writes one message at a time and commits the sqlite3 transaction
+  at least every `commit_period` s, so a writer that dies (SIGKILL, OOM, power loss) leaves
+  a bag holding everything up to its last commit. Such a bag has no metadata.yaml (that is
+  written on close); `iter_messages` / `iter_raw` / `bag_topics` read it from its .db3 file
+  (`unfinished_storage`), rolling back an interrupted transaction on a temporary copy.
 - Joy: `write_joy_bag` / `read_joy_bag` with plain (t_ns, axes, buttons) tuples.
 
 Bags are rosbag2 version 9 (the Jazzy format) in sqlite3 storage, so `ros2 bag info/play`
-read them. `t_ns` is the bag's receive (log) time in nanoseconds.
+read them (an unfinished one after `ros2 bag reindex`). `t_ns` is the bag's receive (log)
+time in nanoseconds.
 """
 
 from __future__ import annotations
 
 import shutil
+import sqlite3
+import tempfile
+import time
 from collections.abc import Iterable, Iterator, Sequence
+from contextlib import contextmanager
 from functools import cache
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -30,6 +40,7 @@ from rosbags.typesys.store import Typestore
 JOY_TYPE = "sensor_msgs/msg/Joy"
 JOINT_STATE_TYPE = "sensor_msgs/msg/JointState"
 BAG_VERSION = 9  # rosbag2 format of Jazzy; rosbags requires it to be named
+COMMIT_PERIOD = 0.25  # s: BagStream's default; a crash loses at most about this much
 
 
 @cache
@@ -91,8 +102,60 @@ class BagMessage(NamedTuple):
     msg: Any  # typestore object (iter_messages) or CDR bytes (iter_raw)
 
 
+def unfinished_storage(path: str | Path) -> list[Path]:
+    """The .db3 files of a bag whose writer never closed it (no metadata.yaml), else [].
+
+    A writer killed while recording (BagStream, or any rosbag2 sqlite3 recorder) leaves the
+    database with everything committed so far, but no metadata.yaml.
+    """
+    path = Path(path)
+    if not path.is_dir() or (path / "metadata.yaml").is_file():
+        return []
+    return sorted(path.glob("*.db3"))
+
+
+@contextmanager
+def _read_db(db: Path) -> Iterator[sqlite3.Connection]:
+    """A read-only view of the committed content of `db`, without changing the bag.
+
+    A hot journal (the writer died inside a transaction) or a WAL must be applied before the
+    file is consistent; that needs write access, so it is done on a temporary copy.
+    """
+    sides = [db.with_name(db.name + suffix) for suffix in ("-journal", "-wal", "-shm")]
+    if any(side.exists() for side in sides):
+        with tempfile.TemporaryDirectory(prefix="bag_recovery_") as tmp:
+            for file in (db, *sides):
+                if file.exists():
+                    shutil.copy2(file, Path(tmp) / file.name)
+            conn = sqlite3.connect(Path(tmp) / db.name)
+            try:
+                yield conn
+            finally:
+                conn.close()
+        return
+    conn = sqlite3.connect(f"{db.resolve().as_uri()}?mode=ro&immutable=1", uri=True)
+    try:
+        yield conn
+    finally:
+        conn.close()
+
+
+def _db_error(db: Path, err: Exception) -> ValueError:
+    return ValueError(f"unfinished bag {db.parent}: cannot read {db.name}: {err}")
+
+
 def bag_topics(path: str | Path) -> dict[str, str]:
-    """Topic -> message type of every connection in the bag."""
+    """Topic -> message type of every connection in the bag (finished or not)."""
+    dbs = unfinished_storage(path)
+    if dbs:
+        topics: dict[str, str] = {}
+        for db in dbs:
+            try:
+                with _read_db(db) as conn:
+                    topics.update(conn.execute("SELECT name, type FROM topics ORDER BY id").fetchall())
+            except sqlite3.Error as err:
+                raise _db_error(db, err) from err
+        return topics
     with Reader(Path(path)) as reader:
         return {c.topic: c.msgtype for c in reader.connections}
 
@@ -100,12 +163,36 @@ def bag_topics(path: str | Path) -> dict[str, str]:
 def iter_raw(path: str | Path, topics: Iterable[str] | None = None) -> Iterator[BagMessage]:
     """Messages of `topics` (all if None) in log-time order, as CDR bytes."""
     wanted = None if topics is None else set(topics)
+    dbs = unfinished_storage(path)
+    if dbs:
+        yield from _iter_unfinished(dbs, wanted)
+        return
     with Reader(Path(path)) as reader:
         conns = [c for c in reader.connections if wanted is None or c.topic in wanted]
         if not conns:  # rosbags reads every connection when given none: say so instead
             return
         for conn, t_ns, raw in reader.messages(connections=conns):
             yield BagMessage(conn.topic, conn.msgtype, int(t_ns), bytes(raw))
+
+
+def _iter_unfinished(dbs: Sequence[Path], wanted: set[str] | None) -> Iterator[BagMessage]:
+    """The committed messages of an unfinished bag's databases, in log-time order per file."""
+    for db in dbs:
+        try:
+            with _read_db(db) as conn:
+                topics = {tid: (name, msgtype) for tid, name, msgtype
+                          in conn.execute("SELECT id, name, type FROM topics")}
+                ids = [tid for tid, (name, _) in topics.items() if wanted is None or name in wanted]
+                if not ids:
+                    continue
+                rows = conn.execute(
+                    "SELECT topic_id, timestamp, data FROM messages WHERE topic_id IN "
+                    f"({','.join('?' * len(ids))}) ORDER BY timestamp, id", ids)
+                for tid, t_ns, data in rows:
+                    name, msgtype = topics[tid]
+                    yield BagMessage(name, msgtype, int(t_ns), bytes(data))
+        except sqlite3.Error as err:
+            raise _db_error(db, err) from err
 
 
 def iter_messages(path: str | Path, topics: Iterable[str] | None = None) -> Iterator[BagMessage]:
@@ -146,6 +233,75 @@ def write_messages(
             writer.write(conns[key], int(t_ns), data)
             count += 1
     return count
+
+
+class BagStream:
+    """A bag written as the messages come: each one inserted at once, committed every
+    `commit_period` s (at the latest on the first write or `commit_if_due` after that).
+
+    A crash loses only what was not committed yet; `close` writes metadata.yaml and makes a
+    complete rosbag2 bag. sqlite3 objects belong to the thread that made them: create, write
+    and close a BagStream on one thread. The commit goes through the rosbags sqlite3 writer's
+    connection (`Writer.storage.conn`): rosbags itself commits only on close.
+    """
+
+    def __init__(self, path: str | Path, commit_period: float = COMMIT_PERIOD) -> None:
+        self.path = Path(path)
+        self.commit_period = float(commit_period)
+        self.count = 0  # messages written
+        self.committed = 0  # of them, durable
+        self._writer = Writer(self.path, version=BAG_VERSION)
+        self._writer.open()
+        conn = getattr(self._writer.storage, "conn", None)
+        if not isinstance(conn, sqlite3.Connection):
+            self.discard()
+            raise RuntimeError("this rosbags version's sqlite3 writer has no connection to commit through")
+        self._conn = conn
+        self._conns: dict[tuple[str, str], Any] = {}
+        self._last_commit = time.monotonic()
+
+    def write(self, topic: str, msgtype: str, t_ns: int, msg: Any) -> None:
+        """Append one message (rclpy message, typestore object or CDR bytes)."""
+        key = (topic, msgtype)
+        store = typestore()
+        if key not in self._conns:
+            self._conns[key] = self._writer.add_connection(topic, msgtype, typestore=store)
+        if isinstance(msg, bytes | bytearray | memoryview):
+            data = msg
+        else:
+            data = store.serialize_cdr(from_rclpy(msg, msgtype) if is_rclpy_message(msg) else msg, msgtype)
+        self._writer.write(self._conns[key], int(t_ns), data)
+        self.count += 1
+        self.commit_if_due()
+
+    def seconds_to_commit(self) -> float | None:
+        """When the next commit is due (0: now), or None when nothing waits for one."""
+        if self.count == self.committed:
+            return None
+        return max(0.0, self._last_commit + self.commit_period - time.monotonic())
+
+    def commit_if_due(self) -> None:
+        # The first message commits at once: the bag holds its topic from the start.
+        if self.count > self.committed and (self.committed == 0 or self.seconds_to_commit() == 0.0):
+            self.commit()
+
+    def commit(self) -> None:
+        self._conn.commit()  # sqlite3 default synchronous=FULL: on disk when this returns
+        self.committed = self.count
+        self._last_commit = time.monotonic()
+
+    def close(self) -> int:
+        """Finish the bag (commit, metadata.yaml); returns the message count."""
+        self._writer.close()
+        self.committed = self.count
+        return self.count
+
+    def discard(self) -> None:
+        """Drop the bag: roll back, close and remove its directory."""
+        try:
+            self._writer.abort()
+        finally:
+            shutil.rmtree(self.path, ignore_errors=True)
 
 
 # --- Joy --------------------------------------------------------------------------------

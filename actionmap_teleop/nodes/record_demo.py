@@ -23,12 +23,17 @@ numbering continues after the highest demo_NNN already in `output_dir`; nothing 
 overwritten. Each bag holds the JointState messages as received (all joints, velocities,
 efforts), log time = arrival on the node clock, header stamps untouched.
 
-Writing: messages are buffered in memory while recording and written when the demo ends,
-on one writer thread, so the executor never waits for the disk (a 10-minute demo at
-100 Hz is 60 000 messages, a few seconds of serialisation). "saved demo_003: ..." is
-logged once the bag is complete, and `saved` lists it. On shutdown while recording, the
-current demo is saved and the node waits for pending writes before it is destroyed.
-The buffer grows with the demo (~1 kB a message: ~20 MB for 6 minutes at 100 Hz).
+Writing: each message goes to the bag as it arrives, through a queue to one writer
+thread (the executor never waits for the disk), and the bag's sqlite3 transaction is
+committed every COMMIT_PERIOD (0.25 s) while messages come. So if the process dies
+(SIGKILL, OOM, power loss) the bag keeps everything up to the last commit, well within
+the last second; it lacks only metadata.yaml, and joint_bags reads it anyway, saying how
+many messages it recovered. An auto-started demo holds back the samples of a rest in
+memory (at most `idle_timeout` of them) until motion resumes, because a rest that ends
+the demo is dropped. When a demo ends the bag is closed (metadata.yaml written):
+"saved demo_003: ..." is logged once it is complete, and `saved` lists it. On shutdown
+(SIGINT, SIGTERM) while recording, the current demo is saved and the node waits for the
+writer before it is destroyed.
 
 Bad input: a message lacking one of `joint_names`, with a NaN/Inf position or with
 mismatched name/position lengths is skipped with a throttled warning and counted (per
@@ -37,9 +42,9 @@ demo in the "saved" line; `skipped` in total).
 
 from __future__ import annotations
 
+import queue
 import threading
-from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -49,7 +54,7 @@ from sensor_msgs.msg import JointState, Joy
 from std_srvs.srv import Trigger
 
 from actionmap_teleop.data.joint_bags import MotionDetector, demo_name, next_demo_index
-from actionmap_teleop.joy.bag import JOINT_STATE_TYPE, stamp_ns, write_messages
+from actionmap_teleop.joy.bag import JOINT_STATE_TYPE, BagStream, stamp_ns
 from actionmap_teleop.joy.msgs import JOY_QOS
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.runner import run_node
@@ -58,6 +63,7 @@ from actionmap_teleop.ros.throttled_log import ThrottledLogger
 NODE_NAME = "record_demo"
 SPEED_WINDOW = 0.05  # s over which auto-segmentation measures joint speed
 STALE_WARNING = 1.0  # s without a usable joint state while recording -> warn
+COMMIT_PERIOD = 0.25  # s between commits of the bag being recorded: what a crash can lose
 
 PARAMS = [
     Param("output_dir", str, "directory of the demo_NNN bags ('~' expanded; created if missing)",
@@ -91,10 +97,13 @@ class _Segment:
     index: int
     name: str
     trigger: str  # "start service", "button", "motion"
-    items: list  # (arrival ns, JointState, sample time ns)
+    samples: int = 0  # sent to the writer
+    first_t: int = 0  # sample time (ns) of the first and the last of them
+    last_t: int = 0
     skipped: int = 0
-    rest_index: int | None = None  # auto: where the current rest began (trim point)
+    held: list | None = None  # auto: samples since a rest began, (arrival ns, JointState, sample ns)
     started_ns: int = 0  # node clock
+    failed: bool = field(default=False, compare=False)  # writer thread: the bag could not be written
 
 
 def _rejection(msg: JointState, names: tuple[str, ...]) -> str | None:
@@ -129,7 +138,8 @@ class RecordDemoNode(Node):
         self._lock = threading.Lock()
         self._segment: _Segment | None = None
         self._reserved: set[int] = set()  # indices being written
-        self._writer = ThreadPoolExecutor(max_workers=1, thread_name_prefix="record_demo_writer")
+        self._queue: queue.SimpleQueue = queue.SimpleQueue()  # to the writer thread, in order
+        self._writer = threading.Thread(target=self._write_loop, name="record_demo_writer", daemon=True)
         self._detector = MotionDetector(SPEED_WINDOW)
         self._last_motion_ns = 0
         self._last_valid_ns: int | None = None
@@ -137,6 +147,7 @@ class RecordDemoNode(Node):
         self._armed = True  # auto: may start on motion (after any stop, only once at rest again)
         self._closed = False
         self.saved: list[SavedDemo] = []  # appended by the writer thread once a bag is complete
+        self._writer.start()
         self.skipped = 0  # all skipped messages since start-up
         self.received = 0
 
@@ -184,7 +195,9 @@ class RecordDemoNode(Node):
             index = next_demo_index(self.output_dir, self._reserved)
             self._reserved.add(index)
             now = self._now()
-            self._segment = _Segment(index, demo_name(index), trigger, list(pre_roll or []), started_ns=now)
+            self._segment = seg = _Segment(index, demo_name(index), trigger, started_ns=now)
+            for item in pre_roll or ():
+                self._emit(seg, item)
             self._last_motion_ns = now
         text = f"recording {demo_name(index)} ({trigger})"
         self.get_logger().info(text)
@@ -196,34 +209,104 @@ class RecordDemoNode(Node):
             if seg is None:
                 return False, "not recording"
             self._armed = False  # a demo stopped mid-motion must not restart by itself at once
-            items = seg.items
-            if trim and seg.rest_index is not None:
-                items = items[: seg.rest_index]
-            if len(items) < 2:
-                self._reserved.discard(seg.index)
-                text = (f"discarded {seg.name}: {len(items)} sample(s), a demonstration needs at least 2 "
+            held, seg.held = seg.held or [], None
+            if not trim:  # the rest held back is part of the demo after all
+                for item in held:
+                    self._emit(seg, item)
+            if seg.samples < 2:
+                self._queue.put(("discard", seg))
+                text = (f"discarded {seg.name}: {seg.samples} sample(s), a demonstration needs at least 2 "
                         f"(is anything publishing {self.topic}?)")
                 self.get_logger().warn(text)
                 return False, text
-            duration = (items[-1][2] - items[0][2]) * 1e-9
-            self._writer.submit(self._write, seg, items, duration)
-        text = f"stopped {seg.name} ({reason}): writing {len(items)} samples, {duration:.1f} s"
+            duration = (seg.last_t - seg.first_t) * 1e-9
+            self._queue.put(("close", seg, duration))
+        text = f"stopped {seg.name} ({reason}): writing {seg.samples} samples, {duration:.1f} s"
         self.get_logger().info(text)
         return True, text
 
-    def _write(self, seg: _Segment, items: list, duration: float) -> None:
-        path = self.output_dir / seg.name
-        try:
-            write_messages(path, ((self.topic, JOINT_STATE_TYPE, t, msg) for t, msg, _ in items))
-        except Exception as err:  # noqa: BLE001 - a failed write must be reported, not kill the thread
-            self.get_logger().error(f"failed to save {seg.name} to {path}: {err}")
+    def _emit(self, seg: _Segment, item: tuple) -> None:
+        """Send one sample to the writer (under the lock)."""
+        if seg.samples == 0:
+            seg.first_t = item[2]
+        seg.samples += 1
+        seg.last_t = item[2]
+        self._queue.put(("write", seg, item))
+
+    # --- writer thread ---------------------------------------------------------------------------
+    def _write_loop(self) -> None:
+        """Write, commit and close bags in queue order; commit at least every COMMIT_PERIOD."""
+        streams: dict[str, BagStream] = {}
+        while True:
+            waits = [w for w in (st.seconds_to_commit() for st in streams.values()) if w is not None]
+            try:
+                op = self._queue.get(timeout=min(waits)) if waits else self._queue.get()
+            except queue.Empty:
+                op = ()
+            for st in streams.values():
+                self._guard(st.path.name, st.commit_if_due)
+            if op is None:
+                return
+            if op:
+                self._guard(op[1].name, self._handle, op, streams)
+
+    def _handle(self, op: tuple, streams: dict[str, BagStream]) -> None:
+        kind, seg = op[0], op[1]
+        if kind == "write":
+            if seg.failed:
+                return
+            stream = streams.get(seg.name)
+            if stream is None:
+                stream = streams[seg.name] = self._open_stream(seg)
+            if stream is not None:
+                t_ns, msg, _ = op[2]
+                try:
+                    stream.write(self.topic, JOINT_STATE_TYPE, t_ns, msg)
+                except Exception as err:  # noqa: BLE001 - keep what is committed, say so, go on
+                    seg.failed = True
+                    self.get_logger().error(f"failed to write {seg.name} ({stream.committed} samples "
+                                            f"committed and kept in {stream.path}): {err}")
             return
+        stream = streams.pop(seg.name, None)
+        try:
+            if kind == "discard":
+                if stream is not None:
+                    stream.discard()
+                return
+            self._finish(seg, stream, op[2])
         finally:
             with self._lock:
                 self._reserved.discard(seg.index)
+
+    def _open_stream(self, seg: _Segment) -> BagStream | None:
+        path = self.output_dir / seg.name
+        try:
+            return BagStream(path, COMMIT_PERIOD)
+        except Exception as err:  # noqa: BLE001 - a failed open must be reported, not kill the thread
+            seg.failed = True
+            self.get_logger().error(f"failed to save {seg.name} to {path}: {err}")
+            return None
+
+    def _finish(self, seg: _Segment, stream: BagStream | None, duration: float) -> None:
+        if stream is None or seg.failed:
+            if stream is not None:
+                self._guard(seg.name, stream.close)
+            return  # the error was logged when it happened
+        try:
+            samples = stream.close()
+        except Exception as err:  # noqa: BLE001 - a failed write must be reported, not kill the thread
+            self.get_logger().error(f"failed to save {seg.name} to {stream.path}: {err}")
+            return
         skipped = f", {seg.skipped} message(s) skipped" if seg.skipped else ""
-        self.saved.append(SavedDemo(seg.name, path, len(items), duration, seg.skipped))
-        self.get_logger().info(f"saved {seg.name}: {len(items)} samples, {duration:.1f} s{skipped} -> {path}")
+        self.saved.append(SavedDemo(seg.name, stream.path, samples, duration, seg.skipped))
+        self.get_logger().info(
+            f"saved {seg.name}: {samples} samples, {duration:.1f} s{skipped} -> {stream.path}")
+
+    def _guard(self, name: str, action, *args) -> None:
+        try:
+            action(*args)
+        except Exception as err:  # noqa: BLE001 - the writer thread must keep going
+            self.get_logger().error(f"writing {name}: {err}")
 
     # --- callbacks -------------------------------------------------------------------------------
     def _now(self) -> int:
@@ -253,12 +336,16 @@ class RecordDemoNode(Node):
         with self._lock:
             seg = self._segment
             if seg is not None:
-                seg.items.append(item)
-                if seg.trigger == "motion" and speed is not None:
+                if seg.held is not None:  # auto, at rest: kept only if motion resumes
+                    seg.held.append(item)
                     if moving:
-                        seg.rest_index = None
-                    elif seg.rest_index is None:
-                        seg.rest_index = len(seg.items)  # rest began: keep up to this sample
+                        for held in seg.held:
+                            self._emit(seg, held)
+                        seg.held = None
+                else:
+                    self._emit(seg, item)
+                    if seg.trigger == "motion" and speed is not None and not moving:
+                        seg.held = []  # rest began: this sample is the last one kept for now
             if moving:
                 self._last_motion_ns = now
             elif speed is not None:
@@ -309,8 +396,11 @@ class RecordDemoNode(Node):
         if self._segment is not None:
             self.stop_demo("shutdown", trim=self._segment.trigger == "motion")
         with self._lock:
+            if self._closed:
+                return
             self._closed = True
-        self._writer.shutdown(wait=True)
+        self._queue.put(None)
+        self._writer.join()
 
     def destroy_node(self) -> None:
         self.close()
