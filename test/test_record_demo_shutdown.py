@@ -1,5 +1,5 @@
 """Shutting down while recording saves the current demo: destroying the node in-process, and
-Ctrl-C (SIGINT) of the record_demo executable."""
+Ctrl-C (SIGINT) or SIGTERM of the record_demo executable."""
 
 from __future__ import annotations
 
@@ -43,7 +43,8 @@ def test_destroying_the_node_saves_the_demo(tmp_path) -> None:
     assert load_joint_state_bags(tmp_path).trajectories[0].shape[1] == 7
 
 
-def test_sigint_of_the_executable_saves_the_demo(tmp_path) -> None:
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_sigint_of_the_executable_saves_the_demo(tmp_path, sig) -> None:
     with RosGraph() as g:
         env = {**os.environ, "ROS_DOMAIN_ID": str(g.domain_id)}
         proc = subprocess.Popen(
@@ -60,12 +61,12 @@ def test_sigint_of_the_executable_saves_the_demo(tmp_path) -> None:
             assert g.call(start, timeout=10.0, settle=1.0).success  # another process: see RosGraph.call
             publish_states(g, test, pub, 30)
             g.spin_for(0.2)
-            proc.send_signal(signal.SIGINT)
+            proc.send_signal(sig)
             try:
                 out = proc.communicate(timeout=20)[0]
             except subprocess.TimeoutExpired:
                 proc.kill()
-                pytest.fail("record_demo did not stop on SIGINT")
+                pytest.fail(f"record_demo did not stop on {sig.name}")
         finally:
             if proc.poll() is None:
                 proc.kill()

@@ -42,6 +42,7 @@ demo in the "saved" line; `skipped` in total).
 
 from __future__ import annotations
 
+import gc
 import queue
 import threading
 from dataclasses import dataclass, field
@@ -235,20 +236,21 @@ class RecordDemoNode(Node):
 
     # --- writer thread ---------------------------------------------------------------------------
     def _write_loop(self) -> None:
-        """Write, commit and close bags in queue order; commit at least every COMMIT_PERIOD."""
+        """Write, commit and close bags in queue order; commit at least every COMMIT_PERIOD.
+
+        Writes commit when a commit is due; the node's tick (every 0.05 s) sends a "tick"
+        while recording, so a bag is committed on time when messages stop coming too.
+        """
         streams: dict[str, BagStream] = {}
         while True:
-            waits = [w for w in (st.seconds_to_commit() for st in streams.values()) if w is not None]
-            try:
-                op = self._queue.get(timeout=min(waits)) if waits else self._queue.get()
-            except queue.Empty:
-                op = ()
-            for st in streams.values():
-                self._guard(st.path.name, st.commit_if_due)
+            op = self._queue.get()
             if op is None:
                 return
-            if op:
-                self._guard(op[1].name, self._handle, op, streams)
+            if op[0] == "tick":
+                for st in streams.values():
+                    self._guard(st.path.name, st.commit_if_due)
+                continue
+            self._guard(op[1].name, self._handle, op, streams)
 
     def _handle(self, op: tuple, streams: dict[str, BagStream]) -> None:
         kind, seg = op[0], op[1]
@@ -382,6 +384,7 @@ class RecordDemoNode(Node):
         seg = self._segment
         if seg is None:
             return
+        self._queue.put(("tick",))  # the writer commits the bag if its commit is due
         if seg.trigger == "motion" and now - self._last_motion_ns > self.idle_ns:
             self.stop_demo(f"{self.params['idle_timeout']:g} s at rest", trim=True)
             return
@@ -393,6 +396,12 @@ class RecordDemoNode(Node):
     # --- shutdown --------------------------------------------------------------------------------
     def close(self) -> None:
         """Save the demo being recorded and wait for every pending write (idempotent)."""
+        # Collect garbage here, on the main thread, before the writer thread gets busy: Ctrl-C
+        # leaves the interrupted executor of run_node in reference cycles, and when a
+        # collection triggered by the writer's allocations (closing the bag) finalized them
+        # there, the process segfaulted in rclpy's signal-handler thread
+        # (rcl_trigger_guard_condition) in 8 of 25 SIGINT shutdowns; 0 of 24 with this line.
+        gc.collect()
         if self._segment is not None:
             self.stop_demo("shutdown", trim=self._segment.trigger == "motion")
         with self._lock:
