@@ -42,14 +42,14 @@ PARAMS = [
     REALTIME_PRIORITY,
     Param("action_topic", str, "action output (sensor_msgs/Joy with n axes)", read_only=True),
     Param("axes", list, "Joy axis index of each action component; -1: component is 0", read_only=True),
-    Param("scale", list, "per-component factor (after the dead zone)", read_only=True),
-    Param("invert", list, "per-component sign flip", read_only=True),
+    Param("scale", list, "per-component factor (after the dead zone)", live=True),
+    Param("invert", list, "per-component sign flip", live=True),
     Param(
-        "deadzone", float, "|v| <= deadzone -> 0, the rest rescaled to reach ±1", (0.0, 0.95), read_only=True
+        "deadzone", float, "|v| <= deadzone -> 0, the rest rescaled to reach ±1", (0.0, 0.95), live=True
     ),
-    Param("enable_button", int, "deadman button that must be held; -1: none", (-1, 63), read_only=True),
+    Param("enable_button", int, "deadman button that must be held; -1: none", (-1, 63), live=True),
     Param(
-        "max_action_norm", float, "the action vector's norm is clipped to this", (1e-6, 1e6), read_only=True
+        "max_action_norm", float, "the action vector's norm is clipped to this", (1e-6, 1e6), live=True
     ),
 ]
 
@@ -58,16 +58,10 @@ class JoyInputNode(Node):
     def __init__(self, *, context=None, overrides: dict | None = None) -> None:
         super().__init__(NODE_NAME, context=context)
         self.throttled = ThrottledLogger(self.get_logger())
-        p = declare_parameters(self, PARAMS, f"{NODE_NAME}.yaml", overrides)
+        self.params = p = declare_parameters(self, PARAMS, f"{NODE_NAME}.yaml", overrides,
+                                             apply=self._apply_parameters)
         request_realtime(p["realtime_priority"], self.get_logger())
-        self.mapping = JoyMapping(
-            axes=tuple(int(i) for i in p["axes"]),
-            scale=tuple(float(s) for s in p["scale"]),
-            invert=tuple(bool(v) for v in p["invert"]),
-            deadzone=p["deadzone"],
-            max_norm=p["max_action_norm"],
-            enable_button=p["enable_button"],
-        )
+        self.mapping = self._mapping(p)
         self.rejected = 0  # Joy messages that could not be mapped
         self.pub = topics.advertise(self, Joy, p["action_topic"], topics.CONTROL_QOS)
         # Depth 10 like the Joy publishers: every sample is mapped, none silently dropped
@@ -79,6 +73,22 @@ class JoyInputNode(Node):
             f"invert {list(m.invert)}, deadzone {m.deadzone:g}, max norm {m.max_norm:g}, "
             f"enable button {m.enable_button}"
         )
+
+    @staticmethod
+    def _mapping(p: dict) -> JoyMapping:
+        return JoyMapping(
+            axes=tuple(int(i) for i in p["axes"]),
+            scale=tuple(float(s) for s in p["scale"]),
+            invert=tuple(bool(v) for v in p["invert"]),
+            deadzone=p["deadzone"],
+            max_norm=p["max_action_norm"],
+            enable_button=p["enable_button"],
+        )
+
+    def _apply_parameters(self, changes: dict) -> None:
+        """scale, invert, deadzone, enable_button, max_action_norm (ros2 param set): a new
+        mapping, checked as at start-up (ValueError refuses it), replaces the old one whole."""
+        self.mapping = self._mapping({**self.params, **changes})
 
     def _on_joy(self, msg: Joy) -> None:
         try:

@@ -52,12 +52,16 @@ PARAMS = [
     Param("model_allow_list", str, "extra trusted digests (manifest JSON or sha256sum lines); empty = none"),
     Param("rate_hz", float, "control rate of the published joint velocities", (1.0, 1000.0)),
     REALTIME_PRIORITY,
-    Param("step_on_input", bool, "also step as soon as a valid action arrives (lower latency)"),
-    Param("input_timeout", float, "halt when the action or joint state is older than this (s)", (0.01, 5.0)),
-    Param("zero_repeats", int, "zero commands sent on each transition to halted, one per period", (1, 100)),
-    Param("joint_limit_margin", float, "within this of a position limit (rad) the command slows", (0.0, 1.0)),
-    Param("speed_scale", float, "multiplies the map's velocity before the limits", (0.0, 2.0)),
-    Param("zero_offset", bool, "subtract f(x, 0) for maps not odd by construction (AE)"),
+    Param("step_on_input", bool, "also step as soon as a valid action arrives (lower latency)",
+          live=True),
+    Param("input_timeout", float, "halt when the action or joint state is older than this (s)", (0.01, 5.0),
+          live=True),
+    Param("zero_repeats", int, "zero commands sent on each transition to halted, one per period", (1, 100),
+          live=True),
+    Param("joint_limit_margin", float, "within this of a position limit (rad) the command slows", (0.0, 1.0),
+          live=True),
+    Param("speed_scale", float, "multiplies the map's velocity before the limits", (0.0, 2.0), live=True),
+    Param("zero_offset", bool, "subtract f(x, 0) for maps not odd by construction (AE)", live=True),
     Param("action_topic", str, "input action (sensor_msgs/Joy with n axes)"),
     Param("joint_state_topic", str, "robot joint states (sensor_msgs/JointState)"),
     Param("command_topic", str, "joint velocity commands (std_msgs/Float64MultiArray)"),
@@ -71,7 +75,8 @@ class MapperNode(Node):
     def __init__(self, *, context=None, overrides: dict | None = None) -> None:
         super().__init__("mapper", context=context)
         self.throttled = ThrottledLogger(self.get_logger())
-        self.params = p = declare_parameters(self, PARAMS, "mapper.yaml", overrides)
+        self.params = p = declare_parameters(self, PARAMS, "mapper.yaml", overrides,
+                                                  apply=self._apply_parameters)
         request_realtime(p["realtime_priority"], self.get_logger())
         # One state per step: extra intra-op threads only spin and steal the other nodes' CPU.
         torch.set_num_threads(1)
@@ -101,6 +106,20 @@ class MapperNode(Node):
             f"Lipschitz bound {meta.lipschitz_bound:.3g}); {p['action_topic']} + "
             f"{p['joint_state_topic']} -> {p['command_topic']} at {p['rate_hz']:g} Hz"
         )
+
+    def _apply_parameters(self, changes: dict) -> None:
+        """The live parameters (ros2 param set); the rest are read-only (ros/params.py)."""
+        if "speed_scale" in changes:
+            self.command.speed_scale = changes["speed_scale"]
+        if "joint_limit_margin" in changes:
+            self.command.limit_margin = changes["joint_limit_margin"]
+        if "zero_offset" in changes:
+            self.command.subtract_zero = changes["zero_offset"] and self.map.metadata.kind == "ae"
+        if "input_timeout" in changes:
+            self.timeout = changes["input_timeout"]
+        if "zero_repeats" in changes:
+            self.latch.repeats = changes["zero_repeats"]
+        # step_on_input is read from self.params, which declare_parameters keeps current.
 
     @property
     def halted(self) -> bool:

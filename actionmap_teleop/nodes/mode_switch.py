@@ -69,28 +69,36 @@ PARAMS = [
     Param("command_topic", str, "joint velocity command output (Float64MultiArray)", read_only=True),
     Param("mode_topic", str, "current mode output (std_msgs/String, latched)", read_only=True),
     Param("reset_service", str, "std_srvs/Trigger service that resets the robot", read_only=True),
-    Param("axis_horizontal", int, "Joy axis of stick left/right (left = +1); -1 disables", _INDEX),
-    Param("axis_vertical", int, "Joy axis of stick forward/back (forward = +1); -1 disables", _INDEX),
-    Param("deadzone", float, "dead zone on each axis; the rest is rescaled to [0, 1]", (0.0, 0.95)),
-    Param("scale_linear", float, "hand speed at full deflection in translation modes, m/s", (0.0, 1.0)),
+    Param("axis_horizontal", int, "Joy axis of stick left/right (left = +1); -1 disables", _INDEX, live=True),
+    Param("axis_vertical", int, "Joy axis of stick forward/back (forward = +1); -1 disables", _INDEX,
+          live=True),
+    Param("deadzone", float, "dead zone on each axis; the rest is rescaled to [0, 1]", (0.0, 0.95),
+          live=True),
+    Param("scale_linear", float, "hand speed at full deflection in translation modes, m/s", (0.0, 1.0),
+          live=True),
     Param("scale_angular", float, "hand angular speed at full deflection in rotation modes, rad/s",
-          (0.0, 3.0)),
-    Param("enable_button", int, "deadman button that must be held to move; -1: none", _INDEX),
-    Param("next_mode_button", int, "button that switches to the next mode; -1 disables", _INDEX),
-    Param("previous_mode_button", int, "button that switches to the previous mode; -1 disables", _INDEX),
-    Param("reset_button", int, "button that calls the reset service; -1 disables", _INDEX),
+          (0.0, 3.0), live=True),
+    Param("enable_button", int, "deadman button that must be held to move; -1: none", _INDEX, live=True),
+    Param("next_mode_button", int, "button that switches to the next mode; -1 disables", _INDEX, live=True),
+    Param("previous_mode_button", int, "button that switches to the previous mode; -1 disables", _INDEX,
+          live=True),
+    Param("reset_button", int, "button that calls the reset service; -1 disables", _INDEX, live=True),
     Param("initial_mode", str, "mode at start: xy, xz, yz, yaw_pitch, pitch_roll or yaw_roll",
           read_only=True),
     Param("rate_hz", float, "command publishing rate", (1.0, 1000.0), read_only=True),
     REALTIME_PRIORITY,
-    Param("input_timeout", float, "Joy older than this (s, by arrival) stops the robot", (0.01, 5.0)),
-    Param("joint_state_timeout", float, "joint state older than this (s) stops the robot", (0.01, 5.0)),
-    Param("damping", float, "damped least-squares lambda^2 away from singularities", (0.0, 1.0)),
-    Param("singularity_threshold", float, "manipulability below which the damping rises", (0.0, 1.0)),
-    Param("singularity_damping", float, "extra lambda^2 reached at manipulability 0", (0.0, 10.0)),
+    Param("input_timeout", float, "Joy older than this (s, by arrival) stops the robot", (0.01, 5.0),
+          live=True),
+    Param("joint_state_timeout", float, "joint state older than this (s) stops the robot", (0.01, 5.0),
+          live=True),
+    Param("damping", float, "damped least-squares lambda^2 away from singularities", (0.0, 1.0), live=True),
+    Param("singularity_threshold", float, "manipulability below which the damping rises", (0.0, 1.0),
+          live=True),
+    Param("singularity_damping", float, "extra lambda^2 reached at manipulability 0", (0.0, 10.0), live=True),
     Param("zero_repeats", int, "zero commands sent on each transition to halted, one per period", (1, 100),
           read_only=True),
-    Param("joint_limit_margin", float, "within this of a position limit (rad) the command slows", (0.0, 1.0)),
+    Param("joint_limit_margin", float, "within this of a position limit (rad) the command slows", (0.0, 1.0),
+          live=True),
     Param("robot_status_topic", str, "the robot's status (diagnostic_msgs/DiagnosticStatus)", read_only=True),
 ]
 
@@ -99,15 +107,11 @@ class ModeSwitchNode(Node):
     def __init__(self, *, context=None, overrides: dict | None = None) -> None:
         super().__init__(NODE_NAME, context=context)
         self.throttled = ThrottledLogger(self.get_logger())
-        p = declare_parameters(self, PARAMS, "mode_switch.yaml", overrides)
+        p = declare_parameters(self, PARAMS, "mode_switch.yaml", overrides, apply=self._apply_parameters)
         request_realtime(p["realtime_priority"], self.get_logger())
         self._p = p
         self._mode = Mode.from_label(p["initial_mode"])
-        names = ("next_mode_button", "previous_mode_button", "reset_button", "enable_button")
-        buttons = [p[k] for k in names]
-        used = [b for b in buttons if b >= 0]
-        if len(used) != len(set(used)):
-            raise ValueError(f"next/previous/reset/enable buttons must differ, got {buttons}")
+        self._check_buttons(p)
 
         self._kin = PandaKinematics()
         self._q: np.ndarray | None = None
@@ -145,6 +149,18 @@ class ModeSwitchNode(Node):
     @property
     def mode(self) -> Mode:
         return self._mode
+
+    @staticmethod
+    def _check_buttons(p: dict) -> None:
+        names = ("next_mode_button", "previous_mode_button", "reset_button", "enable_button")
+        buttons = [p[k] for k in names]
+        used = [b for b in buttons if b >= 0]
+        if len(used) != len(set(used)):
+            raise ValueError(f"next/previous/reset/enable buttons must differ, got {buttons}")
+
+    def _apply_parameters(self, changes: dict) -> None:
+        """The live parameters are read where they are used (`_param`); only check the buttons."""
+        self._check_buttons({**self._p, **changes})
 
     def _param(self, name: str):
         # Tunable parameters are read live so `ros2 param set` takes effect.

@@ -1,22 +1,83 @@
 """Node parameters: described in code, valued in `config/<node>.yaml`.
 
-Each node lists its parameters as `Param`s (type, description, range). Their values
-come from the node's YAML file in the standard `ros__parameters` layout, so the same
-file works with `--ros-args --params-file`; command-line overrides still win because
-they are applied when the parameter is declared.
+Each node lists its parameters as `Param`s (type, description, range, live or not).
+Their defaults come from the package's `config/<node>.yaml`, read by file: the file's
+own section is used whatever the node is called at run time, so a renamed or
+namespaced node (`-r __node:=mapper2`, `-r __ns:=/arm`) starts with the same defaults.
+What the command line gives (`-p name:=value`, or a `--params-file` whose section
+matches the node's name or is `/**`, as rcl matches it) wins over them; the `overrides`
+of code (the one-process `teleop`, tests) sit in between.
+
+What `ros2 param` says is what the node does:
+
+- a `live` parameter is applied at run time: `declare_parameters` registers one
+  on-set callback that checks type and range, calls the node's `apply` hook with the
+  changes (the hook raises ValueError to refuse them; it must leave the node as it was
+  then), updates the dict it returned at start-up and logs old -> new;
+- every other parameter is declared read-only and a set is refused with
+  "read-only: restart the node to change it".
+
+An integer is accepted for a float parameter (`-p rate_hz:=500`, `ros2 param set
+/mapper speed_scale 1`), and integer lists for float lists. A value of the wrong type
+or out of range at start-up raises `ParameterError`, which `run_node` turns into one
+FATAL line naming the parameter, the value and what is allowed. Overrides of
+parameters the node does not declare get a warning naming them.
 """
 
 from __future__ import annotations
 
+import array
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import yaml
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 
 from actionmap_teleop.resources import config_file
+
+READ_ONLY_REASON = "read-only: restart the node to change it"
+
+# Parameter names the ROS client library handles itself (rclpy's TimeSource, QoS overrides).
+_ROS_OWN = ("use_sim_time", "start_type_description_service")
+_ROS_OWN_PREFIXES = ("qos_overrides.",)
+
+_TYPE_WORDS = {float: "a number", int: "an integer", bool: "true or false", str: "a string", list: "a list"}
+_ITEM_WORDS = {float: "numbers", int: "integers", bool: "booleans (true/false)", str: "strings"}
+
+
+class ParameterError(ValueError):
+    """A parameter value the node cannot use: names the parameter, the value and what is allowed."""
+
+    def __init__(self, name: str, value: Any, problem: str, allowed: str) -> None:
+        self.name, self.value, self.allowed = name, value, allowed
+        super().__init__(f"parameter {name} := {_show(value)} {problem}; allowed: {allowed}")
+
+
+def _show(value: Any) -> str:
+    if isinstance(value, array.array):
+        value = value.tolist()
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return repr(value) if isinstance(value, str) else str(value)
+
+
+def _kind(value: Any) -> type:
+    """The Param type of a Python value (bool is not an int here)."""
+    if isinstance(value, bool):
+        return bool
+    if isinstance(value, int):
+        return int
+    if isinstance(value, float):
+        return float
+    if isinstance(value, str):
+        return str
+    if isinstance(value, (list, tuple, array.array)):
+        return list
+    return type(value)
 
 
 @dataclass(frozen=True)
@@ -25,10 +86,17 @@ class Param:
     type: type
     description: str
     range: tuple[float, float] | None = None
+    # Kept so the nodes' PARAMS read as before: every parameter that is not `live` is read-only.
     read_only: bool = False
+    live: bool = False  # applied at run time (the node's apply hook); else refused as read-only
+
+    def __post_init__(self) -> None:
+        if self.live and self.read_only:
+            raise ValueError(f"parameter {self.name} cannot be both live and read-only")
 
     def descriptor(self) -> ParameterDescriptor:
-        desc = ParameterDescriptor(description=self.description, read_only=self.read_only)
+        description = self.description if self.live else f"{self.description} [{READ_ONLY_REASON}]"
+        desc = ParameterDescriptor(description=description, read_only=not self.live)
         if self.range is not None and self.type is float:
             lo, hi = self.range
             desc.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi))]
@@ -37,38 +105,192 @@ class Param:
             desc.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
         return desc
 
-    def coerce(self, value: Any) -> Any:
-        if self.type is float and isinstance(value, int) and not isinstance(value, bool):
-            return float(value)
+    def allowed(self, item: type | None = None) -> str:
         if self.type is list:
-            return list(value)
+            return f"a list of {_ITEM_WORDS.get(item, 'values')}" if item else "a list"
+        words = _TYPE_WORDS.get(self.type, self.type.__name__)
+        if self.range is not None:
+            lo, hi = self.range
+            words += f" from {lo:g} to {hi:g}"
+        return words
+
+    def check(self, value: Any, default: Any = None) -> Any:
+        """`value` as this parameter holds it (an int becomes a float for a float parameter),
+        or ParameterError. For a list, `default` gives the item type (e.g. all floats)."""
+        given, kind = value, _kind(value)
+        if self.type is float and kind is int:
+            value, kind = float(value), float
+        if kind is not self.type:
+            item = _item_type(default) if self.type is list else None
+            raise ParameterError(self.name, given, "has the wrong type", self.allowed(item))
+        if self.type is list:
+            return self._check_items(list(value), _item_type(default))
+        if self.range is not None and not self.range[0] <= value <= self.range[1]:
+            raise ParameterError(self.name, given, "is out of range", self.allowed())
+        return value
+
+    def _check_items(self, value: list, item: type | None) -> list:
+        if item is None or not value:
+            return value
+        kinds = {_kind(v) for v in value}
+        if item is float and kinds <= {int, float}:
+            return [float(v) for v in value]
+        if kinds != {item}:
+            raise ParameterError(self.name, value, "has the wrong item type", self.allowed(item))
         return value
 
 
-def load_yaml_parameters(path: Path, node_name: str) -> dict[str, Any]:
-    """The `ros__parameters` of `node_name` (or of the `/**` wildcard) in a params file."""
+def _item_type(default: Any) -> type | None:
+    """The item type of a homogeneous list (None for an empty or mixed one)."""
+    if not isinstance(default, (list, tuple, array.array)) or len(default) == 0:
+        return None
+    kinds = {_kind(v) for v in default}
+    if kinds <= {int, float} and float in kinds:
+        return float
+    return kinds.pop() if len(kinds) == 1 else None
+
+
+def load_yaml_parameters(path: Path, node_name: str | None = None) -> dict[str, Any]:
+    """The `ros__parameters` of `node_name` (or of the `/**` wildcard) in a params file.
+
+    Without `node_name` the file's one node section is used, whatever its key: the
+    package's config files each hold the parameters of one node.
+    """
     doc = yaml.safe_load(Path(path).read_text()) or {}
+    if node_name is None:
+        sections = [key for key in doc if key != "/**"]
+        if len(sections) > 1:
+            raise ValueError(f"{path} has sections for several nodes ({', '.join(sections)}): name one")
+        keys = ["/**", *sections]
+    else:
+        keys = ["/**", node_name, "/" + node_name]
     params: dict[str, Any] = {}
-    for key in ("/**", node_name, "/" + node_name):
+    for key in keys:
         params.update((doc.get(key) or {}).get("ros__parameters", {}))
     return params
 
 
+ApplyHook = Callable[[dict[str, Any]], None]
+
+
 def declare_parameters(
-    node: Node, params: list[Param], yaml_name: str, overrides: dict[str, Any] | None = None
+    node: Node, params: list[Param], yaml_name: str, overrides: dict[str, Any] | None = None,
+    apply: ApplyHook | None = None,
 ) -> dict[str, Any]:
     """Declare `params` on `node` with values from `config/<yaml_name>` and return them.
 
     `overrides` (used by the one-process `teleop` and by tests) replace YAML values
-    but not command-line ones.
+    but not command-line ones. The returned dict is kept up to date: a successful set of
+    a live parameter changes it after `apply(changes)` accepted the new values.
     """
-    defaults = load_yaml_parameters(config_file(yaml_name), node.get_name())
+    defaults = load_yaml_parameters(config_file(yaml_name))
     defaults.update(overrides or {})
     missing = [p.name for p in params if p.name not in defaults]
     if missing:
         raise KeyError(f"config/{yaml_name} has no value for parameter(s) {', '.join(missing)}")
-    values = {}
+    command_line = _command_line_overrides(node)
+    _warn_unknown(node, params, command_line, overrides or {})
+    values: dict[str, Any] = {}
     for p in params:
-        declared = node.declare_parameter(p.name, p.coerce(defaults[p.name]), p.descriptor())
+        value = command_line[p.name].value if p.name in command_line else defaults[p.name]
+        value = p.check(value, defaults[p.name])
+        # The value is checked and typed here, so rclpy's own override (an int for a float
+        # parameter would fail its type check) is not applied a second time.
+        declared = node.declare_parameter(p.name, value, p.descriptor(), ignore_override=True)
         values[p.name] = declared.value
+    _LiveParameters(node, {p.name: p for p in params}, values, apply).register()
     return values
+
+
+def _command_line_overrides(node: Node) -> Mapping[str, Parameter]:
+    """`-p` and `--params-file` values rcl matched to this node (its name, namespace or `/**`).
+
+    rclpy keeps them in `Node._parameter_overrides` and has no public getter for them.
+    """
+    return getattr(node, "_parameter_overrides", {}) or {}
+
+
+def _warn_unknown(node: Node, params: list[Param], command_line: Mapping[str, Any],
+                  overrides: Mapping[str, Any]) -> None:
+    known = {p.name for p in params}
+    unknown = sorted(
+        name for name in set(command_line) | set(overrides)
+        if name not in known and name not in _ROS_OWN and not name.startswith(_ROS_OWN_PREFIXES)
+        and not node.has_parameter(name)
+    )
+    if unknown:
+        node.get_logger().warn(
+            f"ignoring unknown parameter(s) {', '.join(unknown)}: {node.get_name()} has no such "
+            f"parameter (its parameters: {', '.join(sorted(known))})"
+        )
+
+
+class _LiveParameters:
+    """The one on-set mechanism of every node: see the module docstring."""
+
+    def __init__(self, node: Node, specs: dict[str, Param], values: dict[str, Any],
+                 apply: ApplyHook | None) -> None:
+        self.node, self.specs, self.values, self.apply = node, specs, values, apply
+
+    def register(self) -> None:
+        node = self.node
+        if hasattr(node, "add_pre_set_parameters_callback"):
+            node.add_pre_set_parameters_callback(self._widen_integers)
+        node.add_on_set_parameters_callback(self._on_set)
+        self._explain_read_only()
+
+    def _widen_integers(self, parameters: list[Parameter]) -> list[Parameter]:
+        """`ros2 param set /mapper speed_scale 1` sends an integer: make it the float it means."""
+        out = []
+        for prm in parameters:
+            spec = self.specs.get(prm.name)
+            if spec is not None and spec.type is float and prm.type_ == Parameter.Type.INTEGER:
+                prm = Parameter(prm.name, Parameter.Type.DOUBLE, float(prm.value))
+            elif (spec is not None and spec.type is list and prm.type_ == Parameter.Type.INTEGER_ARRAY
+                  and _item_type(self.values.get(prm.name)) is float):
+                prm = Parameter(prm.name, Parameter.Type.DOUBLE_ARRAY, [float(v) for v in prm.value])
+            out.append(prm)
+        return out
+
+    def _on_set(self, parameters: list[Parameter]) -> SetParametersResult:
+        changes: dict[str, Any] = {}
+        for prm in parameters:
+            spec = self.specs.get(prm.name)
+            if spec is None:
+                continue  # use_sim_time and such: rclpy's own
+            if not spec.live:
+                return SetParametersResult(successful=False, reason=f"{prm.name} is {READ_ONLY_REASON}")
+            try:
+                changes[prm.name] = spec.check(prm.value, self.values[prm.name])
+            except ParameterError as err:
+                return SetParametersResult(successful=False, reason=str(err))
+        if not changes:
+            return SetParametersResult(successful=True)
+        if self.apply is not None:
+            try:
+                self.apply(changes)
+            except ValueError as err:
+                names = ", ".join(changes)
+                return SetParametersResult(successful=False, reason=f"refused {names}: {err}")
+        for name, new in changes.items():
+            old = self.values[name]
+            self.values[name] = new
+            self.node.get_logger().info(f"parameter {name}: {_show(old)} -> {_show(new)}")
+        return SetParametersResult(successful=True)
+
+    def _explain_read_only(self) -> None:
+        """Give rclpy's refusal of a read-only parameter the reason (rclpy says only
+        "Trying to set a read-only parameter"); it checks before any on-set callback runs."""
+        node = self.node
+        original = getattr(node, "_apply_descriptor", None)
+        if original is None:
+            return
+
+        def apply_descriptor(parameter, descriptor=None, check_read_only=True):
+            result = original(parameter, descriptor, check_read_only)
+            if (not result.successful and check_read_only and parameter.name in self.specs
+                    and not self.specs[parameter.name].live):
+                result.reason = f"{parameter.name} is {READ_ONLY_REASON}"
+            return result
+
+        node._apply_descriptor = apply_descriptor

@@ -7,6 +7,7 @@ import sys
 from collections.abc import Callable
 
 import rclpy
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
@@ -44,11 +45,27 @@ def spin(node: Node) -> None:
         executor.remove_node(node)
 
 
+def _node_of(err: BaseException) -> Node | None:
+    """The node whose constructor raised `err` (its frames hold it as `self`), if any.
+
+    A node that fails in __init__ is never returned to run_node, but its logger (the
+    name after remapping: `mapper2`, `arm.mapper`) is the one the FATAL line belongs to.
+    """
+    tb = err.__traceback__
+    found = None
+    while tb is not None:
+        candidate = tb.tb_frame.f_locals.get("self")
+        if isinstance(candidate, Node) and hasattr(candidate, "_logger"):
+            found = candidate
+        tb = tb.tb_next
+    return found
+
+
 def run_node(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
     """Init rclpy, build the node, spin it until Ctrl-C; return the process exit code.
 
-    A node that cannot start (bad model file, bad parameter) logs why and exits 1,
-    so nothing is left commanding the robot.
+    A node that cannot start (bad model file, bad parameter) logs why in one FATAL line
+    of its own logger and exits 1, so nothing is left commanding the robot.
     """
     rclpy.init(args=args if args is not None else sys.argv)
     node = None
@@ -58,9 +75,11 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None) -> in
         return 0
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
-    except (ValueError, FileNotFoundError, KeyError) as err:
-        name = node.get_name() if node is not None else "actionmap_teleop"
-        rclpy.logging.get_logger(name).fatal(f"cannot start: {err}")
+    except (ValueError, FileNotFoundError, KeyError, ParameterException) as err:
+        node = node or _node_of(err)
+        logger = node.get_logger() if node is not None else rclpy.logging.get_logger("actionmap_teleop")
+        reason = err.args[0] if isinstance(err, KeyError) and err.args else err
+        logger.fatal(f"cannot start: {reason}")
         return 1
     finally:
         if node is not None:
