@@ -105,16 +105,16 @@ def test_joy_input_mapping_applies_live() -> None:
             assert action_now() == 0.0
             assert "successful" in set_("deadzone", "0")  # an integer for a float
             assert action_now() == pytest.approx(0.5)
-            assert "successful" in set_("scale", "[0.5, 1.0]")
-            assert action_now() == pytest.approx(0.25)
+            assert "successful" in set_("scale", "[2, 1]")  # integers for floats
+            assert action_now() == pytest.approx(1.0)
             assert "successful" in set_("invert", "[true, false]")
-            assert action_now() == pytest.approx(-0.25)
+            assert action_now() == pytest.approx(-1.0)
             assert "Double value is: 0.0" in ros2(g, "param", "get", "/joy_input", "deadzone")
             assert joy_input.has("parameter invert: [False, False] -> [True, False]")
             # A mapping that cannot work is refused whole; the one in use stays.
             out = set_("scale", "[1.0]")
             assert "Setting parameter failed" in out and "scale" in out, out
-            assert action_now() == pytest.approx(-0.25)
+            assert action_now() == pytest.approx(-1.0)
             out = set_("axes", "[1, 0]")
             assert READ_ONLY_REASON in out, out
         finally:
