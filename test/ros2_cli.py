@@ -1,13 +1,17 @@
-"""Shared test helper: the package as a ROS 2 user meets it: built with colcon, driven by the real `ros2` CLI.
+"""Shared test helper: the package as a ROS 2 user meets it, through the real `ros2` CLI.
 
-The README's ROS-native path, literally: a colcon workspace in a temporary folder with this
-checkout in `src/`, `colcon build` with the venv's own colcon (so the executables' shebang
-is the venv's Python), `source install/setup.bash`, then `ros2 run`, `ros2 topic`,
-`ros2 service`, `ros2 param`. ROS comes from the wheels in the venv, so AMENT_PREFIX_PATH
-points at the venv (it stands in for sourcing /opt/ros/jazzy/setup.bash).
-
-The `ros2` CLI is not on PyPI: `make` installs it from ../shared/tools/ros2cli when that
-folder is there. Without it the tests that need it are skipped, with that reason.
+Two ways in:
+- `Workspace`: the README's ROS-native path, literally: a colcon workspace in a temporary
+  folder with this checkout in `src/`, `colcon build` with the venv's own colcon (so the
+  executables' shebang is the venv's Python), `source install/setup.bash`, then `ros2 run`,
+  `ros2 topic`, `ros2 service`, `ros2 param`.
+- `NodeProcess` and `ros2()`: a node process (`python -m actionmap_teleop.nodes.<node>`)
+  whose output the test reads line by line, and `ros2 <verb>` against it while a RosGraph
+  of the test keeps spinning.
+ROS comes from the wheels in the venv, so AMENT_PREFIX_PATH points at the venv (it stands
+in for sourcing /opt/ros/jazzy/setup.bash). The `ros2` CLI is not on PyPI: `make` installs
+it from ../shared/tools/ros2cli when that folder is there; without it the tests that need
+it skip, saying so.
 """
 
 from __future__ import annotations
@@ -19,17 +23,22 @@ import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
 import pytest
+from fault_support import process_env
+from ros_graph import RosGraph, stop_process
 
 ROOT = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent
 ROS2 = VENV_BIN / "ros2"
 COLCON = VENV_BIN / "colcon"
-DISCOVERY_S = 3.0  # a ros2 CLI call without the daemon waits this long to find the nodes
+SPIN_S = 3.0  # a ros2 CLI call without the daemon spins this long to find the nodes
 STARTUP_S = 90.0  # torch, MuJoCo and Pinocchio imports and DDS discovery on a busy 2-core machine
+NO_CLI = (f"the ros2 CLI is not installed in {VENV_BIN.parent} "
+          "(make installs it from ../shared/tools/ros2cli when that folder exists)")
 SKIP_COPY = {".venv", ".git", "build", "install", "log", "out", "__pycache__", ".pytest_cache",
              ".ruff_cache", "actionmap_teleop.egg-info"}
 
@@ -43,8 +52,7 @@ def executables() -> dict[str, str]:
 
 def require_cli() -> None:
     if not ROS2.is_file():
-        pytest.skip(f"the ros2 CLI is not installed in {VENV_BIN.parent} "
-                    "(make installs it from ../shared/tools/ros2cli when that folder exists)")
+        pytest.skip(NO_CLI)
     if not COLCON.is_file():
         pytest.skip(f"colcon is not installed in {VENV_BIN.parent} (requirements-dev.txt)")
 
@@ -82,7 +90,7 @@ class Workspace:
 
     def param(self, verb: str, *args: str) -> subprocess.CompletedProcess:
         """`ros2 param VERB ARGS` without the daemon, given time to discover the node."""
-        return self.run(f"ros2 param {verb} --no-daemon --spin-time {DISCOVERY_S} {quote(*args)}")
+        return self.run(f"ros2 param {verb} --no-daemon --spin-time {SPIN_S} {quote(*args)}")
 
     def start(self, command: str, log: Path) -> subprocess.Popen:
         """A long-running command (e.g. `ros2 run ...`) in its own process group, output to `log`."""
@@ -118,3 +126,70 @@ def wait_for_log(log: Path, text: str, timeout: float = STARTUP_S,
 
 def quote(*words: str) -> str:
     return shlex.join(words)
+
+
+PARAM_TIMEOUT_S = 15  # `ros2 param` waits this long for the node (its default, 1 s, is too short here)
+requires_ros2 = pytest.mark.skipif(not ROS2.is_file(), reason=NO_CLI)
+
+
+def ros2(g: RosGraph, *args: str, timeout: float = 60.0) -> str:
+    """Run `ros2 <args> --no-daemon` in g's domain while g keeps spinning; its output.
+
+    `ros2 param` verbs wait up to PARAM_TIMEOUT_S for the node.
+    """
+    cmd = [str(ROS2), *args, "--no-daemon"]
+    if args[0] == "param" and args[1] != "list":
+        cmd += ["--timeout", str(PARAM_TIMEOUT_S)]
+    proc = subprocess.Popen(cmd, env=process_env(g.domain_id), stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    done = g.spin_until(lambda: proc.poll() is not None, timeout)
+    if not done:
+        proc.kill()
+    out = proc.communicate()[0]
+    assert done, f"{' '.join(args)} did not finish in {timeout} s: {out}"
+    return out
+
+
+class NodeProcess:
+    """`python -m actionmap_teleop.nodes.<module> --ros-args ...` with its output collected."""
+
+    def __init__(self, module: str, domain: int, *ros_args: str) -> None:
+        cmd = [sys.executable, "-m", f"actionmap_teleop.nodes.{module}", "--ros-args", *ros_args]
+        self.proc = subprocess.Popen(cmd, env=process_env(domain), stdout=subprocess.PIPE,
+                                     stderr=subprocess.STDOUT, text=True)
+        self.lines: list[str] = []
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self) -> None:
+        for line in self.proc.stdout:
+            self.lines.append(line.rstrip("\n"))
+
+    @property
+    def output(self) -> str:
+        return "\n".join(self.lines)
+
+    def has(self, text: str) -> bool:
+        return any(text in line for line in self.lines)
+
+    def wait_for(self, text: str, timeout: float = 90.0) -> bool:
+        """Whether a line containing `text` appears before the process ends or `timeout`."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if self.has(text):
+                return True
+            if self.proc.poll() is not None:
+                self._reader.join(timeout=2.0)
+                return self.has(text)
+            time.sleep(0.05)
+        return self.has(text)
+
+    def finish(self, timeout: float = 90.0) -> int:
+        """Wait for the process to exit by itself; its exit code."""
+        rc = self.proc.wait(timeout=timeout)
+        self._reader.join(timeout=5.0)
+        return rc
+
+    def stop(self) -> None:
+        stop_process(self.proc)
+        self._reader.join(timeout=5.0)
