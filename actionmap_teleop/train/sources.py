@@ -101,7 +101,7 @@ def _load(src: DataSource) -> Demonstrations:
     if src.scheme == "robotasks9":
         from ..data.robotasks9 import load_joints
 
-        return load_joints(src.path, src.task).demos
+        return load_joints(src.path, src.task).demonstrations
     if src.scheme == "robotasks9-pose":
         from ..data.robotasks9 import load_poses, zscore_poses
 
