@@ -6,9 +6,9 @@
 
 Trains the same model (same initial weights, same mini-batches) with several loops on one
 RoboTasks9 task in pose space: the reference (autograd + torch.optim.Adam, fp32), the fast
-loop in fp32 and the fast loop with matmul_precision="bf16", all on T torch threads, and for
+loop in fp32 and the fast loop with precision="bf16", all on T torch threads, and for
 T > 1 both fast loops again with each mini-batch split over T processes of one thread each
-("fast fp32 Tp": TrainConfig.processes, train --processes), and for SCN the native step
+("fast fp32 Tp": TrainSettings.processes, train --processes), and for SCN the native step
 (the step and Adam in C++, train --native) on one process and on T, in interleaved rounds of
 `--epochs` epochs (the order rotates) so all see the same machine load (other processes
 share these cores: the load average is printed). Prints, per loop and thread count, the
@@ -38,12 +38,13 @@ from torch.utils.flop_counter import FlopCounterMode
 
 from actionmap_teleop.data.preprocess import Normalisation
 from actionmap_teleop.maps.losses import map_loss
-from actionmap_teleop.maps.models import build_map
-from actionmap_teleop.maps.training import TrainConfig, _FastLoop, _ReferenceLoop
+from actionmap_teleop.maps.models import KINDS, build_map
+from actionmap_teleop.train.loop import _FastLoop, _ReferenceLoop
 from actionmap_teleop.train.native import NativeUnavailableError
 from actionmap_teleop.train.native import covers as covers_native
 from actionmap_teleop.train.native import load as load_native
 from actionmap_teleop.train.pipeline import prepare_data
+from actionmap_teleop.train.settings import TrainSettings
 
 DEFAULT_DIR = Path(__file__).resolve().parents[2] / "shared" / "datasets" / "robotasks9"
 
@@ -72,7 +73,7 @@ def step_flops(kind: str, x: torch.Tensor, xdot: torch.Tensor, batch: int, odd: 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data", default=f"robotasks9-pose:{DEFAULT_DIR}/pouring")
-    parser.add_argument("--kind", default="scn", choices=("scn", "scl", "ae"))
+    parser.add_argument("--kind", default="scn", choices=KINDS)
     parser.add_argument("--odd-loss", action="store_true")
     parser.add_argument("--threads", type=int, nargs="+", default=[1, 2])
     parser.add_argument("--epochs", type=int, default=4, help="epochs per timed round")
@@ -84,7 +85,7 @@ def main() -> int:
     x = torch.tensor(norm.normalise_state(split.train.x), dtype=torch.float32)
     xdot = torch.tensor(norm.normalise_velocity(split.train.xdot), dtype=torch.float32)
     n = x.shape[0]
-    cfg = TrainConfig(odd_loss=args.odd_loss)
+    cfg = TrainSettings(kind=args.kind, odd_loss=args.odd_loss)
     flops = step_flops(args.kind, x, xdot, cfg.batch_size, cfg.odd_loss)
     print(f"data {args.data}: {n} training tuples, {-(-n // cfg.batch_size)} steps/epoch; "
           f"{args.kind}{' (Loss)' if args.odd_loss else ''}; {flops / 1e9:.2f} GFLOP per epoch (counted)")
@@ -116,7 +117,7 @@ def main() -> int:
                 variants += [(f"native fp32 {threads}p", _FastLoop, "fp32", threads, True)]
         for name, cls, precision, processes, nat in variants:
             e, d = copy.deepcopy(enc), copy.deepcopy(dec)
-            loops[name] = cls(e, d, x, xdot, replace(cfg, matmul_precision=precision, processes=processes,
+            loops[name] = cls(e, d, x, xdot, replace(cfg, precision=precision, processes=processes,
                                                     native=nat), lambda: None)
         gen = torch.Generator().manual_seed(0)
         times: dict[str, list[float]] = {name: [] for name in loops}

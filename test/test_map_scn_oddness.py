@@ -5,8 +5,9 @@ import torch
 
 from actionmap_teleop.maps.model_file import export_map, load_map
 from actionmap_teleop.maps.models import build_map
-from actionmap_teleop.maps.training import TrainConfig, train_map
 from actionmap_teleop.robot.panda import READY_POSE
+from actionmap_teleop.train.loop import train_map
+from actionmap_teleop.train.settings import TrainSettings
 
 torch.set_num_threads(1)
 SAMPLE_PERIOD, STRIDE = 0.01, 3
@@ -37,7 +38,7 @@ def test_scn_is_odd_before_and_after_training_and_through_the_file(tmp_path):
         assert float(fresh(x, a).abs().max()) > 1e-2  # not trivially zero
 
     xs, xd = toy_tuples(600, 0)
-    result = train_map("scn", xs[:500], xd[:500], xs[500:], xd[500:], TrainConfig(epochs=3, seed=0))
+    result = train_map(TrainSettings("scn", epochs=3, seed=0), xs[:500], xd[:500], xs[500:], xd[500:])
     odd, zero = oddness(result.decoder, x, a)
     assert odd <= 1e-6 and zero == 0.0
 

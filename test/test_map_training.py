@@ -7,8 +7,9 @@ from actionmap_teleop.maps.lipschitz import dense_layers
 from actionmap_teleop.maps.losses import map_loss
 from actionmap_teleop.maps.model_file import export_map, load_map
 from actionmap_teleop.maps.models import MapConfig, build_map
-from actionmap_teleop.maps.training import TrainConfig, train_map
 from actionmap_teleop.robot.panda import READY_POSE
+from actionmap_teleop.train.loop import train_map
+from actionmap_teleop.train.settings import TrainSettings
 
 torch.set_num_threads(1)
 SMALL = MapConfig(encoder_hidden=64, ae_hidden=64, scl_hidden=64, scn_phi=16, scn_hidden=(16,))
@@ -33,8 +34,8 @@ TRAIN, VAL = np.arange(1080), np.arange(1080, 1200)
 
 
 def run(kind, **kw):
-    cfg = TrainConfig(**{"epochs": 8, "seed": 0, **kw})
-    return train_map(kind, X[TRAIN], XD[TRAIN], X[VAL], XD[VAL], cfg, SMALL)
+    settings = TrainSettings(kind, **{"epochs": 8, "seed": 0, **kw})
+    return train_map(settings, X[TRAIN], XD[TRAIN], X[VAL], XD[VAL], SMALL)
 
 
 def test_training_lowers_validation_loss_and_keeps_the_best_weights():
@@ -62,14 +63,13 @@ def test_same_seed_same_result_other_seed_differs():
 
 def test_callback_every_epoch_and_early_stop():
     seen = []
-    cfg = TrainConfig(epochs=10, seed=0)
+    settings = TrainSettings("ae", epochs=10, seed=0)
     result = train_map(
-        "ae",
+        settings,
         X[TRAIN],
         XD[TRAIN],
         X[VAL],
         XD[VAL],
-        cfg,
         SMALL,
         on_epoch=lambda s: seen.append(s.epoch) or s.epoch < 3,
     )

@@ -10,9 +10,10 @@ import pytest
 import torch
 
 from actionmap_teleop.maps.models import MapConfig, build_map
-from actionmap_teleop.maps.training import TrainConfig, train_map
 from actionmap_teleop.train.data_parallel import DataParallelStep, parameter_parts, split_rows
 from actionmap_teleop.train.fused import FusedStep
+from actionmap_teleop.train.loop import train_map
+from actionmap_teleop.train.settings import TrainSettings
 
 torch.set_num_threads(1)
 SMALL = MapConfig(encoder_hidden=64, ae_hidden=64, scl_hidden=64, scn_phi=16, scn_hidden=(16,))
@@ -54,8 +55,8 @@ def test_two_processes_train_the_same_weights_as_one(kind):
     x, xd = data()
     runs = {}
     for processes in (1, 2):
-        cfg = TrainConfig(epochs=3, seed=0, odd_loss=True, lipschitz=1.5, processes=processes)
-        runs[processes] = train_map(kind, x[:600], xd[:600], x[600:], xd[600:], cfg, SMALL)
+        settings = TrainSettings(kind, epochs=3, seed=0, odd_loss=True, lipschitz=1.5, processes=processes)
+        runs[processes] = train_map(settings, x[:600], xd[:600], x[600:], xd[600:], SMALL)
     one, two = runs[1], runs[2]
     assert [h.train_loss for h in two.history] == pytest.approx([h.train_loss for h in one.history], rel=1e-4)
     assert two.best_epoch == one.best_epoch
@@ -91,7 +92,7 @@ def test_interrupted_parallel_training_keeps_the_best_weights_and_ends_its_worke
         if stats.epoch == 2:
             raise KeyboardInterrupt
 
-    result = train_map("scn", x[:600], xd[:600], x[600:], xd[600:], TrainConfig(epochs=10, processes=2),
+    result = train_map(TrainSettings("scn", epochs=10, processes=2), x[:600], xd[:600], x[600:], xd[600:],
                        SMALL, on_epoch=stop_after_two)
     assert result.interrupted and len(result.history) == 2
     assert multiprocessing.active_children() == []
@@ -120,11 +121,12 @@ def test_a_worker_that_dies_fails_the_step_instead_of_hanging():
 def test_bad_process_counts_are_refused_before_training(processes):
     x, xd = data(100)
     with pytest.raises(ValueError, match="processes"):
-        train_map("scn", x[:80], xd[:80], x[80:], xd[80:], TrainConfig(epochs=1, processes=processes), SMALL)
+        train_map(TrainSettings("scn", epochs=1, processes=processes), x[:80], xd[:80], x[80:], xd[80:],
+                  SMALL)
 
 
 def test_processes_need_the_fast_loop():
     x, xd = data(100)
     with pytest.raises(ValueError, match="fast loop"):
-        train_map("scn", x[:80], xd[:80], x[80:], xd[80:],
-                  TrainConfig(epochs=1, processes=2, loop="reference"), SMALL)
+        train_map(TrainSettings("scn", epochs=1, processes=2, loop="reference"),
+                  x[:80], xd[:80], x[80:], xd[80:], SMALL)

@@ -10,8 +10,9 @@ import torch
 
 from actionmap_teleop.maps.losses import map_loss
 from actionmap_teleop.maps.models import MapConfig, build_map
-from actionmap_teleop.maps.training import TrainConfig, train_map
 from actionmap_teleop.train.fused import FusedStep
+from actionmap_teleop.train.loop import train_map
+from actionmap_teleop.train.settings import TrainSettings
 
 torch.set_num_threads(1)
 # The default sizes (SCN: three tensor layers 2->32->32->7, each taking a different code path)
@@ -56,15 +57,15 @@ def test_training_loops_agree_with_projection_and_regulariser():
     xd = 0.01 * np.tanh(x @ rng.standard_normal((7, 7)))
     runs = {}
     for loop in ("fast", "reference"):
-        cfg = TrainConfig(epochs=3, seed=0, odd_loss=True, lipschitz=1.5, loop=loop)
-        runs[loop] = train_map("scn", x[:600], xd[:600], x[600:], xd[600:], cfg, CONFIGS["small"])
+        settings = TrainSettings("scn", epochs=3, seed=0, odd_loss=True, lipschitz=1.5, loop=loop)
+        runs[loop] = train_map(settings, x[:600], xd[:600], x[600:], xd[600:], CONFIGS["small"])
     fast, ref = runs["fast"], runs["reference"]
     for a, b in zip(fast.history, ref.history, strict=True):
         assert a.train_loss == pytest.approx(b.train_loss, rel=1e-4)
         assert a.val_loss == pytest.approx(b.val_loss, rel=1e-4)
     assert fast.lipschitz_bound == pytest.approx(ref.lipschitz_bound, rel=1e-3)
     with pytest.raises(ValueError, match="unknown training loop"):
-        train_map("scn", x[:600], xd[:600], x[600:], xd[600:], TrainConfig(epochs=1, loop="turbo"))
+        train_map(TrainSettings("scn", epochs=1, loop="turbo"), x[:600], xd[:600], x[600:], xd[600:])
 
 
 @pytest.mark.parametrize("kind", ["scn", "scl", "ae"])
@@ -101,7 +102,7 @@ def test_precision_option_is_checked():
         FusedStep(enc, dec, lr=1e-3, odd=False, matmul_precision="fp8")
     x = np.zeros((10, 7))
     with pytest.raises(ValueError, match="needs the fast loop"):
-        train_map("scl", x, x, x, x, TrainConfig(epochs=1, loop="reference", matmul_precision="bf16"))
+        train_map(TrainSettings("scl", epochs=1, loop="reference", precision="bf16"), x, x, x, x)
 
 
 def test_train_map_and_cli_pass_the_precision_through():
@@ -110,10 +111,10 @@ def test_train_map_and_cli_pass_the_precision_through():
     rng = np.random.default_rng(2)
     x = rng.standard_normal((700, 7))
     xd = 0.01 * np.tanh(x @ rng.standard_normal((7, 7)))
-    runs = {p: train_map("ae", x[:600], xd[:600], x[600:], xd[600:],
-                         TrainConfig(epochs=2, seed=0, matmul_precision=p), CONFIGS["default"])
+    runs = {p: train_map(TrainSettings("ae", epochs=2, seed=0, precision=p), x[:600], xd[:600], x[600:],
+                         xd[600:], CONFIGS["default"])
             for p in ("fp32", "bf16")}
-    assert runs["bf16"].config.matmul_precision == "bf16"
+    assert runs["bf16"].settings.precision == "bf16"
     assert runs["bf16"].best_val_loss == pytest.approx(runs["fp32"].best_val_loss, rel=0.02)
     argv = ["--data", "d", "--map", "scn", "--out", "m.pt"]
     assert build_parser().parse_args(argv).precision == "fp32"

@@ -15,9 +15,10 @@ from train_support import smooth_demos, write_npz
 
 from actionmap_teleop.cli.train import main
 from actionmap_teleop.maps.models import MapConfig, build_map
-from actionmap_teleop.maps.training import TrainConfig, train_map
 from actionmap_teleop.train.fused import FusedStep
+from actionmap_teleop.train.loop import train_map
 from actionmap_teleop.train.native import NativeUnavailableError, adam, load
+from actionmap_teleop.train.settings import TrainSettings
 
 torch.set_num_threads(1)
 SMALL = MapConfig(encoder_hidden=64, scn_phi=16, scn_hidden=(16,))
@@ -107,8 +108,8 @@ def test_native_training_split_over_two_processes_matches_python(odd):
     rng = np.random.default_rng(1)
     x = rng.standard_normal((700, 7))
     xd = 0.01 * np.tanh(x @ rng.standard_normal((7, 7)))
-    runs = [train_map("scn", x[:600], xd[:600], x[600:], xd[600:],
-                      TrainConfig(epochs=3, lipschitz=1.5, odd_loss=odd, processes=2, native=native), SMALL)
+    runs = [train_map(TrainSettings("scn", epochs=3, lipschitz=1.5, odd_loss=odd, processes=2, native=native),
+                      x[:600], xd[:600], x[600:], xd[600:], SMALL)
             for native in (False, True)]
     np.testing.assert_allclose([h.train_loss for h in runs[1].history],
                                [h.train_loss for h in runs[0].history], rtol=1e-4)

@@ -4,7 +4,8 @@
         [--lipschitz λ] [--epochs N] [--seed S] [--threads T | --processes P] [--precision fp32|bf16]
         [--native] --out <file.pt>
 
-Not a ROS node: it reads data, trains (train.pipeline.train_to_file, the fast loop) and
+Not a ROS node: it reads data, trains (train.pipeline.train_to_file, the fast loop of
+train.loop, with the arguments as one train.settings.TrainSettings, checked there) and
 writes <file.pt>, <stem>.report.json and <stem>.loss.png. Bad data are refused before
 training (exit 2). Ctrl-C finishes the current epoch and exports the best model so far
 (exit 130); a second Ctrl-C stops at once, still exporting the best finished epoch.
@@ -24,6 +25,8 @@ EXIT_INTERRUPTED = 130
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from ..maps.models import KINDS
+    from ..train.settings import PRECISIONS
     from ..train.sources import SYNTAX
 
     parser = argparse.ArgumentParser(
@@ -37,7 +40,7 @@ def build_parser() -> argparse.ArgumentParser:
         "mapper model_allow_list:=my_maps.txt (teleop --allow-list my_maps.txt).",
     )
     parser.add_argument("--data", required=True, help="where the demonstrations come from (see below)")
-    parser.add_argument("--map", required=True, choices=("scn", "scl", "ae"), help="map kind")
+    parser.add_argument("--map", required=True, choices=KINDS, help="map kind")
     parser.add_argument("--odd-loss", action="store_true",
                         help='add the odd regulariser (the "(Loss)" variants)')
     parser.add_argument("--lipschitz", type=float, default=None, metavar="λ",
@@ -56,7 +59,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--native", action="store_true",
                         help="SCN, fp32: run the training step and Adam in C++ (the same maths, "
                         "faster; built on first use with g++ and ninja, about 30 s)")
-    parser.add_argument("--precision", choices=("fp32", "bf16"), default="fp32",
+    parser.add_argument("--precision", choices=PRECISIONS, default="fp32",
                         help="GEMM operand precision of the fast loop: bf16 is faster on CPUs with bf16 "
                         "matrix units; weights, gradients and Adam stay fp32 (default fp32)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -70,7 +73,8 @@ def main(args: list[str] | None = None) -> int:
     import torch
 
     from ..train.native import NativeUnavailableError
-    from ..train.pipeline import TrainRequest, prepare_data, train_to_file
+    from ..train.pipeline import prepare_data, train_to_file
+    from ..train.settings import TrainSettings
     from ..train.sources import DataError
 
     if ns.threads is not None:
@@ -83,7 +87,7 @@ def main(args: list[str] | None = None) -> int:
             return EXIT_BAD_INPUT
         torch.set_num_threads(ns.threads)
     try:
-        request = TrainRequest(
+        settings = TrainSettings(
             data=ns.data, kind=ns.map, out=ns.out, odd_loss=ns.odd_loss, lipschitz=ns.lipschitz,
             epochs=ns.epochs, seed=ns.seed, batch_size=ns.batch_size, lr=ns.lr, precision=ns.precision,
             processes=ns.processes, native=ns.native,
@@ -104,14 +108,14 @@ def main(args: list[str] | None = None) -> int:
 
     previous = signal.signal(signal.SIGINT, on_sigint)
     try:
-        split = prepare_data(request.data, seed=request.seed, batch_size=request.batch_size)
+        split = prepare_data(settings.data, seed=settings.seed, batch_size=settings.batch_size)
         if stop.is_set():
             print("train: interrupted before training; nothing written", file=sys.stderr)
             return EXIT_INTERRUPTED
         parallel = _parallelism(ns.processes, torch.get_num_threads())
         print(f"train: {split.source}: {len(split.train)}/{len(split.val)}/{len(split.test)} tuples "
               f"(train/val/test), {parallel}", file=sys.stderr, flush=True)
-        report = train_to_file(request, split=split, progress=not ns.no_progress, stop=stop.is_set)
+        report = train_to_file(settings, split=split, progress=not ns.no_progress, stop=stop.is_set)
     except (DataError, NativeUnavailableError) as err:
         print(f"train: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT

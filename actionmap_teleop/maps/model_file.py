@@ -11,7 +11,7 @@ Units. module(q, a_joy): q in rad (d,) or (B, d); a_joy the joystick action with
 ‖a_joy‖ <= max_action_norm. Inside, a = a_joy · action_scale, where action_scale is the
 largest action the deployed decoder needed to reproduce the training data (the encoder's
 max ‖g(x, ẋ)‖ for AE/SCN; for SCL, whose columns are orthonormalised, max ‖f(x, g)‖ — see
-training.deployed_actions), so a full joystick deflection spans the demonstrated speeds.
+train.loop.deployed_actions), so a full joystick deflection spans the demonstrated speeds.
 The output is joint motion per stride (rad per `stride` samples of `sample_period` s):
 rad/s = output / (stride · sample_period).
 """

@@ -18,7 +18,8 @@ exactly the same objective (maps.losses.map_loss) and the same Adam update, but
   (per sample, batch mean) and the decoder runs once per step. AE runs the full 3-copy
   batch, as map_loss does.
 
-The maths is that of the reference loop; only rounding differs (test_train_fast_loop.py
+The maths is that of the reference loop (train.loop: the definition; its docstring says
+which objective each implementation covers); only rounding differs (test_train_fast_loop.py
 compares them step by step). Deterministic for a given torch thread count.
 
 Mixed precision (`matmul_precision="bf16"`, opt-in): the step is GEMM-bound, and on CPUs
@@ -41,7 +42,7 @@ from torch import Tensor, nn
 from ..maps.models import AEDecoder, Encoder, SCLDecoder, SCNDecoder
 
 GO_ROUTE_RATIO = 1.0
-PRECISIONS = ("fp32", "bf16")
+PRECISIONS = ("fp32", "bf16")  # GEMM operand precisions; the one spelling (train.settings, the CLI)
 LOWP_MIN_WIDTH = 64  # narrower GEMMs gain nothing from bf16 and only pay the casts
 _tanh_backward = torch.ops.aten.tanh_backward.grad_input  # grad · (1 − y²) in one kernel
 

@@ -4,7 +4,8 @@ Why: at 128-256 rows a fused step is ~60 small GEMMs and ~100 elementwise passes
 through ATen each one costs a dispatch and a pass of its own. The C++ step calls the BLAS
 torch links directly and does everything between two GEMMs in one loop (module comment
 of native_scn.cpp); Adam, and the data-parallel gradient sum, is one loop too. The maths
-is FusedStep's, both objectives of SCN; only rounding differs (test_train_native.py).
+is FusedStep's, both objectives of SCN (train.loop's docstring: the reference loop is the
+definition, the fused step is tested against it); only rounding differs (test_train_native.py).
 Measured here (one thread, 128 rows: half a batch on two processes): 1540 µs for the
 Python fused step's gradient, 1010 µs native, of which about 870 µs are GEMMs.
 

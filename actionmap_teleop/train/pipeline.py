@@ -1,13 +1,14 @@
 """Data source -> checked training tuples -> trained map file + JSON report + loss-curve PNG.
 
 The `train` executable (cli/train.py) is a thin shell around `train_to_file`; the
-bundled maps (scripts/make_bundled_maps.py) are made by the same function. Steps:
+bundled maps (scripts/make_bundled_maps.py) are made by the same function. One
+train.settings.TrainSettings (checked when made) describes the run. Steps:
 
 1. `prepare_data`: load the --data source (train.sources), refuse bad input before any
    training (missing or empty data set, NaN/Inf, inconsistent joint counts, non-joint
    data, fewer training tuples than one mini-batch, no validation tuples), then METHOD §2
    preprocessing (EMA, stride-3 differences, seeded 90/5/5 split).
-2. `train_to_file`: maps.training.train_map (the fast loop) with a progress bar, stopping
+2. `train_to_file`: train.loop.train_map (the fast loop) with a progress bar, stopping
    early when `stop()` turns true (Ctrl-C in the CLI) or on KeyboardInterrupt; the best
    validation checkpoint is exported (written beside the target, validated, then moved
    into place so an interrupted run never leaves half a file).
@@ -23,7 +24,6 @@ import os
 import tempfile
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -35,52 +35,12 @@ from ..data.preprocess import TupleSplit, split_tuples
 from ..maps.lipschitz import max_jacobian_norm
 from ..maps.losses import oddness_residual
 from ..maps.model_file import ActionMap, export_map, load_map
-from ..maps.models import KINDS
-from ..maps.training import EpochStats, TrainConfig, TrainResult, train_map
 from ..robot.panda import ARM_JOINTS
-from .data_parallel import check_processes
-from .native import covers as native_covers
+from .loop import EpochStats, TrainResult, train_map
+from .settings import TrainSettings
 from .sources import DataError, load_source, parse_source
 
 REPORT_FORMAT = 1
-
-
-@dataclass(frozen=True)
-class TrainRequest:
-    """One training run, as the CLI spells it (defaults: METHOD §3)."""
-
-    data: str  # a train.sources --data string
-    kind: str  # scn | scl | ae
-    out: Path  # model file; the report and plot go beside it
-    odd_loss: bool = False
-    lipschitz: float | None = None
-    epochs: int = 1000
-    seed: int = 0  # network initialisation, batch order and the data split
-    batch_size: int = 256
-    lr: float = 1e-3
-    loop: str = "fast"
-    precision: str = "fp32"  # TrainConfig.matmul_precision: "bf16" for the fast loop's mixed precision
-    processes: int = 1  # TrainConfig.processes: > 1 splits each mini-batch over processes (1 thread each)
-    native: bool = False  # TrainConfig.native: SCN's step and Adam in C++
-    jacobian_steps: int = 50  # gradient-ascent steps for the ‖∂f/∂x‖ estimate
-    command: str = ""  # recorded in the report
-
-    def __post_init__(self) -> None:
-        if self.kind not in KINDS:
-            raise ValueError(f"unknown map kind {self.kind!r}; expected one of {', '.join(KINDS)}")
-        if self.precision not in ("fp32", "bf16"):
-            raise ValueError(f"unknown precision {self.precision!r}; expected fp32 or bf16")
-        check_processes(self.processes)
-        if (self.processes > 1 or self.native) and self.loop != "fast":
-            raise ValueError("more than one process and the native step need the fast loop")
-        if self.native and not native_covers(self.kind, self.odd_loss, self.precision):
-            raise ValueError("--native covers SCN maps, in fp32")
-        if self.epochs < 1 or self.batch_size < 1:
-            raise ValueError("epochs and batch size must be at least 1")
-        if not (math.isfinite(self.lr) and self.lr > 0):
-            raise ValueError(f"learning rate must be a positive number, got {self.lr}")
-        if self.lipschitz is not None and not (math.isfinite(self.lipschitz) and self.lipschitz > 0):
-            raise ValueError(f"--lipschitz must be a positive number, got {self.lipschitz}")
 
 
 def report_paths(out: Path | str) -> tuple[Path, Path]:
@@ -147,26 +107,26 @@ class _Progress:
 
 
 def train_to_file(
-    request: TrainRequest,
+    settings: TrainSettings,
     *,
     split: TupleSplit | None = None,
     progress: bool = True,
     stop: Callable[[], bool] | None = None,
 ) -> dict[str, Any]:
-    """Train, export the best-validation map to request.out, write report + plot; returns the report.
+    """Train, export the best-validation map to settings.out, write report + plot; returns the report.
 
-    `split` skips loading (give prepare_data's result); `stop()` is polled after every
-    epoch and ends training early (the best model so far is exported, report says
-    interrupted). Raises DataError before training for bad data, and KeyboardInterrupt if
-    interrupted before one epoch finished (nothing is written then).
+    `split` skips loading settings.data (give prepare_data's result); `stop()` is polled
+    after every epoch and ends training early (the best model so far is exported, report
+    says interrupted). Raises ValueError without settings.out, DataError before training
+    for bad data, and KeyboardInterrupt if interrupted before one epoch finished (nothing
+    is written then).
     """
-    split = split if split is not None else prepare_data(request.data, seed=request.seed,
-                                                         batch_size=request.batch_size)
-    cfg = TrainConfig(epochs=request.epochs, batch_size=request.batch_size, lr=request.lr, seed=request.seed,
-                      odd_loss=request.odd_loss, lipschitz=request.lipschitz, loop=request.loop,
-                      matmul_precision=request.precision, processes=request.processes, native=request.native)
-    label = request.kind + (" (Loss)" if request.odd_loss else "")
-    bar = _Progress(request.epochs, label, progress)
+    if settings.out is None:
+        raise ValueError("train_to_file needs settings.out, the model file to write")
+    split = split if split is not None else prepare_data(settings.data, seed=settings.seed,
+                                                         batch_size=settings.batch_size)
+    label = settings.label
+    bar = _Progress(settings.epochs, label, progress)
     stopped = False
 
     def on_epoch(s: EpochStats) -> bool:
@@ -180,17 +140,17 @@ def train_to_file(
     t0 = time.monotonic()
     try:
         tr, va = split.train, split.val
-        result = train_map(request.kind, tr.x, tr.xdot, va.x, va.xdot, cfg, on_epoch=on_epoch)
+        result = train_map(settings, tr.x, tr.xdot, va.x, va.xdot, on_epoch=on_epoch)
     finally:
         bar.close()
     seconds = time.monotonic() - t0
     interrupted = stopped or result.interrupted
 
     meta = result.metadata(split.sample_period, split.stride, split.fingerprint)
-    meta.training.update(epochs_run=len(result.history), interrupted=interrupted, data=request.data,
-                         loop=request.loop, matmul_precision=request.precision,
-                         processes=request.processes, native=request.native)
-    out = Path(request.out)
+    meta.training.update(epochs_run=len(result.history), interrupted=interrupted, data=settings.data,
+                         loop=settings.loop, matmul_precision=settings.precision,
+                         processes=settings.processes, native=settings.native)
+    out = Path(settings.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     # Written under its final name in a scratch folder beside it (the archive's inner folder
     # is named after the file), then moved into place: a stopped run never leaves half a file.
@@ -198,15 +158,15 @@ def train_to_file(
         os.replace(export_map(result.decoder, meta, Path(scratch) / out.name), out)
     amap = load_map(out)
 
-    metrics = map_metrics(result, split, amap, jacobian_steps=request.jacobian_steps)
+    metrics = map_metrics(result, split, amap, jacobian_steps=settings.jacobian_steps)
     report = {
         "format": REPORT_FORMAT,
         "model": out.name,
         "sha256": file_sha256(out),
-        "command": request.command,
-        "request": {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(request).items()},
+        "command": settings.command,
+        "request": settings.request(),
         "data": {
-            "source": request.data,
+            "source": settings.data,
             "description": split.source,
             "fingerprint": split.fingerprint,
             "trajectories": 1 + int(
@@ -217,17 +177,17 @@ def train_to_file(
             "tuples": {"train": len(split.train), "val": len(split.val), "test": len(split.test)},
         },
         "training": {
-            "epochs": request.epochs,
+            "epochs": settings.epochs,
             "epochs_run": len(result.history),
             "best_epoch": result.best_epoch,
             "interrupted": interrupted,
             "seconds": round(seconds, 2),
             "seconds_per_epoch": round(seconds / max(1, len(result.history)), 4),
-            "torch_threads": 1 if request.processes > 1 else torch.get_num_threads(),
-            "processes": request.processes,
-            "native": request.native,
-            "loop": request.loop,
-            "matmul_precision": request.precision,
+            "torch_threads": 1 if settings.processes > 1 else torch.get_num_threads(),
+            "processes": settings.processes,
+            "native": settings.native,
+            "loop": settings.loop,
+            "matmul_precision": settings.precision,
         },
         "metrics": metrics,
         "history": {
@@ -238,7 +198,7 @@ def train_to_file(
     }
     json_path, png_path = report_paths(out)
     json_path.write_text(json.dumps(report, indent=1, allow_nan=False) + "\n")
-    plot_losses(result, png_path, title=f"{label} on {request.data}")
+    plot_losses(result, png_path, title=f"{label} on {settings.data}")
     report["files"] = {"model": str(out), "report": str(json_path), "plot": str(png_path)}
     return report
 
@@ -274,7 +234,7 @@ def map_metrics(result: TrainResult, split: TupleSplit, amap: ActionMap, jacobia
         "log10_test_mse": math.log10(mse) if mse > 0 else None,
         "test_relative_error": float(np.sum(err**2) / max(np.sum(part.xdot**2), 1e-30)),
         "oddness_residual": oddness_residual(result.decoder, xn, a),
-        "lipschitz_target": result.config.lipschitz,
+        "lipschitz_target": result.settings.lipschitz,
         "lipschitz_bound": result.lipschitz_bound,
         "max_jacobian_norm": max_jacobian_norm(result.decoder, states, result.encoder_action_norm,
                                                steps=jacobian_steps),

@@ -22,7 +22,8 @@ from torch import nn
 
 from ...data.preprocess import Normalisation
 from ...maps.models import MapConfig, build_map
-from ...maps.training import EpochStats, TrainConfig, TrainResult, train_map
+from ...train.loop import EpochStats, TrainResult, train_map
+from ...train.settings import TrainSettings
 from .datasets import Dataset
 
 
@@ -92,7 +93,7 @@ def _record(spec: RunSpec, data: Dataset, r: TrainResult, seconds: float) -> dic
         "spec": dataclasses.asdict(spec),
         "fingerprint": data.split.fingerprint,
         "normalisation": r.normalisation.to_dict(),
-        "config": dataclasses.asdict(r.config),
+        "config": _settings_record(r.settings),
         "map_config": dataclasses.asdict(r.map_config),
         "best_epoch": r.best_epoch,
         "best_val_loss": r.best_val_loss,
@@ -102,6 +103,23 @@ def _record(spec: RunSpec, data: Dataset, r: TrainResult, seconds: float) -> dic
         "history": [dataclasses.asdict(h) for h in r.history],
         "seconds": seconds,
     }
+
+
+def _settings_record(settings: TrainSettings) -> dict:
+    """The loop's settings as a cache record stores them (the pipeline's data, out, command and
+    jacobian_steps do not apply here; precision under its old name)."""
+    rec = dataclasses.asdict(settings)
+    for k in ("kind", "data", "out", "jacobian_steps", "command"):
+        del rec[k]
+    rec["matmul_precision"] = rec.pop("precision")
+    return rec
+
+
+def _settings_of(kind: str, rec: dict) -> TrainSettings:
+    """_settings_record's inverse."""
+    rec = dict(rec)
+    rec["precision"] = rec.pop("matmul_precision")
+    return TrainSettings(kind=kind, **rec)
 
 
 def _save(path_pt: Path, path_json: Path, record: dict, r: TrainResult) -> None:
@@ -131,7 +149,8 @@ def _load(spec: RunSpec, data: Dataset, out: Path) -> TrainedRun | None:
         mcfg = rec["map_config"]
         mcfg["scn_hidden"] = tuple(mcfg["scn_hidden"])
         map_config = MapConfig(**mcfg)
-        encoder, decoder = build_map(VARIANTS[spec.variant].kind, map_config)
+        settings = _settings_of(VARIANTS[spec.variant].kind, rec["config"])
+        encoder, decoder = build_map(settings.kind, map_config)
         state = torch.load(path_pt, weights_only=True)
         encoder.load_state_dict(state["encoder"])
         decoder.load_state_dict(state["decoder"])
@@ -140,27 +159,28 @@ def _load(spec: RunSpec, data: Dataset, out: Path) -> TrainedRun | None:
     encoder.eval()
     decoder.eval()
     result = TrainResult(
-        kind=VARIANTS[spec.variant].kind, encoder=encoder, decoder=decoder,
-        normalisation=Normalisation.from_dict(rec["normalisation"]), config=TrainConfig(**rec["config"]),
-        map_config=map_config, best_epoch=rec["best_epoch"], best_val_loss=rec["best_val_loss"],
-        action_scale=rec["action_scale"], encoder_action_norm=rec["encoder_action_norm"],
+        settings=settings, encoder=encoder, decoder=decoder,
+        normalisation=Normalisation.from_dict(rec["normalisation"]), map_config=map_config,
+        best_epoch=rec["best_epoch"], best_val_loss=rec["best_val_loss"], action_scale=rec["action_scale"],
+        encoder_action_norm=rec["encoder_action_norm"],
         lipschitz_bound=rec["lipschitz_bound"], history=[EpochStats(**h) for h in rec["history"]],
     )
     return TrainedRun(spec, result, rec["seconds"], True)
 
 
 def train_or_load(spec: RunSpec, data: Dataset, out: Path, on_epoch=None) -> TrainedRun:
-    """The cached run when it matches, else train it (maps.training.train_map) and cache it."""
+    """The cached run when it matches, else train it (train.loop.train_map) and cache it."""
     cached = _load(spec, data, out)
     if cached is not None:
         return cached
     v = VARIANTS[spec.variant]
     x, xdot = _training_part(spec, data)
-    cfg = TrainConfig(epochs=spec.epochs, seed=spec.seed, odd_loss=v.odd_loss, lipschitz=spec.lipschitz)
+    settings = TrainSettings(kind=v.kind, epochs=spec.epochs, seed=spec.seed, odd_loss=v.odd_loss,
+                             lipschitz=spec.lipschitz)
     map_config = MapConfig(state_dim=data.dim)
     start = time.monotonic()
-    result = train_map(v.kind, x, xdot, data.split.val.x, data.split.val.xdot, config=cfg,
-                       map_config=map_config, on_epoch=on_epoch)
+    result = train_map(settings, x, xdot, data.split.val.x, data.split.val.xdot, map_config=map_config,
+                       on_epoch=on_epoch)
     seconds = time.monotonic() - start
     if getattr(result, "interrupted", False):  # Ctrl-C: not a finished run, never cached
         raise KeyboardInterrupt(f"training of {spec.dataset} {spec.name} interrupted; rerun to resume")

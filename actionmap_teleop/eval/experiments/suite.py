@@ -29,7 +29,7 @@ import torch
 from ...data.robotasks9 import REGRESSION_TASKS
 from ...maps.lipschitz import lipschitz_bound, max_jacobian_norm, max_output_norm
 from ...maps.losses import oddness_residual
-from ...maps.training import TrainResult
+from ...train.loop import TrainResult
 from . import metrics, report
 from .datasets import DatasetCache, DataSizes
 from .runs import VARIANTS, RunSpec, TrainedRun, train_or_load

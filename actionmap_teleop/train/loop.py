@@ -3,23 +3,44 @@
 Adam, shuffled mini-batches (one torch.randperm per epoch, no DataLoader), optional odd
 regulariser, optional Lipschitz projection after every step, validation loss every
 epoch, the best-validation weights kept. Deterministic for a seed (and a fixed torch
-thread count). Ctrl-C (KeyboardInterrupt) ends training early and returns the best
-weights so far, with `interrupted` set.
+thread or process count). Ctrl-C (KeyboardInterrupt) ends training early and returns the
+best weights so far, with `interrupted` set. `train_map(settings, ...)` takes a
+train.settings.TrainSettings (checked when made; the loop reads kind, odd_loss,
+lipschitz, epochs, seed, batch_size, lr, loop, precision, processes, native,
+projection_action_norm and min_state_std, and ignores the pipeline's data, out, command
+and jacobian_steps).
 
-Two implementations of the same step, chosen by TrainConfig.loop:
-* "fast" (default): train.fused.FusedStep, a hand-written forward/backward writing into
-  one flat gradient buffer and one fused Adam kernel (several times faster; see
-  bench/bench_training.py);
-* "reference": the textbook loop, map_loss + loss.backward() + torch.optim.Adam, kept as
-  the definition the fast loop is tested against (test/test_train_fast_loop.py).
-Both draw the same permutations, so for a seed they visit the same mini-batches.
-TrainConfig.matmul_precision="bf16" makes the fast loop run its large GEMMs with bf16
-operands (fp32 master weights, gradients, Adam state and loss; see train.fused): faster
-on CPUs with bf16 matrix units (AE/SCL most, SCN only in its encoder), the same losses up
-to bf16 rounding. "fp32" (default) is the unchanged fp32 step. TrainConfig.processes > 1
-splits every mini-batch of the fast loop over that many processes of one thread each
-(train.data_parallel): the same step, summed in parts. TrainConfig.native runs SCN's
-step and Adam in C++ (train.native, built on first use): the same maths, less time.
+The training step is written three times. THE REFERENCE IS THE DEFINITION: `_ReferenceLoop`
+(below: maps.losses.map_loss, loss.backward(), torch.optim.Adam) is what a training step
+is. The other two compute the same objective and the same Adam update by hand, faster;
+only rounding differs, and the tests hold them to the reference:
+
+                        reference             fused step              native step
+                        _ReferenceLoop        train.fused.FusedStep   train.native, native_scn.cpp
+                        loop="reference"      loop="fast" (default)   loop="fast", native=True
+  maps                  AE, SCL, SCN          AE, SCL, SCN            SCN
+  plain reconstruction  map_loss, autograd    by hand                 by hand, in C++
+  odd "(Loss)" term     map_loss: 3 copies    SCN/SCL: exact closed   as the fused step
+                        of the batch          form; AE: 3 copies
+  Lipschitz projection  after every step, here (project_lipschitz_), the same for all three
+  bf16 GEMM operands    no (fp32)             precision="bf16"        no (fp32)
+  processes > 1         no                    train.data_parallel     train.data_parallel
+  tested against        (the definition)      the reference:          the fused step:
+                                              test_train_fast_loop    test_train_native
+
+(the odd regulariser ‖(−ẋ) − f(x, −a)‖² + ‖f(x, 0)‖² + ‖g(x, 0)‖² is appended to the same
+mini-batch, METHOD §3; SCN and SCL are odd in a and zero at a = 0 by construction, so the
+fused step's 1.5·‖ẋ − f(x, a)‖² + ‖g(x, 0)‖² is that objective exactly, see train.fused.)
+settings.loop picks the reference ("reference") or the fast loop ("fast", the default:
+FusedStep on one flat weight buffer with one fused Adam kernel, several times faster; see
+bench/bench_training.py); settings.native swaps the fused step's SCN gradient and Adam for
+the C++ ones; settings.processes > 1 splits every mini-batch of the fast loop over that
+many processes of one thread each (the same step, its gradient summed in parts, so the
+last bits differ from one process); settings.precision="bf16" runs the fast loop's large
+GEMMs with bf16 operands (fp32 master weights, gradients, Adam state and loss): faster on
+CPUs with bf16 matrix units (AE/SCL most, SCN only in its encoder), the same losses up to
+bf16 rounding. Both loops draw the same permutations, so for a seed they visit the same
+mini-batches.
 
 Data come in physical units (rad, and rad per stride for ẋ), e.g. the parts of a
 data.preprocess.split_tuples TupleSplit. The networks see x_n = (x − mean)/std and
@@ -38,32 +59,15 @@ import numpy as np
 import torch
 from torch import Tensor, nn
 
-from ..data.preprocess import MIN_STATE_STD, Normalisation
+from ..data.preprocess import Normalisation
+from ..maps.lipschitz import lipschitz_bound, project_lipschitz_
+from ..maps.losses import map_loss
+from ..maps.model_file import MapMetadata
+from ..maps.models import MapConfig, SCLDecoder, build_map
 from ..robot.panda import ARM_JOINTS
-from .lipschitz import lipschitz_bound, project_lipschitz_
-from .losses import map_loss
-from .model_file import MapMetadata
-from .models import MapConfig, SCLDecoder, build_map, parameter_count
-
-LOOPS = ("fast", "reference")
-PRECISIONS = ("fp32", "bf16")  # TrainConfig.matmul_precision (train.fused.PRECISIONS)
-
-
-@dataclass(frozen=True)
-class TrainConfig:
-    epochs: int = 1000
-    batch_size: int = 256
-    lr: float = 1e-3
-    seed: int = 0
-    odd_loss: bool = False  # the "(Loss)" variants' regulariser
-    lipschitz: float | None = None  # λ: project the decoder after every step
-    # M for SCN's tensor-layer projection; None: √n, the most the encoder's tanh output can reach.
-    projection_action_norm: float | None = None
-    min_state_std: float = MIN_STATE_STD  # a joint that barely moves in the data is not blown up
-    loop: str = "fast"  # "fast" (train.fused) or "reference" (autograd + torch.optim.Adam)
-    matmul_precision: str = "fp32"  # "bf16": the fast loop's large GEMMs take bf16 operands
-    processes: int = 1  # > 1: the fast loop splits each mini-batch over this many processes, 1 thread each
-    native: bool = False  # SCN, fp32: the fast loop's step and Adam in C++ (train.native)
+from .data_parallel import DataParallelStep
+from .fused import FusedStep
+from .settings import TrainSettings
 
 
 @dataclass(frozen=True)
@@ -78,11 +82,10 @@ class EpochStats:
 
 @dataclass
 class TrainResult:
-    kind: str
+    settings: TrainSettings  # what was asked for (settings.kind: the map kind)
     encoder: nn.Module  # best-validation weights
     decoder: nn.Module
     normalisation: Normalisation
-    config: TrainConfig
     map_config: MapConfig
     best_epoch: int
     best_val_loss: float
@@ -91,6 +94,10 @@ class TrainResult:
     lipschitz_bound: float  # L of the trained decoder for ‖a‖ <= encoder_action_norm (normalised units)
     history: list[EpochStats] = field(default_factory=list)
     interrupted: bool = False  # stopped by KeyboardInterrupt (the best weights so far are kept)
+
+    @property
+    def kind(self) -> str:
+        return self.settings.kind
 
     def joystick_actions(self, x: np.ndarray, xdot: np.ndarray) -> np.ndarray:
         """The deployed-map actions for physical (x, ẋ), in joystick units (divided by action_scale)."""
@@ -113,7 +120,7 @@ class TrainResult:
     ) -> MapMetadata:
         """Metadata for export_map (weights hash, parameter count and version are filled there)."""
         n = self.normalisation
-        c = self.config
+        c = self.settings
         return MapMetadata(
             kind=self.kind,
             joint_names=list(joint_names),
@@ -146,20 +153,19 @@ def _as_f32(a) -> Tensor:
 
 
 def train_map(
-    kind: str,
+    settings: TrainSettings,
     x_train: np.ndarray,
     xdot_train: np.ndarray,
     x_val: np.ndarray,
     xdot_val: np.ndarray,
-    config: TrainConfig | None = None,
     map_config: MapConfig | None = None,
     on_epoch: Callable[[EpochStats], bool | None] | None = None,
 ) -> TrainResult:
-    """Train an encoder/decoder pair of `kind` and return the best-validation one.
+    """Train an encoder/decoder pair of `settings.kind` and return the best-validation one.
 
     on_epoch is called after every epoch; returning False stops training early.
     """
-    cfg = config or TrainConfig()
+    cfg = settings
     mcfg = map_config or MapConfig()
     x_np, xdot_np = np.asarray(x_train, dtype=float), np.asarray(xdot_train, dtype=float)
     if len(x_np) == 0 or len(np.asarray(x_val)) == 0:
@@ -171,20 +177,8 @@ def train_map(
     xv = (_as_f32(x_val) - mean) / std
     xdotv = _as_f32(xdot_val) / norm.velocity_scale
 
-    if cfg.loop not in LOOPS:
-        raise ValueError(f"unknown training loop {cfg.loop!r}; expected one of {', '.join(LOOPS)}")
-    if cfg.matmul_precision not in PRECISIONS:
-        raise ValueError(f"unknown matmul precision {cfg.matmul_precision!r}; expected one of "
-                         f"{', '.join(PRECISIONS)}")
-    if cfg.matmul_precision != "fp32" and cfg.loop != "fast":
-        raise ValueError(f"matmul precision {cfg.matmul_precision!r} needs the fast loop")
-    if (cfg.processes != 1 or cfg.native) and cfg.loop != "fast":
-        raise ValueError("processes > 1 and the native step need the fast loop")
-    from ..train.data_parallel import check_processes  # train/ builds on maps/
-
-    check_processes(cfg.processes)
     torch.manual_seed(cfg.seed)
-    encoder, decoder = build_map(kind, mcfg)
+    encoder, decoder = build_map(cfg.kind, mcfg)
     gen = torch.Generator().manual_seed(cfg.seed)
     proj_m = cfg.projection_action_norm or math.sqrt(mcfg.action_dim)
     if cfg.lipschitz is not None:
@@ -225,11 +219,10 @@ def train_map(
     encoder_norm = float(encoder(x, xdot).detach().norm(dim=1).max())
     action_scale = float(deployed_actions(encoder, decoder, x, xdot).norm(dim=1).max())
     return TrainResult(
-        kind=kind,
+        settings=cfg,
         encoder=encoder,
         decoder=decoder,
         normalisation=norm,
-        config=cfg,
         map_config=mcfg,
         best_epoch=best_epoch,
         best_val_loss=best_val,
@@ -242,9 +235,10 @@ def train_map(
 
 
 class _ReferenceLoop:
-    """The textbook step: map_loss, loss.backward(), torch.optim.Adam, per mini-batch."""
+    """The textbook step, the definition of a training step (module docstring): map_loss,
+    loss.backward(), torch.optim.Adam, per mini-batch."""
 
-    def __init__(self, encoder, decoder, x: Tensor, xdot: Tensor, cfg: TrainConfig, project) -> None:
+    def __init__(self, encoder, decoder, x: Tensor, xdot: Tensor, cfg: TrainSettings, project) -> None:
         self.encoder, self.decoder, self.x, self.xdot, self.cfg, self.project = (
             encoder, decoder, x, xdot, cfg, project)
         self.opt = torch.optim.Adam([*encoder.parameters(), *decoder.parameters()], lr=cfg.lr)
@@ -276,10 +270,8 @@ class _ReferenceLoop:
 class _FastLoop:
     """The same epoch with train.fused.FusedStep on contiguous slices of a shuffled copy."""
 
-    def __init__(self, encoder, decoder, x: Tensor, xdot: Tensor, cfg: TrainConfig, project) -> None:
-        from ..train.fused import FusedStep  # train/ builds on maps/: import here, not at module load
-
-        self.step = FusedStep(encoder, decoder, cfg.lr, cfg.odd_loss, matmul_precision=cfg.matmul_precision,
+    def __init__(self, encoder, decoder, x: Tensor, xdot: Tensor, cfg: TrainSettings, project) -> None:
+        self.step = FusedStep(encoder, decoder, cfg.lr, cfg.odd_loss, matmul_precision=cfg.precision,
                               native=cfg.native)
         self.cfg, self.project = cfg, project
         self.u = torch.cat([x, xdot], dim=1).contiguous()  # the encoder's input [x, ẋ]
@@ -287,8 +279,6 @@ class _FastLoop:
         self.d = x.shape[1]
         self.parallel = None
         if cfg.processes > 1:
-            from ..train.data_parallel import DataParallelStep
-
             self.parallel = DataParallelStep(self.step, encoder, decoder, self.u_shuffled, cfg.processes)
 
     def epoch(self, perm: Tensor) -> float:
@@ -342,13 +332,4 @@ def _copy_state(module: nn.Module) -> dict[str, Tensor]:
     return {k: v.detach().clone() for k, v in module.state_dict().items()}
 
 
-__all__ = [
-    "LOOPS",
-    "PRECISIONS",
-    "EpochStats",
-    "TrainConfig",
-    "TrainResult",
-    "deployed_actions",
-    "parameter_count",
-    "train_map",
-]
+__all__ = ["EpochStats", "TrainResult", "deployed_actions", "train_map"]
