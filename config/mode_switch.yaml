@@ -43,6 +43,15 @@ mode_switch:
     zero_repeats: 3           # zeros sent on each transition to halted (one per period), then nothing
     joint_limit_margin: 0.1   # rad: within this of a position limit the whole command slows
 
+    # Closed loop (actionmap_teleop.cartesian.hold): while the stick is deflected, the DOFs it
+    # does not drive are pulled back to where they were when the motion started; near a
+    # singularity (the stretched-out arm at the workspace edge included) motion towards it
+    # slows from the lower condition number of the Jacobian and stops at the hard one
+    # (moveit_servo's lower_singularity_threshold / hard_stop_singularity_threshold).
+    hold_gain: 10.0                        # 1/s; 0: open loop (the hand may drift)
+    lower_singularity_threshold: 17.0      # condition number (READY_POSE: 8.0)
+    hard_stop_singularity_threshold: 30.0  # condition number
+
     damping: 0.0001               # lambda^2 of the damped least squares
     singularity_threshold: 0.02   # manipulability (READY_POSE: 0.080) below which damping rises
     singularity_damping: 0.05     # lambda^2 added at manipulability 0

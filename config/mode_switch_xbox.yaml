@@ -41,6 +41,11 @@ mode_switch:
     zero_repeats: 3           # zeros sent on each transition to halted (one per period), then nothing
     joint_limit_margin: 0.1   # rad: within this of a position limit the whole command slows
 
+    # Closed loop (cartesian.hold): held DOFs pulled back; slow/stop towards singularities.
+    hold_gain: 10.0                        # 1/s; 0: open loop (the hand may drift)
+    lower_singularity_threshold: 17.0      # condition number (READY_POSE: 8.0)
+    hard_stop_singularity_threshold: 30.0  # condition number
+
     damping: 0.0001               # lambda^2 of the damped least squares
     singularity_threshold: 0.02   # manipulability (READY_POSE: 0.080) below which damping rises
     singularity_damping: 0.05     # lambda^2 added at manipulability 0

@@ -52,6 +52,17 @@ def test_each_status_has_the_nodes_reason_values_and_warning() -> None:
     assert scaled.values == {"scale": "0.2500"} and scaled.warning is None
 
 
+def test_moving_towards_a_singularity_reports_the_slowdown() -> None:
+    slowed = chain(refused=None, limit_scale=1.0, manipulability=0.05, condition=23.5, singularity_scale=0.5)
+    assert slowed.code == C.SINGULARITY_SLOWDOWN and slowed.values == {"scale": "0.5000"}
+    assert slowed.reason == ("manipulability 0.0500, condition number 23.5: moving towards a singularity, "
+                             "command scaled by 0.500")
+    halted = chain(refused=None, limit_scale=1.0, manipulability=0.05, condition=30.2, singularity_scale=0.0)
+    assert halted.reason.endswith("command halted")
+    assert halted.warning == (
+        "singularity", "near a singularity (manipulability 0.050, condition number 30.2): command halted")
+
+
 def test_ok_reason_is_the_nodes_own() -> None:
     assert motion_status(1.0, (), 1.0) == MotionStatus(C.OK, "commanding motion")
     assert motion_status(1.0, (), 1.0, ok_reason="commanding motion in mode xy").reason == \

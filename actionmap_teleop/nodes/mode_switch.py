@@ -21,8 +21,11 @@ deadman is released, the node publishes zero `zero_repeats` times (one per perio
 then nothing until input is fresh again. The joy driver must therefore repeat its message
 while the stick is held (joy's `autorepeat_rate`, 20 Hz by default).
 
-Near a position limit the whole command is scaled so no joint moves towards its bound
-(actionmap_teleop.safety.limits). Every period the node publishes its status
+While the stick is deflected the DOFs it does not drive are held in closed loop (gain
+`hold_gain`), and motion towards a singularity slows down and stops between the Jacobian
+condition numbers `lower_singularity_threshold` and `hard_stop_singularity_threshold`
+(actionmap_teleop.cartesian.hold). Near a position limit the whole command is scaled so
+no joint moves towards its bound (actionmap_teleop.safety.limits). Every period the node publishes its status
 (diagnostic_msgs/DiagnosticStatus, "CODE: reason", actionmap_teleop.ros.status) on
 `~/status`, and it relays the sim's COLLISION_REFUSED from `robot_status_topic`.
 """
@@ -39,9 +42,10 @@ from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
 from actionmap_teleop.cartesian import (
+    CartesianHold,
+    HoldSettings,
     Mode,
     Scales,
-    joint_velocity_from_twist,
     next_mode,
     twist_from_axes,
 )
@@ -55,7 +59,6 @@ from actionmap_teleop.ros.runner import run_node
 from actionmap_teleop.ros.status import StatusCode, StatusPublisher, fresh_refusal, read_status
 from actionmap_teleop.ros.throttled_log import ThrottledLogger
 from actionmap_teleop.safety.halt import ZeroLatch
-from actionmap_teleop.safety.limits import safe_velocity
 from actionmap_teleop.safety.motion_status import motion_status
 
 NODE_NAME = "mode_switch"
@@ -92,6 +95,12 @@ PARAMS = [
     Param("zero_repeats", int, "zero commands sent on each transition to halted, one per period", (1, 100),
           read_only=True),
     Param("joint_limit_margin", float, "within this of a position limit (rad) the command slows", (0.0, 1.0)),
+    Param("hold_gain", float, "1/s: gain pulling the DOFs the stick does not drive back to where they "
+          "were when motion started; 0: open loop", (0.0, 50.0)),
+    Param("lower_singularity_threshold", float, "Jacobian condition number from which motion towards a "
+          "singularity slows down", (1.0, 1000.0)),
+    Param("hard_stop_singularity_threshold", float, "Jacobian condition number at which motion towards a "
+          "singularity stops", (1.0, 1000.0)),
     Param("robot_status_topic", str, "the robot's status (diagnostic_msgs/DiagnosticStatus)", read_only=True),
 ]
 
@@ -111,6 +120,7 @@ class ModeSwitchNode(Node):
             raise ValueError(f"next/previous/reset/enable buttons must differ, got {buttons}")
 
         self._kin = PandaKinematics()
+        self._hold = CartesianHold(self._kin)  # the closed loop of the held DOFs (cartesian.hold)
         self._q: np.ndarray | None = None
         self._q_time = None  # arrival times on the node clock
         self._joy_time = None
@@ -281,21 +291,24 @@ class ModeSwitchNode(Node):
             return
         scales = Scales(self._param("scale_linear"), self._param("scale_angular"))
         twist = twist_from_axes(self._mode, self._h, self._v, scales)
-        qdot, info = joint_velocity_from_twist(
-            self._kin, self._q, twist, self._param("damping"),
-            self._param("singularity_threshold"), self._param("singularity_damping"),
-        )
-        if not np.all(np.isfinite(qdot)):
+        tuning = ("hold_gain", "lower_singularity_threshold", "hard_stop_singularity_threshold", "damping",
+                  "singularity_threshold", "singularity_damping", "joint_limit_margin")
+        settings = HoldSettings(max_correction=(scales.linear, scales.angular),
+                                **{name: self._param(name) for name in tuning})
+        step = self._hold.step(self._q, self._mode, twist, settings, self._dt)
+        if not np.all(np.isfinite(step.velocity)):
             self._halt(StatusCode.NONFINITE_MODEL_OUTPUT, "the DLS solve returned a non-finite velocity")
             return
-        safe = safe_velocity(self._q, qdot, self._kin.limits, self._param("joint_limit_margin"), self._dt)
+        info, safe = step.resolve, step.safe
         if self._latch.move():
             self.get_logger().info("input fresh: commanding motion")
         self._cmd_pub.publish(velocity_command(safe.velocity))
-        singular = info.manipulability < self._param("singularity_threshold") and np.any(twist)
+        singular = np.any(twist) and (info.manipulability < self._param("singularity_threshold")
+                                      or step.singularity_scale < 1.0)
         refused = fresh_refusal(self._robot_status, self.get_clock().now(), self._param("input_timeout"))
         status = motion_status(safe.limit_scale, safe.limited_joints, safe.velocity_scale, refused=refused,
                                manipulability=info.manipulability if singular else None,
+                               condition=step.condition, singularity_scale=step.singularity_scale,
                                ok_reason=f"commanding motion in mode {self._mode.label}")
         if status.warning is not None:
             self.throttled.warn(*status.warning)
@@ -305,6 +318,7 @@ class ModeSwitchNode(Node):
         """Zero `zero_repeats` times (one per period) on the transition to halted, then nothing."""
         if not self._latch.halted:
             self.get_logger().info(f"stopping: {reason}")
+        self._hold.reset()  # moving again latches a fresh reference
         self._stop()
         self.status.publish(code, reason)
 

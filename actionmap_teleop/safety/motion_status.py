@@ -4,7 +4,8 @@ The first that applies, in this order:
 
 1. COLLISION_REFUSED: the robot refused the motion (its last status said so, recently);
 2. JOINT_LIMIT: a near position limit scaled the command (safety.limits);
-3. SINGULARITY_SLOWDOWN: near a singularity, damping raised (only mode_switch says so);
+3. SINGULARITY_SLOWDOWN: near a singularity, damping raised or the command slowed down
+   (only mode_switch says so);
 4. VELOCITY_SCALED: the joint velocity limits scaled the command;
 5. OK.
 
@@ -36,12 +37,16 @@ def motion_status(
     *,
     refused: str | None = None,
     manipulability: float | None = None,
+    condition: float | None = None,
+    singularity_scale: float = 1.0,
     ok_reason: str = "commanding motion",
 ) -> MotionStatus:
     """The status of a moving command (see the module docstring for the order).
 
     `refused`: the robot's reason when its last status is a recent COLLISION_REFUSED, else
-    None. `manipulability`: set only when the node is near a singularity (mode_switch).
+    None. `manipulability`: set only when the node is near a singularity (mode_switch);
+    `singularity_scale` < 1 (with the Jacobian's `condition` number): moving towards the
+    singularity slowed the command by that factor (cartesian.hold).
     """
     if refused is not None:
         return MotionStatus(StatusCode.COLLISION_REFUSED, f"the robot refused the motion: {refused}")
@@ -53,6 +58,14 @@ def motion_status(
     if manipulability is not None:
         warning = f"near a singularity (manipulability {manipulability:.3f}): slowing down"
         reason = f"manipulability {manipulability:.4f}: damping raised"
+        if singularity_scale < 1.0:
+            cond = f", condition number {condition:.1f}" if condition is not None else ""
+            slowed = (f"command scaled by {scale_text(singularity_scale)}" if singularity_scale > 0.0
+                      else "command halted")
+            warning = f"near a singularity (manipulability {manipulability:.3f}{cond}): {slowed}"
+            reason = f"manipulability {manipulability:.4f}{cond}: moving towards a singularity, {slowed}"
+            values = {"scale": f"{singularity_scale:.4f}"}
+            return MotionStatus(StatusCode.SINGULARITY_SLOWDOWN, reason, values, ("singularity", warning))
         return MotionStatus(StatusCode.SINGULARITY_SLOWDOWN, reason, warning=("singularity", warning))
     if velocity_scale < 1.0:
         return MotionStatus(StatusCode.VELOCITY_SCALED, "command scaled to the joint velocity limits",
