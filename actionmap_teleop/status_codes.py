@@ -17,7 +17,7 @@ class StatusCode(IntEnum):
     # moving, but changed on the way
     VELOCITY_SCALED = 1  # the command was scaled down to the joint velocity limits
     JOINT_LIMIT = 2  # the command was scaled down (to zero at the bound) near a position limit
-    SINGULARITY_SLOWDOWN = 3  # damping raised near a singularity (mode_switch)
+    SINGULARITY_SLOWDOWN = 3  # near a singularity: damping raised, or slowed moving towards it (mode_switch)
     COLLISION_REFUSED = 4  # the sim refused a step that would collide
     # halted: zero sent, then nothing
     STALE_INPUT = 10  # action / Joy too old, from the future, or from another clock
