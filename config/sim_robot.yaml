@@ -18,3 +18,5 @@ sim_robot:
     cup_object: cup           # the scene's cup whose task state is published ("" = none)
     cup_state_topic: /cup_state  # std_msgs/String JSON (actionmap_teleop.task.snapshot), for task_monitor
     cup_pose_topic: /cup_pose    # geometry_msgs/PoseStamped in panda_link0
+    robot_description_topic: /robot_description  # std_msgs/String URDF, latched (robot_state_publisher's)
+    scene_markers_topic: /scene_markers          # visualization_msgs/MarkerArray in panda_link0, latched

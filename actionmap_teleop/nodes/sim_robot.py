@@ -27,8 +27,16 @@ the monitor counts them from it) and its pose as geometry_msgs/PoseStamped on
 `cup_pose_topic`. An empty `cup_object` (or a scene without it) publishes neither.
 
 Status: every tick, diagnostic_msgs/DiagnosticStatus on `~/status` ("CODE: reason", see
-actionmap_teleop.ros.status): COLLISION_REFUSED, JOINT_LIMIT, NONFINITE_INPUT /
-INVALID_INPUT (rejected command), COMMAND_TIMEOUT (no fresh command), VELOCITY_SCALED, OK.
+actionmap_teleop.ros.status; also on /diagnostics): COLLISION_REFUSED, JOINT_LIMIT,
+NONFINITE_INPUT / INVALID_INPUT (rejected command), COMMAND_TIMEOUT (no fresh command),
+VELOCITY_SCALED, OK.
+
+For viewers (robot_state_publisher, RViz, Foxglove), both latched (transient local):
+the URDF it simulates as std_msgs/String on `robot_description_topic` (mesh paths as
+absolute file:// URIs, robot.panda.robot_description; its joints are the JointState's),
+once at start-up; the scene (table, objects, the cup where it is, its contents) as a
+visualization_msgs/MarkerArray in panda_link0 on `scene_markers_topic`, at start-up, on
+every reset and whenever the cup or its contents moved (checked at MARKERS_RATE_HZ).
 """
 
 from __future__ import annotations
@@ -43,8 +51,11 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64MultiArray, String
 from std_srvs.srv import Trigger
+from visualization_msgs.msg import MarkerArray
 
+from actionmap_teleop.robot.panda import missing_meshes, robot_description
 from actionmap_teleop.ros import topics
+from actionmap_teleop.ros.markers import marker_array
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.realtime import REALTIME_PRIORITY, CycleMonitor, request_realtime
 from actionmap_teleop.ros.runner import run_node
@@ -53,8 +64,11 @@ from actionmap_teleop.ros.throttled_log import ThrottledLogger
 from actionmap_teleop.safety.limits import scale_text
 from actionmap_teleop.sim.panda_sim import JOINT_NAMES, PandaSim, StepResult
 from actionmap_teleop.sim.scene import load_scene
+from actionmap_teleop.sim.scene_shapes import cups_state, scene_shapes
 
 BASE_FRAME = "panda_link0"
+MARKERS_RATE_HZ = 10.0  # how often the scene markers are checked for a moved cup
+MARKERS_TOLERANCE = 1e-3  # m (and quaternion components): smaller moves are not republished
 
 PARAMS = [
     Param("rate_hz", float, "integration and publishing rate; dt = 1 / rate_hz", (1.0, 1000.0), True),
@@ -76,6 +90,8 @@ PARAMS = [
     Param("cup_state_topic", str, "the cup's task state out (std_msgs/String, JSON TaskSnapshot)",
           None, True),
     Param("cup_pose_topic", str, "the cup's pose out (geometry_msgs/PoseStamped)", None, True),
+    Param("robot_description_topic", str, "the simulated URDF out (std_msgs/String, latched)", None, True),
+    Param("scene_markers_topic", str, "the scene out (visualization_msgs/MarkerArray, latched)", None, True),
 ]
 class SimRobotNode(Node):
     def __init__(self, *, context=None, overrides: dict | None = None) -> None:
@@ -106,6 +122,7 @@ class SimRobotNode(Node):
         if self.cup:
             self.cup_state_pub = topics.advertise(self, String, p["cup_state_topic"], topics.STATUS_QOS)
             self.cup_pose_pub = topics.advertise(self, PoseStamped, p["cup_pose_topic"], topics.CONTROL_QOS)
+        self._advertise_viewer_topics(p)
         self.viewer = self._open_viewer() if p["viewer"] else None
         self.timer = self.create_timer(self.dt, self._tick)
         self._publish(self.sim.state())
@@ -147,6 +164,7 @@ class SimRobotNode(Node):
             self._reset_wall_ns = time.time_ns()
             result = self.sim.reset()
             self._publish(result)
+            self._publish_markers()
         response.success = True
         response.message = "reset to the home pose " + np.array2string(self.sim.home, precision=4)
         self.get_logger().info("reset to the home pose")
@@ -170,6 +188,7 @@ class SimRobotNode(Node):
                     f"no joint velocity command for {self.params['command_timeout']:g} s: halting")
             result = self.sim.step(self._command if fresh else np.zeros(7), self.dt)
             self._publish(result)
+            self._update_markers()
             invalid = self._invalid
         self._report(result)
         self._publish_status(result, fresh, invalid)
@@ -234,6 +253,38 @@ class SimRobotNode(Node):
         o = pose.pose.orientation
         o.w, o.x, o.y, o.z = snap.quaternion
         self.cup_pose_pub.publish(pose)
+
+    # --- viewers: /robot_description, /scene_markers -----------------------------------------------
+    def _advertise_viewer_topics(self, p: dict) -> None:
+        description = robot_description()
+        missing = missing_meshes(description)
+        if missing:
+            self.get_logger().warn(f"{len(missing)} mesh file(s) of the URDF not found, e.g. {missing[0]}")
+        latched = topics.LATCHED_QOS
+        self.description_pub = topics.advertise(self, String, p["robot_description_topic"], latched)
+        self.description_pub.publish(String(data=description))
+        self.markers_pub = topics.advertise(self, MarkerArray, p["scene_markers_topic"], latched)
+        self._markers_period_ns = int(1e9 / MARKERS_RATE_HZ)
+        self._markers_due_ns = 0
+        self._markers_state = np.zeros(0)
+        self._publish_markers()
+
+    def _publish_markers(self) -> None:
+        """The scene as it is now (the caller holds the lock or owns the sim)."""
+        self._markers_state = cups_state(self.sim.cups)
+        shapes = scene_shapes(self.sim.scene, self.sim.cups)
+        self.markers_pub.publish(marker_array(shapes, BASE_FRAME, self.get_clock().now().to_msg()))
+
+    def _update_markers(self) -> None:
+        """Republish the markers, at most at MARKERS_RATE_HZ, when the cup or its contents moved."""
+        now = time.monotonic_ns()
+        if now < self._markers_due_ns:
+            return
+        self._markers_due_ns = now + self._markers_period_ns
+        state = cups_state(self.sim.cups)
+        if state.shape != self._markers_state.shape or np.any(np.abs(state - self._markers_state)
+                                                               > MARKERS_TOLERANCE):
+            self._publish_markers()
 
     def _open_viewer(self):
         if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):

@@ -8,12 +8,14 @@ limits uses `ARM_JOINTS` and `JointLimits`. Nothing else parses the URDF for the
 from __future__ import annotations
 
 import os
+import re
 import site
 import sys
 import sysconfig
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
+from urllib.parse import unquote, urlparse
 
 import numpy as np
 
@@ -59,6 +61,36 @@ def find_panda_urdf() -> Path:
 def share_dir_of(urdf: Path) -> Path:
     """The `share` directory that `package://example-robot-data/...` mesh paths resolve in."""
     return urdf.parents[4]
+
+
+_MESH_FILENAME = re.compile(r'<mesh\b[^>]*\bfilename="([^"]+)"')
+
+
+def robot_description(urdf: Path | None = None) -> str:
+    """The URDF as robot_state_publisher, RViz and Foxglove read it from /robot_description.
+
+    The text of `urdf` (default: example-robot-data's panda.urdf, the one the sim compiles),
+    visuals and collisions kept, with every `package://` mesh path made an absolute
+    `file://` URI under the share directory it resolves in: with the wheels there is no
+    ament package `example-robot-data` for a viewer to look `package://` up in.
+    """
+    urdf = urdf or find_panda_urdf()
+    return urdf.read_text().replace("package://", share_dir_of(urdf).as_uri() + "/")
+
+
+def mesh_uris(description: str) -> list[str]:
+    """Every mesh filename in a URDF's text, in document order."""
+    return _MESH_FILENAME.findall(description)
+
+
+def missing_meshes(description: str) -> list[str]:
+    """The mesh URIs of a URDF that are not `file://` paths of existing files."""
+    missing = []
+    for uri in mesh_uris(description):
+        parsed = urlparse(uri)
+        if parsed.scheme != "file" or not Path(unquote(parsed.path)).is_file():
+            missing.append(uri)
+    return missing
 
 
 @dataclass(frozen=True)

@@ -15,6 +15,11 @@ is the standard **diagnostic_msgs/DiagnosticStatus**:
 
 `read_status(msg)` turns one back into (code, reason). The topic is the node's private
 `~/status` (/mapper/status, /mode_switch/status, /sim_robot/status), QoS STATUS_QOS.
+The same message also goes to `/diagnostics` (diagnostic_msgs/DiagnosticArray, one status,
+the header stamped with the node clock, QoS STATUS_QOS), as diagnostic_updater publishes
+it: at most once a second (DIAGNOSTICS_PERIOD_S) and at once whenever the level or the
+code changes, so diagnostic_aggregator and rqt_robot_monitor see every node that commands
+motion, and every halt.
 The codes themselves (StatusCode, HALTING, Problem) live in the ROS-free
 actionmap_teleop.status_codes, so the cores that detect a problem can name its code; they
 are re-exported here.
@@ -24,7 +29,7 @@ from __future__ import annotations
 
 import time
 
-from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from rclpy.time import Time
 
@@ -32,10 +37,11 @@ from actionmap_teleop.ros import topics
 from actionmap_teleop.ros.realtime import CycleMonitor
 from actionmap_teleop.status_codes import HALTING, Problem, StatusCode
 
-__all__ = ["HALTING", "HARDWARE_ID", "LEVELS", "Problem", "StatusCode", "StatusPublisher", "fresh_refusal",
-           "read_status", "status_message"]
+__all__ = ["DIAGNOSTICS_PERIOD_S", "HALTING", "HARDWARE_ID", "LEVELS", "Problem", "StatusCode",
+           "StatusPublisher", "fresh_refusal", "read_status", "status_message"]
 
 HARDWARE_ID = "actionmap_teleop"
+DIAGNOSTICS_PERIOD_S = 1.0  # /diagnostics heartbeat: diagnostic_updater's default period
 
 LEVELS: dict[StatusCode, bytes] = {
     StatusCode.OK: DiagnosticStatus.OK,
@@ -86,32 +92,48 @@ def fresh_refusal(robot: tuple[StatusCode | None, str, Time] | None, now: Time, 
 
 
 class StatusPublisher:
-    """`~/status` of one node; `publish(code, reason)` once per control period.
+    """`~/status` and `/diagnostics` of one node; `publish(code, reason)` once per control period.
 
     With a CycleMonitor, every message also carries its counts (`cycles`, `late_cycles`).
-    With min_period_s > 0 a call only publishes when the code changes or that long has
-    passed (the sim robot's status: its subscribers want changes at once, not 500
-    messages a second to take and parse).
+    With min_period_s > 0 a call only publishes `~/status` when the code changes or that
+    long has passed (the sim robot's status: its subscribers want changes at once, not 500
+    messages a second to take and parse). `/diagnostics` gets the same message when its
+    level or code changes or `diagnostics_period_s` has passed.
     """
 
     def __init__(self, node: Node, topic: str = topics.STATUS, cycles: CycleMonitor | None = None,
-                 min_period_s: float = 0.0) -> None:
+                 min_period_s: float = 0.0, diagnostics_period_s: float = DIAGNOSTICS_PERIOD_S) -> None:
         self.node = node
         self.cycles = cycles
         self.min_period_ns = int(min_period_s * 1e9)
+        self.diagnostics_period_ns = int(diagnostics_period_s * 1e9)
         self._last_ns = -(1 << 62)
+        self._diagnostics_ns = -(1 << 62)
+        self._diagnosed: tuple[bytes, StatusCode] | None = None  # (level, code) last on /diagnostics
         self.name = node.get_fully_qualified_name()
         self.pub = topics.advertise(node, DiagnosticStatus, topic, topics.STATUS_QOS)
+        self.diagnostics_pub = topics.advertise(node, DiagnosticArray, topics.DIAGNOSTICS, topics.STATUS_QOS)
         self.code = StatusCode.OK
         self.reason = ""
 
     def publish(self, code: StatusCode, reason: str, halted: bool | None = None, **values: object) -> None:
         now = time.monotonic_ns()
-        if code == self.code and now - self._last_ns < self.min_period_ns:
+        status_due = code != self.code or now - self._last_ns >= self.min_period_ns
+        diagnostics_due = ((LEVELS[code], code) != self._diagnosed
+                           or now - self._diagnostics_ns >= self.diagnostics_period_ns)
+        if not (status_due or diagnostics_due):
             return
-        self._last_ns = now
-        self.code, self.reason = code, reason
         halted = code in HALTING if halted is None else halted
         if self.cycles is not None:
             values.update(self.cycles.values())
-        self.pub.publish(status_message(self.name, code, reason, halted, **values))
+        msg = status_message(self.name, code, reason, halted, **values)
+        if status_due:
+            self._last_ns = now
+            self.code, self.reason = code, reason
+            self.pub.publish(msg)
+        if diagnostics_due:
+            self._diagnostics_ns = now
+            self._diagnosed = (msg.level, code)
+            array = DiagnosticArray(status=[msg])
+            array.header.stamp = self.node.get_clock().now().to_msg()
+            self.diagnostics_pub.publish(array)

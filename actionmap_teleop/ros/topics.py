@@ -33,6 +33,9 @@ RESET_SERVICE = "/reset"
 MODE = "/mode_switch/mode"
 STATUS = "~/status"  # diagnostic_msgs/DiagnosticStatus of every node that commands motion
 ROBOT_STATUS = "/sim_robot/status"  # the sim's status, read by mapper and mode_switch
+DIAGNOSTICS = "/diagnostics"  # diagnostic_msgs/DiagnosticArray: the same statuses, for diagnostic_aggregator
+ROBOT_DESCRIPTION = "/robot_description"  # std_msgs/String: the URDF the sim simulates (latched)
+SCENE_MARKERS = "/scene_markers"  # visualization_msgs/MarkerArray: the study scene (latched)
 
 # Control streams keep only the newest message: a late command is never worth queueing.
 CONTROL_QOS = QoSProfile(
@@ -49,6 +52,10 @@ MODE_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
+
+# What viewers (robot_state_publisher, RViz, Foxglove) read once, whenever they join:
+# /robot_description (robot_state_publisher's own profile) and /scene_markers.
+LATCHED_QOS = MODE_QOS
 
 # Status at the control rate and the sim's task state (/cup_state): every change matters,
 # so a short reliable queue lets a monitor see every transition (a code, a grasp, a release).
@@ -93,6 +100,10 @@ QOS_TABLE: tuple[TopicQoS, ...] = (
     TopicQoS("/mode_switch/status", "diagnostic_msgs/DiagnosticStatus", STATUS_QOS, {}, ("mode_switch",)),
     TopicQoS(ROBOT_STATUS, "diagnostic_msgs/DiagnosticStatus", STATUS_QOS,
              {"mapper": STATUS_QOS, "mode_switch": STATUS_QOS}, ("sim_robot",)),
+    TopicQoS(DIAGNOSTICS, "diagnostic_msgs/DiagnosticArray", STATUS_QOS, {},
+             ("mapper", "mode_switch", "sim_robot")),
+    TopicQoS(ROBOT_DESCRIPTION, "std_msgs/String (URDF)", LATCHED_QOS, {}, ("sim_robot",)),
+    TopicQoS(SCENE_MARKERS, "visualization_msgs/MarkerArray", LATCHED_QOS, {}, ("sim_robot",)),
 )
 
 
