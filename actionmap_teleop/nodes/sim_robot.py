@@ -55,7 +55,7 @@ from visualization_msgs.msg import MarkerArray
 
 from actionmap_teleop.robot.panda import missing_meshes, robot_description
 from actionmap_teleop.ros import topics
-from actionmap_teleop.ros.markers import marker_array
+from actionmap_teleop.ros.markers import marker_array, shape_markers
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.realtime import REALTIME_PRIORITY, CycleMonitor, request_realtime
 from actionmap_teleop.ros.runner import run_node
@@ -64,7 +64,7 @@ from actionmap_teleop.ros.throttled_log import ThrottledLogger
 from actionmap_teleop.safety.limits import scale_text
 from actionmap_teleop.sim.panda_sim import JOINT_NAMES, PandaSim, StepResult
 from actionmap_teleop.sim.scene import load_scene
-from actionmap_teleop.sim.scene_shapes import cups_state, scene_shapes
+from actionmap_teleop.sim.scene_shapes import cup_shapes, cups_state, static_shapes
 
 BASE_FRAME = "panda_link0"
 MARKERS_RATE_HZ = 10.0  # how often the scene markers are checked for a moved cup
@@ -188,7 +188,6 @@ class SimRobotNode(Node):
                     f"no joint velocity command for {self.params['command_timeout']:g} s: halting")
             result = self.sim.step(self._command if fresh else np.zeros(7), self.dt)
             self._publish(result)
-            self._update_markers()
             invalid = self._invalid
         self._report(result)
         self._publish_status(result, fresh, invalid)
@@ -264,27 +263,24 @@ class SimRobotNode(Node):
         self.description_pub = topics.advertise(self, String, p["robot_description_topic"], latched)
         self.description_pub.publish(String(data=description))
         self.markers_pub = topics.advertise(self, MarkerArray, p["scene_markers_topic"], latched)
-        self._markers_period_ns = int(1e9 / MARKERS_RATE_HZ)
-        self._markers_due_ns = 0
+        self._static_markers = shape_markers(static_shapes(self.sim.scene), BASE_FRAME)  # built once
         self._markers_state = np.zeros(0)
         self._publish_markers()
+        self.markers_timer = self.create_timer(1.0 / MARKERS_RATE_HZ, self._update_markers)
 
     def _publish_markers(self) -> None:
         """The scene as it is now (the caller holds the lock or owns the sim)."""
         self._markers_state = cups_state(self.sim.cups)
-        shapes = scene_shapes(self.sim.scene, self.sim.cups)
-        self.markers_pub.publish(marker_array(shapes, BASE_FRAME, self.get_clock().now().to_msg()))
+        moving = shape_markers(cup_shapes(self.sim.scene, self.sim.cups), BASE_FRAME)
+        self.markers_pub.publish(marker_array([*self._static_markers, *moving], BASE_FRAME))
 
     def _update_markers(self) -> None:
-        """Republish the markers, at most at MARKERS_RATE_HZ, when the cup or its contents moved."""
-        now = time.monotonic_ns()
-        if now < self._markers_due_ns:
-            return
-        self._markers_due_ns = now + self._markers_period_ns
-        state = cups_state(self.sim.cups)
-        if state.shape != self._markers_state.shape or np.any(np.abs(state - self._markers_state)
-                                                               > MARKERS_TOLERANCE):
-            self._publish_markers()
+        """Republish the markers when the cup or its contents moved (timer at MARKERS_RATE_HZ)."""
+        with self._lock:
+            state = cups_state(self.sim.cups)
+            if state.shape != self._markers_state.shape or np.any(np.abs(state - self._markers_state)
+                                                                   > MARKERS_TOLERANCE):
+                self._publish_markers()
 
     def _open_viewer(self):
         if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):

@@ -4,7 +4,8 @@ Takes any shapes with the attributes of actionmap_teleop.sim.scene_shapes.Shape 
 `kind` "box" / "cylinder" / "spheres", `position`, `size`, `rgba`, `quaternion` (w, x, y, z),
 `points`): one marker each, namespace = the object's name, ids counted per namespace.
 The array starts with a DELETEALL, so a republished scene replaces the old one whole
-(also for a subscriber that receives only the newest, latched array).
+(also for a subscriber that receives only the newest, latched array). Stamps are zero
+by default (use the newest transform), as for static, latched markers.
 """
 
 from __future__ import annotations
@@ -19,10 +20,12 @@ from visualization_msgs.msg import Marker, MarkerArray
 MARKER_TYPES = {"box": Marker.CUBE, "cylinder": Marker.CYLINDER, "spheres": Marker.SPHERE_LIST}
 
 
-def shape_marker(shape, frame_id: str, stamp: Time, marker_id: int) -> Marker:
+def shape_marker(shape, frame_id: str, marker_id: int, stamp: Time | None = None) -> Marker:
+    """One ADD marker; stamp zero by default: "the newest transform", what a latched marker wants."""
     m = Marker()
     m.header.frame_id = frame_id
-    m.header.stamp = stamp
+    if stamp is not None:
+        m.header.stamp = stamp
     m.ns = shape.object
     m.id = marker_id
     m.type = MARKER_TYPES[shape.kind]
@@ -39,15 +42,19 @@ def shape_marker(shape, frame_id: str, stamp: Time, marker_id: int) -> Marker:
     return m
 
 
-def marker_array(shapes: Iterable, frame_id: str, stamp: Time) -> MarkerArray:
-    """A DELETEALL, then one ADD marker per shape."""
-    clear = Marker(action=Marker.DELETEALL)
-    clear.header.frame_id = frame_id
-    clear.header.stamp = stamp
-    markers = [clear]
+def shape_markers(shapes: Iterable, frame_id: str, stamp: Time | None = None) -> list[Marker]:
+    """One ADD marker per shape, ids counted per namespace (shapes of one object together)."""
     counts: dict[str, int] = {}
+    markers = []
     for shape in shapes:
         n = counts.get(shape.object, 0)
         counts[shape.object] = n + 1
-        markers.append(shape_marker(shape, frame_id, stamp, n))
-    return MarkerArray(markers=markers)
+        markers.append(shape_marker(shape, frame_id, n, stamp))
+    return markers
+
+
+def marker_array(markers: Iterable[Marker], frame_id: str) -> MarkerArray:
+    """A DELETEALL, then the markers (e.g. cached static ones and fresh moving ones)."""
+    clear = Marker(action=Marker.DELETEALL)
+    clear.header.frame_id = frame_id
+    return MarkerArray(markers=[clear, *markers])

@@ -70,18 +70,30 @@ def _cup_shapes(obj: SceneObject, cup: Cup | None) -> list[Shape]:
     return shapes
 
 
-def scene_shapes(scene: SceneConfig, cups: Mapping[str, Cup] | None = None) -> list[Shape]:
-    """The table and every object's shapes; graspable objects where `cups` (PandaSim.cups) has
-    them now, else at their start pose without contents."""
+def static_shapes(scene: SceneConfig) -> list[Shape]:
+    """The table and every object that never moves (all but the graspable ones)."""
     tx, ty, tz = scene.table_size
     cx, cy = scene.table_center_xy
     shapes = [Shape(TABLE_BODY, BOX, (cx, cy, -tz / 2), scene.table_size, scene.table_rgba)]
     for obj in scene.objects:
-        if obj.graspable:
-            shapes += _cup_shapes(obj, (cups or {}).get(obj.name))
-        else:
+        if not obj.graspable:
             shapes += _object_shapes(obj)
     return shapes
+
+
+def cup_shapes(scene: SceneConfig, cups: Mapping[str, Cup] | None = None) -> list[Shape]:
+    """The graspable objects where `cups` (PandaSim.cups) has them now, with their contents;
+    without a Cup, at their start pose and without contents."""
+    shapes: list[Shape] = []
+    for obj in scene.objects:
+        if obj.graspable:
+            shapes += _cup_shapes(obj, (cups or {}).get(obj.name))
+    return shapes
+
+
+def scene_shapes(scene: SceneConfig, cups: Mapping[str, Cup] | None = None) -> list[Shape]:
+    """static_shapes, then cup_shapes: the whole scene."""
+    return static_shapes(scene) + cup_shapes(scene, cups)
 
 
 def cups_state(cups: Mapping[str, Cup]) -> np.ndarray:
