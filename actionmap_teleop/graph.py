@@ -9,7 +9,8 @@ same list runs two ways:
 
 `live_loop` assembles the teleop loop: the sim robot, the interface (joy_input + mapper for
 a learned map, or mode_switch), a joystick source, and on request the gripper button, the
-task monitor, the study's recorder and the hand-path recorder. The discovery wait and the
+task monitor, the study's recorder, the hand-path recorder and the run recorder (a bag to
+render to video). The discovery wait and the
 loggers quietened for a participant (blinding) are defined here once.
 """
 
@@ -47,6 +48,7 @@ NODES: dict[str, tuple[str, str]] = {
     "sim_user": ("sim_user", "SimUserNode"),
     "study": ("study", "StudyNode"),
     "hand_path_recorder": ("hand_path_recorder", "HandPathRecorderNode"),
+    "run_recorder": ("run_recorder", "RunRecorderNode"),
 }
 GRAPH_LOGGERS = tuple(NODES)  # every node a graph may hold logs under its own name
 
@@ -163,12 +165,14 @@ def live_loop(
     task_monitor: bool = False,
     recorder: dict[str, Any] | None = None,
     hand_path: bool = False,
+    run_recorder: dict[str, Any] | None = None,
     sim: dict[str, Any] | None = None,
 ) -> list[NodeSpec]:
     """The teleop loop: sim robot, interface, the optional nodes, and the joystick source last.
 
     task_monitor: its trial starts when asked (its reset-trial service), not at launch.
     recorder: the study's StudyNode with these parameter overrides (None: no recorder).
+    run_recorder: the RunRecorderNode (a run to render: `teleop --video`) with this run info.
     The joystick source comes last so that it is created once its subscribers exist.
     """
     specs = [NodeSpec("sim_robot", dict(sim or {})), *interface.nodes()]
@@ -180,6 +184,8 @@ def live_loop(
         specs.append(NodeSpec("study", dict(recorder)))
     if hand_path:
         specs.append(NodeSpec("hand_path_recorder"))
+    if run_recorder is not None:
+        specs.append(NodeSpec("run_recorder", dict(run_recorder)))
     return specs + joy.nodes()
 
 

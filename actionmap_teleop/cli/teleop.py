@@ -2,11 +2,15 @@
 
     teleop [--map scn|scn_loss|scl|ae|ae_loss|mode_switching] [--model FILE] [--allow-list FILE]
            [--no-model-check] [--bag DIR] [--duration S] [--plot PNG] [--viewer]
+           [--video MP4] [--video-fps FPS] [--video-size WxH] [--record DIR]
 
 Starts the sim robot, the chosen interface (joy_input + mapper for a learned map, or
 mode_switch) and a Joy bag player on one executor. Headless, it runs until the bag
 ends, then prints a summary (distance the hand travelled, modes used, final pose) and
-writes a PNG of the hand path.
+writes a PNG of the hand path. `--video` records the run (joint states, cup, /joy and
+/action, mode, the sim's status) to a bag (`--record`, default next to the video:
+`<video>_bag/`) and, once the loop has ended, renders it to the MP4 with the `render`
+tool in its own process (actionmap_teleop.cli.render): never inside the control loop.
 
 Safety defaults: DDS discovery stays on this machine (ROS_AUTOMATIC_DISCOVERY_RANGE=
 LOCALHOST unless the user set it), and a map file is loaded only if its SHA-256 is in the
@@ -16,6 +20,8 @@ bundled models/MANIFEST.json or in `--allow-list` (`--no-model-check`: developme
 from __future__ import annotations
 
 import argparse
+import re
+import subprocess
 import sys
 from pathlib import Path
 
@@ -37,7 +43,22 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--duration", type=float, default=120.0, help="stop after this many seconds")
     parser.add_argument("--plot", type=Path, help="write the hand path to this PNG")
     parser.add_argument("--viewer", action="store_true", help="open MuJoCo's passive viewer")
-    return parser.parse_args(argv)
+    parser.add_argument("--video", type=Path, help="record the run and render it to this MP4 afterwards")
+    parser.add_argument("--video-fps", type=float, default=20.0, help="frames per second of --video (20)")
+    parser.add_argument("--video-size", default="640x480", help="WIDTHxHEIGHT of --video (640x480)")
+    parser.add_argument("--record", type=Path, help="the run's bag (default with --video: <video>_bag)")
+    args = parser.parse_args(argv)
+    if not re.fullmatch(r"\d+x\d+", args.video_size):
+        parser.error(f"--video-size must be WIDTHxHEIGHT, e.g. 640x480; got {args.video_size!r}")
+    if args.video is not None and args.record is None:
+        args.record = args.video.with_name(args.video.stem + "_bag")
+    return args
+
+
+def render_command(bag: Path, video: Path, fps: float, size: str, python: str = sys.executable) -> list[str]:
+    """The `render` tool as a subprocess (its own process: GL and ffmpeg stay out of the loop)."""
+    return [python, "-m", "actionmap_teleop.cli.render", str(bag), "-o", str(video), "--fps", f"{fps:g}",
+            "--size", size]
 
 
 def run(args: argparse.Namespace) -> dict:
@@ -45,7 +66,9 @@ def run(args: argparse.Namespace) -> dict:
     from actionmap_teleop.ros.runner import freeze_startup_objects
 
     interface = Interface(args.map, args.model, args.allow_list, verify_model=not args.no_model_check)
-    specs = live_loop(interface, JoySource("bag", args.bag), hand_path=True, sim={"viewer": args.viewer})
+    recording = {"interface": args.map, "source": "teleop"} if args.record else None
+    specs = live_loop(interface, JoySource("bag", args.bag), hand_path=True, run_recorder=recording,
+                      sim={"viewer": args.viewer})
     with LiveGraph(specs) as graph:
         recorder, player = graph["hand_path_recorder"], graph["joy_player"]
         freeze_startup_objects()
@@ -55,7 +78,16 @@ def run(args: argparse.Namespace) -> dict:
         if args.plot:
             recorder.path.plot(args.plot, title=f"hand path, {args.map}")
             summary["plot"] = str(args.plot)
-        return summary
+        if args.record:
+            summary["messages"] = graph["run_recorder"].write(args.record)
+            summary["record"] = str(args.record)
+    if args.video:
+        done = subprocess.run(render_command(args.record, args.video, args.video_fps, args.video_size))
+        if done.returncode != 0:
+            raise RuntimeError(f"rendering {args.video} failed (exit status {done.returncode}); "
+                               f"the run's bag is {args.record}")
+        summary["video"] = str(args.video)
+    return summary
 
 
 def format_summary(s: dict) -> str:
@@ -70,6 +102,10 @@ def format_summary(s: dict) -> str:
     ]
     if "plot" in s:
         lines.append(f"plot: {s['plot']}")
+    if "record" in s:
+        lines.append(f"bag: {s['record']} ({s['messages']} messages)")
+    if "video" in s:
+        lines.append(f"video: {s['video']}")
     return "\n".join(lines)
 
 
@@ -81,6 +117,9 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     except (ValueError, FileNotFoundError, KeyError) as err:
         print(f"teleop: cannot start: {err}", file=sys.stderr)
+        return 1
+    except RuntimeError as err:
+        print(f"teleop: {err}", file=sys.stderr)
         return 1
     print(format_summary(summary))
     return 0

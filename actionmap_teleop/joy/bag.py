@@ -72,6 +72,8 @@ def from_rclpy(msg: Any, msgtype: str | None = None) -> Any:
         if nodetype == Nodetype.NAME:
             return from_rclpy(value, desc)
         if nodetype == Nodetype.BASE:
+            if isinstance(value, bytes) and desc[0] in ("byte", "char", "uint8"):
+                return value[0]  # rclpy gives a byte field (DiagnosticStatus.level) as bytes
             return value  # str, bool, int, float: the same Python types on both sides
         (sub_type, sub_desc), _length = desc  # ARRAY or SEQUENCE
         if sub_type == Nodetype.BASE and sub_desc[0] != "string":
