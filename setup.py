@@ -22,6 +22,7 @@ EXECUTABLES = {
     "evaluate": "actionmap_teleop.cli.evaluate:main",
     "sim_user": "actionmap_teleop.nodes.sim_user:main",
     "study_sim": "actionmap_teleop.cli.study_sim:main",
+    "render": "actionmap_teleop.cli.render:main",
 }
 
 setup(

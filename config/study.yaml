@@ -14,6 +14,8 @@ study:
     joint_state_topic: /joint_states
     hand_pose_topic: /hand_pose
     mode_topic: /mode_switch/mode
+    cup_state_topic: /cup_state   # recorded so `render` can show the cup and its contents
+    robot_status_topic: /sim_robot/status
     events_topic: /task/events    # task monitor events (std_msgs/String, JSON)
     outcome_topic: /task/outcome  # trial outcome (std_msgs/String, JSON)
     end_trial_service: /task/end_trial

@@ -3,6 +3,7 @@
     study_sim [--trials N] [--interfaces mode_switching,scn,scn_loss,scl,ae,ae_loss]
               [--out DIR] [--seed S] [--time-limit S] [--model MAP=FILE] [--allow-list FILE]
               [--user PARAM=VALUE] [--domain-id D] [--verbose]
+              [--video] [--video-fps FPS] [--video-size WxH]
 
 Each trial runs the full live graph in this process (sim_user -> joy_input -> mapper, or
 mode_switch -> sim_robot; gripper_button; task_monitor; the study recorder: see
@@ -11,7 +12,10 @@ interface (mode switching: the mode-switching user; a learned map: the greedy us
 that same map file). Trial k of every interface uses seed S + k, so the interfaces see the
 same noise draws. Writes to DIR:
 
-    bags/<interface>_<k>/   the trial's rosbag2 bag (Joy, joint states, hand pose, mode, task events, outcome)
+    bags/<interface>_<k>/   the trial's rosbag2 bag (Joy, joint states, hand pose, mode, cup state,
+                            the sim's status, task events, outcome)
+    bags/<interface>_<k>.mp4  with --video: the trial rendered (the `render` tool, in its own
+                            process, after the trial and before the next one starts)
     results.csv             one row per trial (sub-tasks, times, pour fractions, the user's log)
     table.md                success rate per sub-task with 95 % Wilson intervals, time to completion
     success_rates.png       the bar chart of those rates with their intervals
@@ -24,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -48,6 +53,9 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                         help="a sim_user parameter (repeatable; YAML value), e.g. reaction_delay=0.3")
     parser.add_argument("--domain-id", type=int, help="ROS domain id of the trial graphs")
     parser.add_argument("--verbose", action="store_true", help="let the nodes log at INFO")
+    parser.add_argument("--video", action="store_true", help="render every trial to an MP4 next to its bag")
+    parser.add_argument("--video-fps", type=float, default=20.0, help="frames per second of --video (20)")
+    parser.add_argument("--video-size", default="640x480", help="WIDTHxHEIGHT of --video (640x480)")
     args = parser.parse_args(argv)
     args.interfaces = [s.strip() for s in args.interfaces.split(",") if s.strip()]
     bad = [i for i in args.interfaces if i not in INTERFACES]
@@ -70,6 +78,17 @@ def _pairs(pairs: list[str], what: str, parse=str) -> dict:
     return out
 
 
+def _render(bag: Path, fps: float, size: str, say) -> None:
+    """The trial's bag to <bag>.mp4 with the `render` tool, as its own process."""
+    video = bag.with_name(bag.name + ".mp4")
+    cmd = [sys.executable, "-m", "actionmap_teleop.cli.render", str(bag), "-o", str(video),
+           "--fps", f"{fps:g}", "--size", size, "--quiet"]
+    done = subprocess.run(cmd, capture_output=True, text=True)
+    if done.returncode != 0:
+        raise RuntimeError(f"rendering {bag} failed: {done.stderr.strip()[-500:]}")
+    say(done.stdout.strip())
+
+
 def run(args: argparse.Namespace, say=print) -> list[dict[str, str]]:
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     from actionmap_teleop.study import sim_results as results
@@ -90,6 +109,8 @@ def run(args: argparse.Namespace, say=print) -> list[dict[str, str]]:
             row = results.trial_row(interface, k, spec.seed, rec.outcome, ended_by=rec.ended_by,
                                     progress=rec.progress, bag=str(Path(rec.bag).relative_to(out)) if rec.bag
                                     else "", elapsed_s=rec.elapsed_s)
+            if args.video and rec.bag:
+                _render(Path(rec.bag), args.video_fps, args.video_size, say)
             rows.append(row)
             results.write_rows(out / "results.csv", rows)
             done = [s for s in ("picked", "poured", "in_bin") if row[s] == "1"]
@@ -114,7 +135,7 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("\nstudy_sim: interrupted; results.csv has the finished trials", file=sys.stderr)
         return 130
-    except (ValueError, FileNotFoundError, KeyError) as err:
+    except (ValueError, FileNotFoundError, KeyError, RuntimeError) as err:
         print(f"study_sim: {err}", file=sys.stderr)
         return 1
     return 0

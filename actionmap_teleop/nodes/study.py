@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -40,6 +41,9 @@ PARAMS = [
     Param("joint_state_topic", str, "recorded: robot joint states (sensor_msgs/JointState)", read_only=True),
     Param("hand_pose_topic", str, "recorded: hand pose (geometry_msgs/PoseStamped)", read_only=True),
     Param("mode_topic", str, "recorded: mode-switching mode (std_msgs/String)", read_only=True),
+    Param("cup_state_topic", str, "recorded: the cup's task state (std_msgs/String, JSON)", read_only=True),
+    Param("robot_status_topic", str, "recorded: the sim's status (diagnostic_msgs/DiagnosticStatus)",
+          read_only=True),
     Param("events_topic", str, "recorded: task monitor events (std_msgs/String, JSON)", read_only=True),
     Param("outcome_topic", str, "recorded: trial outcome (std_msgs/String, JSON)", read_only=True),
     Param(
@@ -92,6 +96,8 @@ class StudyNode(Node):
             (JointState, p["joint_state_topic"], "sensor_msgs/msg/JointState", RECORD_QOS),
             (PoseStamped, p["hand_pose_topic"], "geometry_msgs/msg/PoseStamped", RECORD_QOS),
             (String, p["mode_topic"], "std_msgs/msg/String", topics.MODE_QOS),
+            (String, p["cup_state_topic"], "std_msgs/msg/String", RECORD_QOS),
+            (DiagnosticStatus, p["robot_status_topic"], "diagnostic_msgs/msg/DiagnosticStatus", RECORD_QOS),
         ]
         for msg_type, topic, type_name, qos in record:
             self.create_subscription(msg_type, topic, self._recorder(topic, type_name), qos)

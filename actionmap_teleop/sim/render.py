@@ -176,7 +176,7 @@ class RunRenderer:
         status = run.stream(ROBOT_STATUS).at(t)
         if status:
             lines.append(f"sim: {status[:48]}")
-        for when, doc in reversed(run.stream(TASK_EVENTS).since(t, EVENT_SHOWN_S)):
+        for _when, doc in reversed(run.stream(TASK_EVENTS).since(t, EVENT_SHOWN_S)):
             if isinstance(doc, dict):
                 lines.append(f"event: {_event_text(doc)}")
                 break

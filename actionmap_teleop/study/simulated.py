@@ -4,7 +4,8 @@ The graph (one rclpy context, one executor, a fresh one per trial so every trial
 the home pose with a full cup): sim_user -> /joy -> joy_input -> mapper (a learned map) or
 mode_switch -> sim_robot, plus gripper_button (the grasp button), task_monitor (scoring)
 and the study's recorder node (StudyNode: /joy, /joint_states, /hand_pose, the mode, the
-task events and the outcome go to the bag). The graph is actionmap_teleop.graph's
+cup state, the sim's status, the task events and the outcome go to the bag, after a
+/run_info record naming the interface, for the `render` tool). The graph is actionmap_teleop.graph's
 `live_loop`, the same as `teleop`'s and the study's, so a trial runs exactly what a person
 would drive.
 
@@ -98,9 +99,16 @@ def trial_graph(spec: TrialSpec) -> list[NodeSpec]:
                      gripper=True, task_monitor=True, recorder={})
 
 
+def _string(text: str):
+    from std_msgs.msg import String
+
+    return String(data=text)
+
+
 def run_trial(spec: TrialSpec, bag: Path | str | None = None, quiet: bool = True) -> TrialRecord:
     """Run one trial in real time; write its bag to `bag` (a new folder) unless None."""
     from actionmap_teleop.joy.bag import write_messages
+    from actionmap_teleop.sim.run_log import run_info_message
 
     with LiveGraph(trial_graph(spec), domain_id=spec.domain_id, quiet=quiet, hold=("sim_user",)) as graph:
         study, user = graph["study"], graph["sim_user"]
@@ -134,6 +142,8 @@ def run_trial(spec: TrialSpec, bag: Path | str | None = None, quiet: bool = True
     if bag is not None and messages:
         bag = Path(bag)
         bag.parent.mkdir(parents=True, exist_ok=True)
-        record.messages = write_messages(bag, messages, overwrite=True)
+        info = run_info_message({"interface": spec.interface, "source": "study_sim", "seed": spec.seed})
+        record.messages = write_messages(bag, [(*info[:2], messages[0][2], _string(info[2])), *messages],
+                                         overwrite=True)
         record.bag = str(bag)
     return record
