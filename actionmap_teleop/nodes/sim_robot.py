@@ -55,6 +55,7 @@ from actionmap_teleop.sim.panda_sim import JOINT_NAMES, PandaSim, StepResult
 from actionmap_teleop.sim.scene import load_scene
 
 BASE_FRAME = "panda_link0"
+VIEWER_CLOSE_S = 5.0  # wait this long for the viewer's window to close at shutdown
 
 PARAMS = [
     Param("rate_hz", float, "integration and publishing rate; dt = 1 / rate_hz", (1.0, 1000.0), True),
@@ -242,7 +243,12 @@ class SimRobotNode(Node):
         try:
             import mujoco.viewer
 
-            return mujoco.viewer.launch_passive(self.sim.model, self.sim.data)
+            before = set(threading.enumerate())
+            viewer = mujoco.viewer.launch_passive(self.sim.model, self.sim.data)
+            # The viewer's render loop runs on its own thread; it must end before the process
+            # exits, or glfw's atexit terminate races it (an abort in pthread_mutex_lock).
+            self._viewer_threads = [t for t in threading.enumerate() if t not in before]
+            return viewer
         except Exception as err:  # noqa: BLE001 - a missing GL backend must not stop the sim
             self.get_logger().warn(f"cannot open the MuJoCo viewer ({err}): running without it")
             return None
@@ -251,6 +257,8 @@ class SimRobotNode(Node):
         if self.viewer is not None:
             self.viewer.close()
             self.viewer = None
+            for thread in getattr(self, "_viewer_threads", ()):
+                thread.join(VIEWER_CLOSE_S)
         super().destroy_node()
 
 
