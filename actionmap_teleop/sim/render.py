@@ -12,6 +12,7 @@ the `render` tool (cli/render.py) does that before it imports this module.
 
 from __future__ import annotations
 
+import copy
 import math
 import time
 from collections.abc import Callable, Iterable
@@ -39,6 +40,10 @@ from actionmap_teleop.sim.scene import SceneConfig, build_model, load_scene
 EVENT_SHOWN_S = 3.0  # a task event stays on screen this long
 HIDDEN_Z = -50.0  # content spheres poured out of the cup are not drawn (their landing is not recorded)
 BACKGROUND = (20, 22, 26)
+# Off-screen quality: MuJoCo's defaults (4096² shadow maps, 4x multisampling) cost most of a
+# frame on a software renderer (Mesa llvmpipe); these halve it or better and still look smooth.
+SHADOW_SIZE = 1024
+MULTISAMPLES = 2
 
 
 @dataclass(frozen=True)
@@ -98,7 +103,9 @@ class RunRenderer:
     def __init__(self, width: int, height: int, scene: SceneConfig | None = None,
                  camera: Camera | None = None, overlay: bool = True) -> None:
         self.scene = scene or load_scene()
-        self.model = build_model(self.scene)
+        self.model = copy.copy(build_model(self.scene))  # private: the shared model is not modified
+        self.model.vis.quality.shadowsize = SHADOW_SIZE
+        self.model.vis.quality.offsamples = MULTISAMPLES
         self.data = mujoco.MjData(self.model)
         self.width, self.height = width, height
         self.overlay = overlay
@@ -107,6 +114,10 @@ class RunRenderer:
         self._joint_qpos = {self.model.joint(j).name: int(self.model.jnt_qposadr[j])
                             for j in range(self.model.njnt)}
         self._cups = {o.name: o for o in self.scene.objects if o.graspable}
+        self._contents = {  # a cup's content spheres: their layout in the cup and mocap ids
+            o.name: (_content_layout(o), [int(self.model.body(f"{o.name}_content{i}").mocapid[0])
+                                          for i in range(o.contents.count)])
+            for o in self._cups.values() if o.contents is not None}
         self._font = _font(max(9, height // 26))
         self._line = self._font.getbbox("Ag")[3] + max(2, height // 160)
         mujoco.mj_forward(self.model, self.data)
@@ -140,12 +151,11 @@ class RunRenderer:
             adr = self._joint_qpos[f"{name}_free"]
             self.data.qpos[adr:adr + 3] = position
             self.data.qpos[adr + 3:adr + 7] = quat
-            if obj.contents is not None:
-                layout = _content_layout(obj)
+            if name in self._contents:
+                layout, ids = self._contents[name]
                 kept = int(round(in_cup * len(layout)))
                 spheres = np.full((len(layout), 3), (0.0, 0.0, HIDDEN_Z))
                 spheres[:kept] = position + layout[:kept] @ quat_to_mat(quat).T
-                ids = [int(self.model.body(f"{name}_content{i}").mocapid[0]) for i in range(len(layout))]
                 self.data.mocap_pos[ids] = spheres
         mujoco.mj_forward(self.model, self.data)
 
@@ -175,7 +185,7 @@ class RunRenderer:
             lines.append("gripper: " + ("closed" if gripper else "open"))
         status = run.stream(ROBOT_STATUS).at(t)
         if status:
-            lines.append(f"sim: {status[:48]}")
+            lines.append(f"sim: {status.partition(':')[0]}")  # the code; the reason is in the bag
         for _when, doc in reversed(run.stream(TASK_EVENTS).since(t, EVENT_SHOWN_S)):
             if isinstance(doc, dict):
                 lines.append(f"event: {_event_text(doc)}")
@@ -185,11 +195,19 @@ class RunRenderer:
             lines.append(f"outcome: {outcome['outcome']}")
         return lines
 
+    def _fit(self, draw: ImageDraw.ImageDraw, line: str, width: float) -> str:
+        """The line, cut with '..' to `width` pixels."""
+        if draw.textlength(line, font=self._font) <= width:
+            return line
+        while len(line) > 1 and draw.textlength(line + "..", font=self._font) > width:
+            line = line[:-1]
+        return line + ".."
+
     def _draw_overlay(self, image: np.ndarray, run: RecordedRun, t: float) -> np.ndarray:
         img = Image.fromarray(image)
         draw = ImageDraw.Draw(img, "RGBA")
-        lines = self.overlay_lines(run, t)
         pad = max(3, self.height // 80)
+        lines = [self._fit(draw, line, 0.62 * self.width) for line in self.overlay_lines(run, t)]
         width = max(draw.textlength(line, font=self._font) for line in lines)
         draw.rectangle((0, 0, width + 2 * pad, len(lines) * self._line + 2 * pad), fill=(0, 0, 0, 150))
         for k, line in enumerate(lines):
