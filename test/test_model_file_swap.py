@@ -20,11 +20,11 @@ from pathlib import Path
 import pytest
 from ros_graph import RosGraph
 
-from actionmap_teleop.maps.model_file import weights_sha256
+from actionmap_teleop.maps.model_file import load_trusted_map, weights_sha256
 from actionmap_teleop.nodes.mapper import MapperNode
 from actionmap_teleop.nodes.sim_user import SimUserNode
 from actionmap_teleop.resources import model_file
-from actionmap_teleop.safety.model_check import ModelCheckError, load_trusted_map
+from actionmap_teleop.safety.model_check import ModelCheckError
 
 
 def digest(data: bytes) -> str:

@@ -37,7 +37,7 @@ from torch import Tensor, nn
 
 from .. import __version__
 from ..robot.panda import ARM_JOINTS
-from ..safety.model_check import read_file_once
+from ..safety.model_check import check_model_bytes, read_file_once
 from .lipschitz import strip_power_vectors
 from .models import DECODERS, parameter_count
 
@@ -427,3 +427,31 @@ def _check_module(module: torch.jit.ScriptModule, meta: MapMetadata | None, prob
         if not bool(torch.isfinite(out).all()):
             problems.append(f"probe forward with q{tuple(q.shape)}, a{tuple(a.shape)} gave non-finite values")
             return
+
+
+@dataclass(frozen=True)
+class TrustedMap:
+    map: ActionMap
+    sha256: str  # of the file bytes that were checked and loaded
+    trusted_by: str  # "<real path of the list> (<name in it>)", or "" when not verified
+    real_path: Path  # the file the bytes came from (symlinks resolved)
+
+
+def load_trusted_map(
+    path: Path | str,
+    joint_names: Sequence[str] | None,
+    *,
+    verify: bool = True,
+    manifest: Path | str | None = None,
+    allow_list: Path | str | None = None,
+) -> TrustedMap:
+    """Read the model file once, check the digest of those bytes, load the map from them.
+
+    Raises ModelCheckError (untrusted), FileNotFoundError (missing) or ModelFileError
+    (not a valid map). `verify=False` skips the digest check (development only; the caller
+    says so loudly) but still loads from one read.
+    """
+    model = read_file_once(path, "model file")
+    digest, source = check_model_bytes(model, manifest, allow_list) if verify else (model.sha256, "")
+    amap = load_map_bytes(model.data, model.real_path, joint_names=joint_names)
+    return TrustedMap(amap, digest, source, model.real_path)

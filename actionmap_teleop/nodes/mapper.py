@@ -32,7 +32,7 @@ from sensor_msgs.msg import JointState, Joy
 from std_msgs.msg import Float64MultiArray
 
 from actionmap_teleop.control.map_command import MapCommand
-from actionmap_teleop.maps.model_file import ActionMap
+from actionmap_teleop.maps.model_file import ActionMap, load_trusted_map
 from actionmap_teleop.resources import model_file
 from actionmap_teleop.robot.panda import ARM_JOINTS
 from actionmap_teleop.ros import topics
@@ -43,7 +43,6 @@ from actionmap_teleop.ros.runner import run_node
 from actionmap_teleop.ros.status import StatusCode, StatusPublisher, fresh_refusal, read_status
 from actionmap_teleop.ros.throttled_log import ThrottledLogger
 from actionmap_teleop.safety.halt import ZeroLatch
-from actionmap_teleop.safety.model_check import load_trusted_map
 from actionmap_teleop.safety.motion_status import motion_status
 
 PARAMS = [

@@ -44,7 +44,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState, Joy
 from std_msgs.msg import String
 
-from actionmap_teleop.maps.model_file import ActionMap
+from actionmap_teleop.maps.model_file import ActionMap, load_trusted_map
 from actionmap_teleop.resources import model_file
 from actionmap_teleop.robot.panda import ARM_JOINTS, FINGER_JOINTS
 from actionmap_teleop.ros import topics
@@ -52,7 +52,6 @@ from actionmap_teleop.ros.messages import joint_problem
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.runner import run_node
 from actionmap_teleop.ros.throttled_log import ThrottledLogger
-from actionmap_teleop.safety.model_check import load_trusted_map
 from actionmap_teleop.sim.scene import load_scene
 from actionmap_teleop.sim_user.plan import PlanConfig, PlanTracker, cup_task_plan
 from actionmap_teleop.sim_user.policies import GreedyConfig, GreedyMapPolicy, ModeConfig, ModeSwitchingPolicy

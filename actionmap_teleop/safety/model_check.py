@@ -15,9 +15,9 @@ node exits with "cannot start").
 Verify what you load: every trusted file (the model, the manifest, the allow list) is read
 ONCE, and what is checked, parsed and loaded are those same bytes. Checking a path and then
 opening it again lets the file (or a symlink) be swapped in between, so an untrusted map
-would be loaded while the log says it was trusted. `load_trusted_map` is the one entry
-point that checks and loads; `read_file_once` gives the bytes and the real path of the file
-they came from (symlinks resolved), which is what the logs name.
+would be loaded while the log says it was trusted. maps.model_file.load_trusted_map is the
+one entry point that checks and loads; `read_file_once` gives the bytes and the real path of
+the file they came from (symlinks resolved), which is what the logs name.
 """
 
 from __future__ import annotations
@@ -27,15 +27,10 @@ import json
 import os
 import re
 import stat
-from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from actionmap_teleop.resources import package_file
-
-if TYPE_CHECKING:
-    from actionmap_teleop.maps.model_file import ActionMap
 
 MANIFEST_NAME = "MANIFEST.json"
 MANIFEST_FORMAT = 1
@@ -188,36 +183,6 @@ def check_model_file(
     """(digest, where it was trusted) for a trusted file; raises ModelCheckError otherwise.
 
     Only a check: never check a path and then load it by path (the file can change in
-    between); load with `load_trusted_map`, which checks and loads the same bytes.
+    between); load with maps.model_file.load_trusted_map, which checks and loads the same bytes.
     """
     return check_model_bytes(read_file_once(path, "model file"), manifest, allow_list)
-
-
-@dataclass(frozen=True)
-class TrustedMap:
-    map: ActionMap
-    sha256: str  # of the file bytes that were checked and loaded
-    trusted_by: str  # "<real path of the list> (<name in it>)", or "" when not verified
-    real_path: Path  # the file the bytes came from (symlinks resolved)
-
-
-def load_trusted_map(
-    path: Path | str,
-    joint_names: Sequence[str] | None,
-    *,
-    verify: bool = True,
-    manifest: Path | str | None = None,
-    allow_list: Path | str | None = None,
-) -> TrustedMap:
-    """Read the model file once, check the digest of those bytes, load the map from them.
-
-    Raises ModelCheckError (untrusted), FileNotFoundError (missing) or ModelFileError
-    (not a valid map). `verify=False` skips the digest check (development only; the caller
-    says so loudly) but still loads from one read.
-    """
-    from actionmap_teleop.maps.model_file import load_map_bytes
-
-    model = read_file_once(path, "model file")
-    digest, source = check_model_bytes(model, manifest, allow_list) if verify else (model.sha256, "")
-    amap = load_map_bytes(model.data, model.real_path, joint_names=joint_names)
-    return TrustedMap(amap, digest, source, model.real_path)
