@@ -1,6 +1,7 @@
 """ros/realtime.py: the late-cycle count, and SCHED_FIFO asked for (granted, or a clear warning)."""
 
 import os
+import re
 import subprocess
 import sys
 
@@ -21,17 +22,33 @@ def test_a_cycle_is_late_when_it_starts_over_one_and_a_half_periods_after_the_la
     assert "2 of 7 cycles" in m.describe()
 
 
-def test_a_late_cycle_is_logged_through_the_throttled_logger():
-    log = ThrottledLogger(rclpy.logging.get_logger("test_realtime"), period_s=60.0)
-    m = CycleMonitor(period_s=0.002, log=log)
-    for t in (0, 2, 4):
+class Recorder:
+    """A ThrottledLogger stand-in's logger: keeps what was warned."""
+
+    def __init__(self) -> None:
+        self.warnings: list[str] = []
+
+    def warn(self, message: str) -> None:
+        self.warnings.append(message)
+
+
+def test_late_cycles_are_summed_up_once_per_window_not_logged_one_by_one():
+    logger = Recorder()
+    m = CycleMonitor(period_s=0.002, log=ThrottledLogger(logger), summary_s=1.0)
+    t = 0.0
+    for _ in range(200):  # 0.4 s, every 10th cycle late (gap 4 ms)
+        t += 4.0 if m.cycles % 10 == 9 else 2.0
         m.tick(int(t * MS))
-    assert log.due("late-cycle")  # nothing late yet, so nothing logged under that key
-    log = ThrottledLogger(rclpy.logging.get_logger("test_realtime"), period_s=60.0)
-    m = CycleMonitor(period_s=0.002, log=log)
-    for t in (0, 2, 6):  # the last start is late (gap 4 ms)
+    assert logger.warnings == []  # within the first window: nothing yet, however many were late
+    for _ in range(400):  # past the 1 s window: one summary
+        t += 2.0
         m.tick(int(t * MS))
-    assert not log.due("late-cycle")  # the warning just went out under that key
+    assert len(logger.warnings) == 1
+    assert re.search(r"20 of \d+ late in the last 1 s .*worst gap 4\.0 ms", logger.warnings[0])
+    for _ in range(1000):  # a window with no late cycle: no line
+        t += 2.0
+        m.tick(int(t * MS))
+    assert len(logger.warnings) == 1
 
 
 def test_priority_zero_asks_for_nothing():

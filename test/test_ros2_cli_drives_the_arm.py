@@ -1,6 +1,7 @@
 """The README's ROS-native path through the real `ros2` CLI: colcon build, `ros2 pkg executables`,
 `ros2 run` of sim_robot, joy_input and mapper (and mode_switch), `ros2 topic pub /joy` moves the
-arm and stopping halts it, `ros2 service call /reset`, `ros2 param list/get/describe`, and a
+arm (stamped now, and unstamped with one warning) and stopping halts it, `ros2 topic echo` reads a
+control stream without losses, `ros2 service call /reset`, `ros2 param list/get/describe`, and a
 clean Ctrl-C exit. Skipped, with the reason, where the ros2 CLI is not installed."""
 
 from __future__ import annotations
@@ -71,6 +72,25 @@ def test_ros2_run_topic_pub_service_call_and_params(ws: Workspace, tmp_path: Pat
             assert pub.wait(timeout=30.0) == 0, (tmp_path / "pub.log").read_text()
             assert g.spin_until(lambda: not arm.moving(), 5.0), "the arm kept moving after the input stopped"
             assert np.linalg.norm(arm.q() - READY_POSE) > 1e-3 and np.linalg.norm(arm.q() - moved_from) > 0
+
+            # `ros2 topic echo` of a control stream reads it without "A message was lost".
+            echo = ws.start("ros2 topic echo --no-daemon --spin-time 3 /joint_states "
+                            "sensor_msgs/msg/JointState", tmp_path / "echo.log")
+            g.spin_for(6.0)
+            interrupt(echo)
+            echoed = (tmp_path / "echo.log").read_text()
+            assert echoed.count("header:") > 50 and "lost" not in echoed, echoed[-1500:]
+
+            # Without `stamp: now` (stamp 0): the arm moves all the same, joy_input warns once.
+            pub = ws.start("ros2 topic pub -r 20 -t 30 /joy sensor_msgs/msg/Joy '{axes: [0.0, -0.5]}'",
+                           tmp_path / "pub0.log")
+            before = arm.q()
+            moved = g.spin_until(arm.moving, 30.0)
+            assert moved, "an unstamped ros2 topic pub did not move the arm\n" + output()
+            assert pub.wait(timeout=30.0) == 0
+            assert g.spin_until(lambda: not arm.moving(), 5.0)
+            assert np.linalg.norm(arm.q() - before) > 1e-3
+            assert logs["joy_input"].read_text().count("not stamped (stamp 0)") == 1, output()
 
             reset = ws.run("ros2 service call /reset std_srvs/srv/Trigger")
             assert reset.returncode == 0 and "success=True" in reset.stdout, reset.stdout + reset.stderr

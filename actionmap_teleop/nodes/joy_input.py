@@ -16,7 +16,9 @@ the action is zero.
 Stamp: the action carries the incoming Joy's header (stamp and frame_id) unchanged. The
 action is a function of that joystick sample, so its age is the sample's age: the mapper's
 staleness check then measures how old the operator's input really is, and a stalled or
-replayed-with-old-stamps source is caught there instead of being refreshed here.
+replayed-with-old-stamps source is caught there instead of being refreshed here. A Joy
+stamped 0 (`ros2 topic pub` without `stamp: now`) has no age to keep: it gets the time it was
+received, with one WARN saying so.
 
 Bad input (a picked axis NaN/Inf, fewer axes than an index needs) gets a throttled warning
 and a zero action, still published: the mapper sees a fresh zero, not a silent stream.
@@ -30,6 +32,7 @@ from sensor_msgs.msg import Joy
 from actionmap_teleop.joy.mapping import JoyInputError, JoyMapping, button_held
 from actionmap_teleop.joy.msgs import JOY_QOS
 from actionmap_teleop.ros import topics
+from actionmap_teleop.ros.messages import ReceiptStamp
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.realtime import REALTIME_PRIORITY, request_realtime
 from actionmap_teleop.ros.runner import run_node
@@ -66,10 +69,11 @@ class JoyInputNode(Node):
         self.pub = topics.advertise(self, Joy, p["action_topic"], topics.CONTROL_QOS)
         # Depth 10 like the Joy publishers: every sample is mapped, none silently dropped
         # (under a flood the queue keeps the newest 10, so memory stays bounded).
-        topics.subscribe(self, Joy, p["joy_topic"], self._on_joy, JOY_QOS)
+        joy = topics.subscribe(self, Joy, p["joy_topic"], self._on_joy, JOY_QOS)
+        self.unstamped = ReceiptStamp(self.get_logger(), "Joy", joy.topic_name)
         m = self.mapping
-        self.get_logger().info(
-            f"{p['joy_topic']} -> {p['action_topic']}: axes {list(m.axes)}, scale {list(m.scale)}, "
+        self.get_logger().info(  # the names as resolved (namespace, remapping), not the parameters
+            f"{joy.topic_name} -> {self.pub.topic_name}: axes {list(m.axes)}, scale {list(m.scale)}, "
             f"invert {list(m.invert)}, deadzone {m.deadzone:g}, max norm {m.max_norm:g}, "
             f"enable button {m.enable_button}"
         )
@@ -99,6 +103,7 @@ class JoyInputNode(Node):
             action = self.mapping.zero()
         out = Joy()
         out.header = msg.header
+        self.unstamped.apply(out.header, self.get_clock().now())
         out.axes = [float(a) for a in action]
         if self.mapping.enable_button >= 0:
             out.buttons = [int(button_held(msg.buttons, self.mapping.enable_button))]

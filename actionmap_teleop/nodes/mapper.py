@@ -36,7 +36,7 @@ from actionmap_teleop.maps.model_file import ActionMap, load_trusted_map
 from actionmap_teleop.resources import model_file
 from actionmap_teleop.robot.panda import ARM_JOINTS
 from actionmap_teleop.ros import topics
-from actionmap_teleop.ros.messages import joint_problem, stamp_problem, velocity_command
+from actionmap_teleop.ros.messages import ReceiptStamp, joint_problem, stamp_problem, velocity_command
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.realtime import REALTIME_PRIORITY, CycleMonitor, request_realtime
 from actionmap_teleop.ros.runner import run_node
@@ -91,20 +91,22 @@ class MapperNode(Node):
         self.state: JointState | None = None
         self.robot_status: tuple[StatusCode | None, str, Time] | None = None
         self.latch = ZeroLatch(p["zero_repeats"])  # halted: nothing moves before fresh input
-        self.halt_reason = "waiting for input"
+        self.halt_reason, self.halt_code = "waiting for input", None
         self.pub = topics.advertise(self, Float64MultiArray, p["command_topic"], topics.CONTROL_QOS)
         self.cycles = CycleMonitor(1.0 / p["rate_hz"], self.throttled)
         self.status = StatusPublisher(self, cycles=self.cycles)
-        topics.subscribe(self, Joy, p["action_topic"], self._on_action, topics.CONTROL_QOS)
-        topics.subscribe(self, JointState, p["joint_state_topic"], self._on_state, topics.CONTROL_QOS)
+        action = topics.subscribe(self, Joy, p["action_topic"], self._on_action, topics.CONTROL_QOS)
+        state = topics.subscribe(self, JointState, p["joint_state_topic"], self._on_state, topics.CONTROL_QOS)
+        self.unstamped = ReceiptStamp(self.get_logger(), "action", action.topic_name)
+        self.action_received: Time | None = None
         topics.subscribe(self, DiagnosticStatus, p["robot_status_topic"], self._on_robot_status,
                          topics.STATUS_QOS)
         self.timer = self.create_timer(1.0 / p["rate_hz"], self._tick)
         meta = self.map.metadata
         self.get_logger().info(
             f"loaded {meta.kind.upper()} map {self.map.path} ({self.map.parameter_count} parameters, "
-            f"Lipschitz bound {meta.lipschitz_bound:.3g}); {p['action_topic']} + "
-            f"{p['joint_state_topic']} -> {p['command_topic']} at {p['rate_hz']:g} Hz"
+            f"Lipschitz bound {meta.lipschitz_bound:.3g}); {action.topic_name} + "
+            f"{state.topic_name} -> {self.pub.topic_name} at {p['rate_hz']:g} Hz"
         )
 
     def _apply_parameters(self, changes: dict) -> None:
@@ -144,7 +146,10 @@ class MapperNode(Node):
         return trusted.map
 
     def _on_action(self, msg: Joy) -> None:
-        self.action = msg  # the latest to arrive wins; its stamp decides whether it is used
+        # The latest to arrive wins; its stamp, and the time it arrived, decide whether it is used.
+        self.action_received = self.get_clock().now()
+        self.unstamped.apply(msg.header, self.action_received)
+        self.action = msg
         if self.params["step_on_input"] and not self.latch.halted:
             # Answer the stick now instead of at the next tick, and restart the period so
             # the rate stays what it was. Halting stays with the timer: one zero a period.
@@ -165,6 +170,9 @@ class MapperNode(Node):
         problem = stamp_problem(now, self.action.header.stamp, self.timeout, "action")
         if problem:
             return problem
+        received = (now - self.action_received).nanoseconds * 1e-9
+        if received > self.timeout:  # a stamp from the future does not buy time
+            return StatusCode.STALE_INPUT, f"no action for {received:.3f} s (timeout {self.timeout:g} s)"
         if self.state is None:
             return StatusCode.STALE_STATE, "no joint state received yet"
         problem = stamp_problem(now, self.state.header.stamp, self.timeout, "joint state",
@@ -212,9 +220,9 @@ class MapperNode(Node):
             self.pub.publish(velocity_command(np.zeros(len(self.joints))))
         if not was_halted:
             self.get_logger().warn(f"halted: {reason}")
-        elif reason != self.halt_reason:
-            self.throttled.info("halted", f"halted: {reason}", period_s=2.0)
-        self.halt_reason = reason
+        elif code != self.halt_code:  # once per change of why, not per new age in the same reason
+            self.get_logger().info(f"halted: {reason}")
+        self.halt_reason, self.halt_code = reason, code
         self.status.publish(code, reason)
 
 

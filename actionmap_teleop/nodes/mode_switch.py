@@ -52,7 +52,7 @@ from actionmap_teleop.cartesian import (
 from actionmap_teleop.joy.mapping import JoyInputError, apply_deadzone, button_held, pick_axes
 from actionmap_teleop.robot.panda import ARM_JOINTS, PandaKinematics
 from actionmap_teleop.ros import topics
-from actionmap_teleop.ros.messages import joint_problem, stamp_problem, velocity_command
+from actionmap_teleop.ros.messages import ReceiptStamp, joint_problem, stamp_problem, velocity_command
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.realtime import REALTIME_PRIORITY, CycleMonitor, request_realtime
 from actionmap_teleop.ros.runner import run_node
@@ -144,7 +144,8 @@ class ModeSwitchNode(Node):
         self.cycles = CycleMonitor(1.0 / p["rate_hz"], self.throttled)
         self.status = StatusPublisher(self, cycles=self.cycles)
         self._reset_client = self.create_client(Trigger, p["reset_service"])
-        topics.subscribe(self, Joy, p["joy_topic"], self._on_joy, topics.JOY_QOS)
+        joy = topics.subscribe(self, Joy, p["joy_topic"], self._on_joy, topics.JOY_QOS)
+        self.unstamped = ReceiptStamp(self.get_logger(), "Joy", joy.topic_name)
         # Best effort matches any publisher's reliability; only the newest state matters.
         topics.subscribe(self, JointState, p["joint_state_topic"], self._on_joint_state, topics.SENSOR_QOS)
         topics.subscribe(self, DiagnosticStatus, p["robot_status_topic"], self._on_robot_status,
@@ -154,7 +155,8 @@ class ModeSwitchNode(Node):
         self._publish_mode()
         self.get_logger().info(
             f"mode {self._mode.label}; next={p['next_mode_button']} previous={p['previous_mode_button']} "
-            f"reset={p['reset_button']} enable={p['enable_button']}"
+            f"reset={p['reset_button']} enable={p['enable_button']}; {joy.topic_name} -> "
+            f"{self._cmd_pub.topic_name}, mode on {self._mode_pub.topic_name}"
         )
 
     @property
@@ -181,6 +183,7 @@ class ModeSwitchNode(Node):
 
     def _on_joy(self, msg: Joy) -> None:
         now = self.get_clock().now()
+        self.unstamped.apply(msg.header, now)
         problem = stamp_problem(now, msg.header.stamp, self._param("input_timeout"), "Joy")
         if problem:  # late, from the future or from another clock: untrusted, like no input
             self.throttled.warn("stale-joy", f"{problem.reason}: stopping")

@@ -114,9 +114,10 @@ class SimRobotNode(Node):
         self.pose_pub = topics.advertise(self, PoseStamped, p["hand_pose_topic"], topics.CONTROL_QOS)
         self.cycles = CycleMonitor(1.0 / p["rate_hz"], self.throttled)
         self.status = StatusPublisher(self, cycles=self.cycles, min_period_s=1.0 / p["status_rate_hz"])
-        topics.subscribe(self, Float64MultiArray, p["command_topic"], self._on_command, topics.CONTROL_QOS)
-        topics.subscribe(self, Bool, p["gripper_topic"], self._on_gripper, topics.CONTROL_QOS)
-        self.create_service(Trigger, p["reset_service"], self._on_reset)
+        command = topics.subscribe(self, Float64MultiArray, p["command_topic"], self._on_command,
+                                   topics.CONTROL_QOS)
+        gripper = topics.subscribe(self, Bool, p["gripper_topic"], self._on_gripper, topics.CONTROL_QOS)
+        reset = self.create_service(Trigger, p["reset_service"], self._on_reset)
         self.cup = p["cup_object"] if p["cup_object"] in self.sim.cups else ""
         if p["cup_object"] and not self.cup:
             self.get_logger().warn(f"no graspable {p['cup_object']!r} in the scene: no cup state published")
@@ -128,8 +129,8 @@ class SimRobotNode(Node):
         self.timer = self.create_timer(self.dt, self._tick)
         self._publish(self.sim.state())
         self.get_logger().info(
-            f"Panda sim at {p['rate_hz']:g} Hz: {p['command_topic']} -> {p['joint_state_topic']}, "
-            f"{p['hand_pose_topic']}; gripper {p['gripper_topic']}; reset {p['reset_service']}; "
+            f"Panda sim at {p['rate_hz']:g} Hz: {command.topic_name} -> {self.state_pub.topic_name}, "
+            f"{self.pose_pub.topic_name}; gripper {gripper.topic_name}; reset {reset.srv_name}; "
             f"scene {p['scene_file'] or 'config/scene.yaml'}"
         )
 

@@ -58,6 +58,33 @@ def stamp_problem(
     return Problem(code, f"{what} is {age:.3f} s old (timeout {timeout:g} s)")
 
 
+def is_unstamped(stamp: Time) -> bool:
+    return stamp.sec == 0 and stamp.nanosec == 0
+
+
+class ReceiptStamp:
+    """Stamps an unstamped message (stamp 0) with the time it was received, warning once.
+
+    `ros2 topic pub /joy sensor_msgs/msg/Joy "{axes: [0.0, 0.5]}"` sends stamp 0: its age is
+    unknown, so it gets the receipt time (the most it can be trusted) and one WARN saying
+    so, instead of being ignored as stale without a word.
+    """
+
+    def __init__(self, logger, what: str, topic: str) -> None:
+        self.logger, self.what, self.topic = logger, what, topic
+        self.warned = False
+
+    def apply(self, header, now: RclTime) -> None:
+        if not is_unstamped(header.stamp):
+            return
+        header.stamp = now.to_msg()
+        if not self.warned:
+            self.warned = True
+            self.logger.warn(
+                f"{self.what} on {self.topic} is not stamped (stamp 0): using the time it was received. "
+                'Stamp it to have its age checked (ros2 topic pub: "{header: {stamp: now}, ...}")')
+
+
 def pick_joints(msg: JointState, names: Sequence[str]) -> np.ndarray | None:
     """Positions of `names` in that order, or None if one is missing or non-finite."""
     q, _ = joint_problem(msg, names)

@@ -22,6 +22,7 @@ from rclpy.impl.rcutils_logger import RcutilsLogger
 from actionmap_teleop.ros.params import Param
 from actionmap_teleop.ros.throttled_log import ThrottledLogger
 
+SUMMARY_S = 60.0  # late cycles are summed up in one log line per this many seconds
 LATE_FACTOR = 1.5  # a cycle is late when it starts more than this many periods after the last one
 
 
@@ -47,27 +48,42 @@ def request_realtime(priority: int, logger: RcutilsLogger) -> bool:
 class CycleMonitor:
     """Counts a control loop's cycles and the late ones (`tick()` at the start of each cycle).
 
-    With a ThrottledLogger, a late cycle is also logged (at most once per 5 s).
+    With a ThrottledLogger, late cycles are summed up in one WARN per SUMMARY_S in which
+    any were late (a line per late cycle flooded the logs of every node under load).
     """
 
     def __init__(self, period_s: float, log: ThrottledLogger | None = None,
-                 late_factor: float = LATE_FACTOR) -> None:
+                 late_factor: float = LATE_FACTOR, summary_s: float = SUMMARY_S) -> None:
         self.late_after_ns = int(late_factor * period_s * 1e9)
         self.log = log
+        self.summary_ns = int(summary_s * 1e9)
         self.cycles = 0
         self.late = 0
         self._last_ns: int | None = None
+        self._window = (0, 0, 0, None)  # cycles, late cycles, worst gap (ns), start (ns)
 
     def tick(self, now_ns: int | None = None) -> bool:
         """Count one cycle; True when it started late."""
         now = time.monotonic_ns() if now_ns is None else now_ns
-        late = self._last_ns is not None and now - self._last_ns > self.late_after_ns
+        gap = now - self._last_ns if self._last_ns is not None else 0
+        late = gap > self.late_after_ns
         self._last_ns = now
         self.cycles += 1
         self.late += late
-        if late and self.log is not None:
-            self.log.warn("late-cycle", self.describe(), period_s=5.0)
+        cycles, late_cycles, worst, start = self._window
+        self._window = (cycles + 1, late_cycles + late, max(worst, gap), now if start is None else start)
+        if self.log is not None and now - self._window[3] >= self.summary_ns:
+            self._summarise(now)
         return late
+
+    def _summarise(self, now: int) -> None:
+        cycles, late, worst, start = self._window
+        if late:
+            self.log.warn("late-cycle", (
+                f"control cycles: {late} of {cycles} late in the last {(now - start) * 1e-9:.0f} s "
+                f"(started over {self.late_after_ns * 1e-6:.1f} ms after the previous one; worst gap "
+                f"{worst * 1e-6:.1f} ms); {self.late} of {self.cycles} since start"), period_s=0.0)
+        self._window = (0, 0, 0, now)
 
     def describe(self) -> str:
         return (f"control cycle late: {self.late} of {self.cycles} cycles so far started more than "
