@@ -2,17 +2,29 @@
 
 The mapper node calls `MapCommand` once per control period; keeping the arithmetic here
 lets tests and the simulated user reuse exactly what the robot executes.
+
+Two ways to run the same step. The definition: the map's TorchScript module
+(`ActionMap.joint_velocity`) and `safety.limits.safe_velocity`. The default, `lean=True`:
+the same weights in NumPy float64 (`maps.lean_step.LeanStep`, checked against the module
+when it is built; float32 only for SCN's one large product) and the same limits in plain
+Python floats (`safety.limits.VelocityLimiter`, bit-identical to safe_velocity). On an AMD
+EPYC (AVX2, no AVX-512) one lean SCN step is about 10x faster than the TorchScript one
+(bench/bench_mapper.py prints both with the CPU). A map the lean step cannot reproduce
+falls back to the definition, with a warning.
 """
 
 from __future__ import annotations
 
+import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
+from actionmap_teleop.maps.lean_step import LeanStep, LeanStepError
 from actionmap_teleop.maps.model_file import ActionMap
 from actionmap_teleop.robot.panda import JointLimits, joint_limits
-from actionmap_teleop.safety.limits import safe_velocity
+from actionmap_teleop.safety.limits import VelocityLimiter, safe_velocity
 
 
 @dataclass(frozen=True)
@@ -29,12 +41,14 @@ class MapCommand:
     Velocity limits and position limits both scale the whole command (never one joint),
     so the hand keeps its direction; see `actionmap_teleop.safety.limits`. For maps that
     are not odd by construction (AE), `zero_offset` subtracts f(x, 0) so that a released
-    stick commands exactly zero.
+    stick commands exactly zero. `limits`, `limit_margin` and `dt` are read at construction
+    (the lean limiter precomputes them); `speed_scale` at every step.
     """
 
     def __init__(
         self, action_map: ActionMap, speed_scale: float = 1.0, zero_offset: bool = True,
         limits: JointLimits | None = None, limit_margin: float = 0.1, dt: float = 0.01,
+        lean: bool = True,
     ) -> None:
         self.map = action_map
         self.speed_scale = speed_scale
@@ -43,9 +57,33 @@ class MapCommand:
         self.limit_margin = limit_margin
         self.dt = dt
         self._zero_action = np.zeros(action_map.metadata.action_dim)
+        self.lean: LeanStep | None = None
+        if lean:
+            try:
+                self.lean = LeanStep(action_map, zero_offset=self.subtract_zero)
+            except LeanStepError as err:
+                warnings.warn(f"lean mapper step unavailable, using TorchScript: {err}", stacklevel=2)
+        self._limiter = VelocityLimiter(self.limits, limit_margin, dt)
 
     def __call__(self, q: np.ndarray, a: np.ndarray) -> Command | None:
-        """The command for state q and action a, or None if the model output is not finite."""
+        """The command for state q and action a, or None if the model output is not finite.
+
+        Raises ValueError for a q or a of the wrong shape or not finite (as ActionMap does).
+        """
+        lean = self.lean
+        if lean is None:
+            return self.definition(q, a)
+        qdot = lean.velocity(q, a)  # rad/s, a clipped to the map's largest action norm, zero offset
+        s = self.speed_scale
+        qdot = [s * v for v in qdot]
+        if not all(map(math.isfinite, qdot)):
+            return None
+        ql = q.tolist() if type(q) is np.ndarray else [float(v) for v in q]
+        v, v_scale, p_scale, joints = self._limiter.limit(ql, qdot)
+        return Command(velocity=np.array(v), scale=v_scale, limit_scale=p_scale, joint_limit=joints)
+
+    def definition(self, q: np.ndarray, a: np.ndarray) -> Command | None:
+        """The step through the TorchScript module and the NumPy limits: what the lean step equals."""
         qdot = self.map.joint_velocity(q, a)  # the map clips a to its largest action norm
         if self.subtract_zero:
             qdot = qdot - self.map.joint_velocity(q, self._zero_action)

@@ -63,3 +63,71 @@ def safe_velocity(
         v = v * p_scale
     names = tuple(ARM_JOINTS[i] if i < len(ARM_JOINTS) else str(i) for i in joints)
     return SafeVelocity(velocity=v, velocity_scale=v_scale, limit_scale=p_scale, limited_joints=names)
+
+
+class VelocityLimiter:
+    """`safe_velocity` for one command at a time, in plain Python floats: the same values, bit for bit.
+
+    For the d = 7 joints of one control step a loop over floats costs a few µs where the
+    NumPy version's ~20 small-array calls cost ~30 µs; every operation (the divisions,
+    the ramp, min/max) is the same IEEE double operation in the same order. q and qdot
+    are sequences of floats; qdot must be finite (MapCommand checks it first).
+    """
+
+    def __init__(self, limits: JointLimits, margin: float, dt: float) -> None:
+        self.lower = limits.lower.tolist()
+        self.upper = limits.upper.tolist()
+        self.vmax = limits.velocity.tolist()
+        self.margin = float(margin)
+        self.dt = float(dt)
+        self.names = tuple(ARM_JOINTS[i] if i < len(ARM_JOINTS) else str(i) for i in range(len(self.vmax)))
+
+    def __call__(self, q, qdot) -> SafeVelocity:
+        v, v_scale, p_scale, over = self.limit(q, qdot)
+        return SafeVelocity(velocity=np.array(v), velocity_scale=v_scale, limit_scale=p_scale,
+                            limited_joints=over)
+
+    def limit(self, q, qdot) -> tuple[list[float], float, float, tuple[str, ...]]:
+        """(velocity, velocity_scale, limit_scale, limited_joints) as lists and floats."""
+        ratio = 0.0
+        for v, m in zip(qdot, self.vmax, strict=True):
+            r = (v if v >= 0.0 else -v) / m
+            if r > ratio:
+                ratio = r
+        v_scale = 1.0
+        if ratio > 1.0:
+            qdot = [v / ratio for v in qdot]
+            v_scale = 1.0 / ratio
+        margin, dt = self.margin, self.dt
+        p_scale = 1.0
+        over = ()
+        rows = zip(q, qdot, self.lower, self.upper, self.vmax, strict=True)
+        for i, (qi, vi, lo, hi, vm) in enumerate(rows):
+            if vi > 0.0:
+                d = hi - qi
+                speed = vi
+            elif vi < 0.0:
+                d = qi - lo
+                speed = -vi
+            else:
+                continue  # d = inf: allowed = vm >= 0 = speed, never over
+            if d < 0.0:
+                d = 0.0
+            if margin > 0:
+                ramp = d / margin
+                if ramp > 1.0:
+                    ramp = 1.0
+            else:
+                ramp = 1.0 if d > 0 else 0.0
+            allowed = vm * ramp
+            step = d / dt
+            if step < allowed:
+                allowed = step
+            if speed > allowed:
+                over += (self.names[i],)
+                r = allowed / speed
+                if r < p_scale:
+                    p_scale = r
+        if p_scale < 1.0:
+            qdot = [v * p_scale for v in qdot]
+        return qdot, v_scale, p_scale, over
