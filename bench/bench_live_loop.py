@@ -32,18 +32,21 @@ from __future__ import annotations
 import argparse
 import os
 import subprocess
+import sys
 import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from cpu_info import print_header
 
 from actionmap_teleop.graph import Interface, JoySource, live_loop, start_processes, with_overrides
 
-DOMAIN = "43"
-LOG_DIR = Path(tempfile.gettempdir()) / "bench_live_loop"  # each node's stderr, for a node that died
+DOMAIN = os.environ.get("ROS_DOMAIN_ID") or "43"  # parallel runs: give each its own ROS_DOMAIN_ID
+LOG_DIR = Path(tempfile.gettempdir()) / f"bench_live_loop.{DOMAIN}"  # each node's stderr, for one that died
 NODES = ("sim_robot", "joy_input", "mapper")
+RELAY = Path(__file__).with_name("relay.py")
 
 
 @dataclass
@@ -58,15 +61,26 @@ class Recording:
 
 
 def start_nodes(rate: float, rt_priority: int = 0,
-                nodes: tuple[str, ...] = NODES) -> dict[str, subprocess.Popen]:
-    """The live loop's sim, joy_input and mapper (bundled SCN map) as processes, as `ros2 run` starts them."""
+                nodes: tuple[str, ...] = NODES, relay: bool = False) -> dict[str, subprocess.Popen]:
+    """The live loop's sim, joy_input and mapper (bundled SCN map) as processes, as `ros2 run` starts them.
+
+    With `relay`, bench/relay.py (a bare Joy -> Float64MultiArray relay) runs in the
+    mapper's place: the transport floor of the mapper's hop.
+    """
     LOG_DIR.mkdir(exist_ok=True)
     rt = {"realtime_priority": rt_priority}
     loop = with_overrides(live_loop(Interface("scn"), JoySource("none")), {
         "sim_robot": {"rate_hz": rate, **rt}, "joy_input": rt, "mapper": {"rate_hz": rate, **rt}})
-    specs = [spec for spec in loop if spec.name in nodes]
-    logs = {spec.name: (LOG_DIR / f"{spec.name}.log").open("w") for spec in specs}
-    return start_processes(specs, dict(os.environ, ROS_DOMAIN_ID=DOMAIN), logs)
+    specs = [spec for spec in loop if spec.name in nodes and not (relay and spec.name == "mapper")]
+    names = [spec.name for spec in specs] + (["relay"] if relay else [])
+    logs = {name: (LOG_DIR / f"{name}.log").open("w") for name in names}
+    env = dict(os.environ, ROS_DOMAIN_ID=DOMAIN)
+    procs = start_processes(specs, env, logs)
+    if relay:
+        env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        procs["relay"] = subprocess.Popen([sys.executable, str(RELAY)], env=env, stdout=logs["relay"],
+                                          stderr=subprocess.STDOUT)
+    return procs
 
 
 def cpu_seconds(pid: int) -> float:
@@ -229,8 +243,10 @@ def node_figures(counts: list[tuple[int, int]] | None) -> str:
     return f"{late} of {cycles} cycles late, {100 * late / max(cycles, 1):.3f} %"
 
 
-def bench(rate: float, seconds: float, rt_priority: int, light: bool = False) -> None:
-    procs = start_nodes(rate, rt_priority)
+def bench(rate: float, seconds: float, rt_priority: int, light: bool = False,
+          relay: bool = False) -> dict[str, float]:
+    """One run; prints its figures and returns the latency median/p99 (ms) and late-cycle %."""
+    procs = start_nodes(rate, rt_priority, relay=relay)
     try:
         time.sleep(0.5)
         cpu0 = {n: cpu_seconds(p.pid) for n, p in procs.items()}
@@ -257,19 +273,32 @@ def bench(rate: float, seconds: float, rt_priority: int, light: bool = False) ->
                 p.wait()
     lat = latencies_ms(rec)
     sched = f"SCHED_FIFO priority {rt_priority}" if rt_priority else "default scheduling"
-    print(f"== {rate:g} Hz, {seconds:g} s, three node processes (single-threaded executors, {sched})")
-    print(f"   mapper's own count (its status): {node_figures(rec.node_cycles.get('mapper'))}")
+    what = "sim_robot, joy_input and the bare relay (bench/relay.py) in the mapper's place" if relay else (
+        "three node processes")
+    print(f"== {rate:g} Hz, {seconds:g} s, {what} (single-threaded executors, {sched})")
+    if not relay:
+        print(f"   mapper's own count (its status): {node_figures(rec.node_cycles.get('mapper'))}")
     print(f"   sim's own count (its status): {node_figures(rec.node_cycles.get('sim_robot'))}")
-    print(f"   mapper commands, as published (DDS source stamps): {period_figures(rec.command_stamps, rate)}")
-    print(f"   mapper commands, as received: {period_figures([c[0] for c in rec.commands], rate)}")
+    sender = "relay" if relay else "mapper"
+    if relay:  # the relay answers each action only: no period of its own to judge
+        print(f"   relay commands, as received: {len(rec.commands)} msgs (one per action)")
+    else:
+        print("   mapper commands, as published (DDS source stamps): "
+              f"{period_figures(rec.command_stamps, rate)}")
+        print(f"   mapper commands, as received: {period_figures([c[0] for c in rec.commands], rate)}")
     if not light:
         print(f"   sim joint states, as received: {period_figures(rec.states, rate)}")
         print(f"   sim joint states, as published (header stamps): {period_figures(rec.state_stamps, rate)}")
     print(f"   Joy -> command latency over {len(lat)} stick steps: median {np.median(lat):.2f} ms, "
           f"p99 {np.percentile(lat, 99):.2f} ms")
     print("   per node (CPU % of one core over the run including start-up, RSS MiB): " + ", ".join(
-        f"{n} {cpu[n]:.0f} % {rss[n]:.0f} MiB" for n in NODES)
+        f"{n} {cpu[n]:.0f} % {rss[n]:.0f} MiB" for n in procs)
           + f"; recorder (this process) {cpu['recorder (this process)']:.0f} %")
+    late = float("nan")
+    counts = rec.node_cycles.get(sender)
+    if counts and len(counts) >= 2:
+        late = 100 * (counts[-1][1] - counts[0][1]) / max(counts[-1][0] - counts[0][0], 1)
+    return {"median": float(np.median(lat)), "p99": float(np.percentile(lat, 99)), "late": late}
 
 
 def main() -> None:
@@ -280,11 +309,24 @@ def main() -> None:
                         help="the recorder does not take the joint states (less load on the two cores)")
     parser.add_argument("--rt-priority", type=int, nargs="+", default=[0],
                         help="SCHED_FIFO priority of the node processes, 0: default scheduling (default 0)")
+    parser.add_argument("--no-relay", action="store_true",
+                        help="skip the bare-relay run (the transport floor) after each mapper run")
     args = parser.parse_args()
-    print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}")
+    print_header()
+    summary = []
     for rate in args.rates:
         for priority in args.rt_priority:
-            bench(rate, args.seconds, priority, args.light)
+            ours = bench(rate, args.seconds, priority, args.light)
+            floor = None if args.no_relay else bench(rate, args.seconds, priority, args.light, relay=True)
+            summary.append((rate, priority, ours, floor))
+    print("== Joy -> command latency (ms), mapper vs the bare relay in its place, same QoS and executor")
+    for rate, priority, ours, floor in summary:
+        line = (f"   {rate:5g} Hz rt {priority:2d}: mapper median {ours['median']:.2f} "
+                f"p99 {ours['p99']:.2f}, mapper late cycles {ours['late']:.3f} %")
+        if floor:
+            line += (f"; relay median {floor['median']:.2f} p99 {floor['p99']:.2f}; "
+                     f"p99 mapper - relay {ours['p99'] - floor['p99']:+.2f} ms")
+        print(line)
 
 
 if __name__ == "__main__":
