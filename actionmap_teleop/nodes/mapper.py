@@ -88,6 +88,7 @@ class MapperNode(Node):
         self.latch = ZeroLatch(p["zero_repeats"])  # halted: nothing moves before fresh input
         self.halt_reason = "waiting for input"
         self.pub = topics.advertise(self, Float64MultiArray, p["command_topic"], topics.CONTROL_QOS)
+        self._command_msg = Float64MultiArray()  # refilled every step: publish serialises it at once
         self.cycles = CycleMonitor(1.0 / p["rate_hz"], self.throttled)
         self.status = StatusPublisher(self, cycles=self.cycles)
         topics.subscribe(self, Joy, p["action_topic"], self._on_action, topics.CONTROL_QOS)
@@ -159,7 +160,8 @@ class MapperNode(Node):
 
     def _tick(self) -> None:
         self.cycles.tick()
-        inputs = self._inputs(self.get_clock().now())
+        now = self.get_clock().now()  # ~7 µs each: one per step
+        inputs = self._inputs(now)
         if isinstance(inputs[0], StatusCode):
             self._halt(*inputs)
             return
@@ -169,11 +171,11 @@ class MapperNode(Node):
             return
         if self.latch.move():
             self.get_logger().info("input fresh: commanding motion")
-        self.pub.publish(velocity_command(command.velocity))
-        self._report_motion(command)
+        self.pub.publish(velocity_command(command.velocity, self._command_msg))
+        self._report_motion(command, now)
 
-    def _report_motion(self, command) -> None:
-        refused = fresh_refusal(self.robot_status, self.get_clock().now(), self.timeout)
+    def _report_motion(self, command, now: Time) -> None:
+        refused = fresh_refusal(self.robot_status, now, self.timeout)
         status = motion_status(command.limit_scale, command.joint_limit, command.scale, refused=refused)
         if status.warning is not None:
             self.throttled.warn(*status.warning)

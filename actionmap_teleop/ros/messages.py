@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -87,12 +88,19 @@ def joint_problem(msg: JointState, names: Sequence[str]) -> tuple[np.ndarray | N
     return q, None
 
 
-def velocity_command(qdot: np.ndarray) -> Float64MultiArray:
-    """A ros2_control forward-command message; refuses to carry a non-finite value."""
-    values = np.asarray(qdot, dtype=float)
-    if not np.all(np.isfinite(values)):
+def velocity_command(qdot: np.ndarray, msg: Float64MultiArray | None = None) -> Float64MultiArray:
+    """A ros2_control forward-command message; refuses to carry a non-finite value.
+
+    With `msg`, that message is filled and returned (a control loop reuses one: publish
+    serialises it at once), which saves building a message per period.
+    """
+    values = np.asarray(qdot, dtype=float).tolist()
+    if not all(map(math.isfinite, values)):
         raise ValueError("refusing to publish a non-finite joint velocity")
-    return Float64MultiArray(data=values.tolist())
+    if msg is None:
+        return Float64MultiArray(data=values)
+    msg.data = values
+    return msg
 
 
 def parse_json_message(text: str) -> dict[str, Any] | None:
