@@ -6,7 +6,8 @@ Prints the CPU (model, ISA flags, fp32 matmul rate: bench/cpu_info.py) first; fi
 from different CPUs differ ~4x, so compare the ratios of one run.
 
 Part 1 times one mapper step on one state (a fresh random state and action every step),
-for the bundled SCN, SCL and AE maps, interleaved in one process on one thread:
+for the bundled SCN, SCL and AE maps, in one process on one thread, the variants taking
+turns in blocks of 25 steps (same machine load for all; the mapper runs only one):
 - `lean`: `MapCommand` as the mapper runs it (the default: maps.lean_step + the Python
   limiter; limits and checks included);
 - `torchscript`: `MapCommand.definition`, the TorchScript module + NumPy limits;
@@ -35,6 +36,7 @@ from cpu_info import print_header
 
 ROOT = Path(__file__).resolve().parents[1]
 KINDS = ("scn", "scl", "ae")
+BLOCK = 25  # steps of one variant in a row: one variant's weights do not evict the next's every step
 
 
 def percentiles(samples_s: list[float]) -> str:
@@ -126,13 +128,13 @@ def bench_step(steps: int) -> None:
         steps_by_name = {"lean": lean, "torchscript": lean.definition,
                          "eager": MapCommand(eager, lean=False), "numpy plain": plain}
         times: dict[str, list[float]] = {name: [] for name in steps_by_name}
-        for _ in range(steps):
-            q = READY_POSE + rng.normal(0, 0.05, 7)
-            a = rng.uniform(-1, 1, 2)
-            for name, step in steps_by_name.items():  # interleaved: same machine load for all
-                t0 = time.perf_counter()
-                step(q, a)
-                times[name].append(time.perf_counter() - t0)
+        for _ in range(0, steps, BLOCK):
+            block = [(READY_POSE + rng.normal(0, 0.05, 7), rng.uniform(-1, 1, 2)) for _ in range(BLOCK)]
+            for name, step in steps_by_name.items():  # interleaved by block: same machine load for all
+                for q, a in block:
+                    t0 = time.perf_counter()
+                    step(q, a)
+                    times[name].append(time.perf_counter() - t0)
         med = {name: np.median(t) for name, t in times.items()}
         for i, (name, t) in enumerate(times.items()):
             extra = ("   torchscript/lean {:.1f}x   numpy plain/lean {:.2f}x".format(

@@ -53,6 +53,9 @@ class Harness:
     def moving(self) -> bool:
         return bool(self.commands) and np.linalg.norm(self.commands[-1][1]) > 0
 
+    def after_times(self, t: float) -> list[float]:
+        return [s for s, c in self.commands if s > t]
+
     def after(self, t: float) -> list[np.ndarray]:
         return [c for s, c in self.commands if s > t]
 
@@ -64,7 +67,10 @@ def _assert_halts(h: Harness, stop) -> None:
     h.g.spin_for(0.6)
     after = h.after(t0)
     zero_index = next(i for i, c in enumerate(after) if np.allclose(c, 0.0))
-    assert zero_index <= 0.2 / 0.01 + 5, "halted too late"
+    # Within the input timeout (0.2 s) plus 5 periods, by the clock: counting commands instead
+    # fails when step_on_input's steps and the timer's both land in one period (seen: 25
+    # commands in 0.201 s under load).
+    assert h.after_times(t0)[zero_index] - t0 <= 0.2 + 5 * 0.01, "halted too late"
     # Zero ZERO_REPEATS times (config/mapper.yaml), one per period, then nothing.
     assert len(after) == zero_index + ZERO_REPEATS, "the mapper kept publishing after the zeros"
     assert all(np.all(c == 0.0) for c in after[zero_index:]), "a non-zero command among the zeros"
