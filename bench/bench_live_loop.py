@@ -16,11 +16,29 @@ as ros2_control does it; 0 = normal scheduling; this recorder then runs at it to
   nothing while halted, so a halt shows up as one long gap there, not in its own count;
 - Joy → command latency: from the Joy publish of a stick step to the first command that
   reflects it (median, p99);
-- CPU (% of one core) and RSS (MiB) of each node's process, and this recorder's CPU.
+- CPU (% of one core) and RSS (MiB) of each node's process, and this recorder's CPU;
+- then the same run with a bare rclpy relay (bench/relay.py: Joy in, Float64MultiArray
+  out on receipt, same topics, QoS and executor) in the mapper's place: the transport
+  floor. A last table puts the mapper's Joy -> command median/p99 and late cycles beside
+  the relay's (--no-relay skips it). The CPU model, ISA flags and matmul rate come first.
 
 With --light the recorder does not subscribe to the joint states (about half its load at
 500 Hz; the nodes' own counts need no recording). Each node's stderr goes to
 <tmp>/bench_live_loop/<node>.log and is printed if it dies.
+Where the Joy -> command time goes (AMD EPYC, avx2, 2 cores shared with other work, load
+average 3-9; perf_counter around the mapper's callback parts in a short experiment, not
+in this file): one Joy-triggered mapper step, `_on_action` → `_tick`, took ~170 µs median,
+of it the MapCommand step ~35-50 µs (the lean NumPy step), the input checks (stamps,
+joint pick) ~15-35 µs, building and publishing the command ~10-25 µs, and the status
+(motion status, DiagnosticStatus build and publish, after the command went out) ~40 µs.
+The latency itself is milliseconds and the same with the bare relay (bench/relay.py) in
+the mapper's place: it goes to DDS, the two processes' executors waking up (joy_input,
+then mapper or relay; rclpy's SingleThreadedExecutor rebuilds its wait set in Python for
+every callback) and the scheduling of six busy processes on two cores, not to the step.
+The sim drives the arm into a joint limit within seconds, after which a stick-on step
+commands zero (stopped at the bound) and gives no latency sample: the mapper's runs
+count fewer stick steps than the relay's.
+
 rclpy.experimental.EventsExecutor was tried for the nodes and is not offered: in this
 Jazzy build it cannot call a subscription callback that takes MessageInfo (the sim's
 command callback needs the DDS source timestamp to drop commands by age), and the
@@ -96,7 +114,7 @@ def rss_mib(pid: int) -> float:
 
 
 def drive(seconds: float, publish_states: bool = False, rt_priority: int = 0,
-          record_states: bool = True) -> Recording:
+          record_states: bool = True, status_nodes: tuple[str, ...] = ("sim_robot", "mapper")) -> Recording:
     """Play the stick and record commands and joint states until `seconds` have passed.
 
     Without a sim process, `publish_states` stands in for it with the home pose at 100 Hz.
@@ -149,9 +167,9 @@ def drive(seconds: float, publish_states: bool = False, rt_priority: int = 0,
                 got.setdefault(msg.name.lstrip("/"), (int(values["cycles"]), int(values["late_cycles"])))
 
         subs = [node.create_subscription(DiagnosticStatus, f"/{name}/status", on_status, topics.STATUS_QOS)
-                for name in ("sim_robot", "mapper")]
+                for name in status_nodes]
         deadline = time.monotonic() + 2.0
-        while len(got) < 2 and time.monotonic() < deadline:
+        while len(got) < len(status_nodes) and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.01)
         for sub in subs:
             node.destroy_subscription(sub)
@@ -252,7 +270,8 @@ def bench(rate: float, seconds: float, rt_priority: int, light: bool = False,
         cpu0 = {n: cpu_seconds(p.pid) for n, p in procs.items()}
         own0 = cpu_seconds(os.getpid())
         t0 = time.monotonic()
-        rec = drive(seconds, rt_priority=rt_priority, record_states=not light)
+        rec = drive(seconds, rt_priority=rt_priority, record_states=not light,
+                    status_nodes=("sim_robot",) if relay else ("sim_robot", "mapper"))
         wall = time.monotonic() - t0
         cpu = {n: (cpu_seconds(p.pid) - cpu0[n]) / wall * 100 for n, p in procs.items()}
         cpu["recorder (this process)"] = (cpu_seconds(os.getpid()) - own0) / wall * 100

@@ -115,7 +115,7 @@ def bench_step(steps: int) -> None:
 
     torch.set_num_threads(1)
     rng = np.random.default_rng(0)
-    print(f"== one mapper step on one state, {steps} steps each, interleaved, 1 thread")
+    print(f"== one mapper step on one state, {steps} steps each, in turns of {BLOCK}, 1 thread")
     for kind in KINDS:
         scripted = load_map(model_file(f"{kind}.pt"))
         eager = load_map(model_file(f"{kind}.pt"))

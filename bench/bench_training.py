@@ -34,6 +34,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import torch
+from cpu_info import print_header
 from torch.utils.flop_counter import FlopCounterMode
 
 from actionmap_teleop.data.preprocess import Normalisation
@@ -78,6 +79,7 @@ def main() -> int:
     parser.add_argument("--epochs", type=int, default=4, help="epochs per timed round")
     parser.add_argument("--rounds", type=int, default=7)
     args = parser.parse_args()
+    print_header(matmul=False)  # CPU model and ISA flags; the matmul rate follows per thread count
 
     split = prepare_data(args.data, joint_space=False)
     norm = Normalisation.fit(split.train.x, split.train.xdot)
