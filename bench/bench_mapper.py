@@ -15,9 +15,9 @@ turns in blocks of 25 steps (same machine load for all; the mapper runs only one
 - `numpy plain`: a forward only (no limits, no checks) of the same map written the
   straightforward way: weights as float64 arrays, `np.tanh(W @ x + b)` per layer.
 Ratios are of medians. Measured on an AMD EPYC (avx2+ fma+ avx512f-, 2 cores shared
-with other work, load average ~6), SCN: lean 35 µs median, TorchScript 278 µs, numpy
-plain 69 µs (8.0x and 2.0x); p99s were milliseconds for all four (other tenants'
-preemption). The run's own output is the figure to quote.
+with other work, load average ~6), SCN: lean 28 µs median (p99 102 µs), TorchScript
+220 µs, numpy plain 58 µs (7.8x and 2.03x; in two earlier runs 2.0x and 1.98x); the
+other p99s were milliseconds (other tenants' preemption). Quote the run's own output.
 
 Part 2 runs `joy_input` and `mapper` as processes and, from this process, publishes Joy
 and JointState and listens to the joint-velocity commands over DDS (bench_live_loop.py's

@@ -8,8 +8,8 @@ Two ways to run the same step. The definition: the map's TorchScript module
 the same weights in NumPy float64 (`maps.lean_step.LeanStep`, checked against the module
 when it is built; float32 only for SCN's one large product) and the same limits in plain
 Python floats (`safety.limits.VelocityLimiter`, bit-identical to safe_velocity). On an AMD
-EPYC (AVX2, no AVX-512; shared, loaded) one lean SCN step took 35 µs median against the
-TorchScript one's 278 µs (bench/bench_mapper.py prints both with the CPU). A map the
+EPYC (AVX2, no AVX-512; shared, loaded) one lean SCN step took 28 µs median against the
+TorchScript one's 220 µs (bench/bench_mapper.py prints both with the CPU). A map the
 lean step cannot reproduce falls back to the definition, with a warning.
 """
 
@@ -73,12 +73,12 @@ class MapCommand:
         lean = self.lean
         if lean is None:
             return self.definition(q, a)
-        qdot = lean.velocity(q, a)  # rad/s, a clipped to the map's largest action norm, zero offset
+        qdot, ql = lean.step(q, a)  # rad/s, a clipped to the map's largest action norm, zero offset
         s = self.speed_scale
-        qdot = [s * v for v in qdot]
+        if s != 1.0:  # 1.0 * v == v: skipping it changes no bit
+            qdot = [s * v for v in qdot]
         if not all(map(math.isfinite, qdot)):
             return None
-        ql = q.tolist() if type(q) is np.ndarray else [float(v) for v in q]
         v, v_scale, p_scale, joints = self._limiter.limit(ql, qdot)
         return Command(velocity=np.array(v), scale=v_scale, limit_scale=p_scale, joint_limit=joints)
 

@@ -31,6 +31,7 @@ import numpy as np
 
 from .model_file import ActionMap
 
+_F64 = np.dtype(np.float64)
 PROBE_TOLERANCE = 1e-5  # rad/s; float32 TorchScript vs float64 here differ by ~1e-7
 
 
@@ -200,21 +201,25 @@ class LeanStep:
 
     def velocity(self, q: np.ndarray, a: np.ndarray) -> list[float]:
         """rad/s for state q (d,) and action a (n,), a clipped to the map's max norm."""
-        if type(q) is not np.ndarray or q.dtype != np.float64:
+        return self.step(q, a)[0]
+
+    def step(self, q: np.ndarray, a: np.ndarray) -> tuple[list[float], list[float]]:
+        """(velocity as in `velocity`, q as a list of floats): MapCommand's limits need both."""
+        if type(q) is not np.ndarray or q.dtype is not _F64:
             q = np.asarray(q, dtype=np.float64)
         if type(a) is not np.ndarray:
             a = np.asarray(a, dtype=np.float64)
         if q.shape != (self.d,) or a.shape != (self.n,):
             raise ValueError(f"expected q of shape ({self.d},) and a of shape ({self.n},), "
                              f"got {q.shape} and {a.shape}")
-        al = a.tolist()
+        al, ql = a.tolist(), q.tolist()
         norm = math.hypot(*al)  # inf when any axis is ±inf, NaN for a NaN
-        if not (math.isfinite(norm) and all(map(math.isfinite, q.tolist()))):
+        if not (math.isfinite(norm) and all(map(math.isfinite, ql))):
             raise ValueError("q and a must be finite")
         if norm > self.max_norm:
             k = self.max_norm / norm
             al = [v * k for v in al]
-        return self._forward(q, al)
+        return self._forward(q, al), ql
 
     def _scn(self, q: np.ndarray, a: list[float]) -> list[float]:
         self.phi.x[:-1] = q
