@@ -1,8 +1,9 @@
 """The README's ROS-native path through the real `ros2` CLI: colcon build, `ros2 pkg executables`,
 `ros2 run` of sim_robot, joy_input and mapper (and mode_switch), `ros2 topic pub /joy` moves the
 arm (stamped now, and unstamped with one warning) and stopping halts it, `ros2 topic echo` reads a
-control stream without losses, `ros2 service call /reset`, `ros2 param list/get/describe`, and a
-clean Ctrl-C exit. Skipped, with the reason, where the ros2 CLI is not installed."""
+control stream without losses, `ros2 service call /reset`, `ros2 param list/get/describe`, a clean
+Ctrl-C exit; a renamed, namespaced, remapped node with a params file; a bad parameter's one FATAL line.
+Skipped, with the reason, where the ros2 CLI is not installed."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from ros2_cli import STARTUP_S, Workspace, executables, interrupt, require_cli
+from ros2_cli import STARTUP_S, Workspace, executables, interrupt, require_cli, wait_for_log
 from ros_graph import RosGraph, next_domain_id
 from sensor_msgs.msg import JointState
 
@@ -127,3 +128,29 @@ def test_ros2_run_mode_switch_moves_the_hand(ws: Workspace, tmp_path: Path) -> N
     finally:
         codes = {name: interrupt(proc) for name, proc in procs.items()}
     assert codes == dict.fromkeys(procs, 0), {n: logs[n].read_text()[-1500:] for n in logs}
+
+
+def test_ros2_run_renamed_namespaced_remapped_with_a_params_file(ws: Workspace, tmp_path: Path) -> None:
+    params = tmp_path / "params.yaml"
+    params.write_text("/**:\n  ros__parameters:\n    speed_scale: 0.5\n")
+    log = tmp_path / "mapper.log"
+    proc = ws.start("ros2 run actionmap_teleop mapper --ros-args -r __node:=mapper2 -r __ns:=/arm "
+                    f"-r /action:=/stick --params-file {params}", log)
+    try:
+        assert wait_for_log(log, "loaded SCN map", STARTUP_S, proc), log.read_text()
+        assert "/stick + /joint_states -> /forward_velocity_controller/commands" in log.read_text()
+        got = ws.param("get", "/arm/mapper2", "speed_scale")
+        assert got.returncode == 0 and "0.5" in got.stdout, got.stdout + got.stderr
+    finally:
+        code = interrupt(proc)
+    assert code == 0, log.read_text()
+
+
+def test_ros2_run_with_a_bad_parameter_gives_one_fatal_line(ws: Workspace) -> None:
+    out = ws.run("ros2 run actionmap_teleop mapper --ros-args -p speed_scale:=7.0", timeout=STARTUP_S)
+    text = out.stdout + out.stderr
+    assert out.returncode != 0, text
+    fatal = [line for line in text.splitlines() if "[FATAL]" in line]
+    assert len(fatal) == 1, text
+    assert "[mapper]" in fatal[0] and "speed_scale" in fatal[0] and "7.0" in fatal[0], text
+    assert "Traceback" not in text, text
