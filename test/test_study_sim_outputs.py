@@ -1,9 +1,11 @@
-"""`study_sim` writes a bag per trial, results.csv, table.md and the bar chart (short trials)."""
+"""`study_sim` writes a bag per trial, results.csv, table.md with a frame strip per interface and the
+bar chart (short trials)."""
 
 from __future__ import annotations
 
 import csv
 
+import imageio
 from ros_graph import next_domain_id
 
 from actionmap_teleop.cli.study_sim import main
@@ -27,6 +29,10 @@ def test_study_sim_writes_bags_table_and_chart(tmp_path, capsys):
     table = (out / "table.md").read_text()
     assert "mode switching" in table and "SCN" in table and "Wilson" in table
     assert (out / "success_rates.png").stat().st_size > 5000
+    for interface in ("mode_switching", "scn"):  # a frame strip per interface, linked from the table
+        assert f"![{interface}](strips/{interface}.png)" in table
+        strip = imageio.v3.imread(out / "strips" / f"{interface}.png")
+        assert strip.shape[0] == 150 and strip.shape[1] >= 6 * 200 and strip.std() > 10  # not blank
 
 
 def test_study_sim_refuses_unknown_interfaces(capsys):

@@ -17,7 +17,8 @@ same noise draws. Writes to DIR:
     bags/<interface>_<k>.mp4  with --video: the trial rendered (the `render` tool, in its own
                             process, after the trial and before the next one starts)
     results.csv             one row per trial (sub-tasks, times, pour fractions, the user's log)
-    table.md                success rate per sub-task with 95 % Wilson intervals, time to completion
+    table.md                success rate per sub-task with 95 % Wilson intervals, time to completion,
+                            and a frame strip per interface (strips/<interface>.png; --no-strips: none)
     success_rates.png       the bar chart of those rates with their intervals
 
 results.csv is rewritten after every trial, so an interrupted run keeps what it did.
@@ -53,6 +54,8 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                         help="a sim_user parameter (repeatable; YAML value), e.g. reaction_delay=0.3")
     parser.add_argument("--domain-id", type=int, help="ROS domain id of the trial graphs")
     parser.add_argument("--verbose", action="store_true", help="let the nodes log at INFO")
+    parser.add_argument("--no-strips", action="store_true",
+                        help="no frame strip per interface (strips/<interface>.png, linked from table.md)")
     parser.add_argument("--video", action="store_true", help="render every trial to an MP4 next to its bag")
     parser.add_argument("--video-fps", type=float, default=20.0, help="frames per second of --video (20)")
     parser.add_argument("--video-size", default="640x480", help="WIDTHxHEIGHT of --video (640x480)")
@@ -78,15 +81,29 @@ def _pairs(pairs: list[str], what: str, parse=str) -> dict:
     return out
 
 
-def _render(bag: Path, fps: float, size: str, say) -> None:
-    """The trial's bag to <bag>.mp4 with the `render` tool, as its own process."""
-    video = bag.with_name(bag.name + ".mp4")
-    cmd = [sys.executable, "-m", "actionmap_teleop.cli.render", str(bag), "-o", str(video),
-           "--fps", f"{fps:g}", "--size", size, "--quiet"]
+def _render(bag: Path, args: list[str], say) -> None:
+    """The trial's bag through the `render` tool, as its own process (never in the trial's loop)."""
+    cmd = [sys.executable, "-m", "actionmap_teleop.cli.render", str(bag), *args, "--quiet"]
     done = subprocess.run(cmd, capture_output=True, text=True)
     if done.returncode != 0:
         raise RuntimeError(f"rendering {bag} failed: {done.stderr.strip()[-500:]}")
     say(done.stdout.strip())
+
+
+def _strips(out: Path, rows: list[dict[str, str]], say) -> str:
+    """A frame strip per interface, of its first full success (else its first trial): Markdown."""
+    lines = []
+    for interface in dict.fromkeys(r["interface"] for r in rows):
+        trials = [r for r in rows if r["interface"] == interface and r["bag"]]
+        if not trials:
+            continue
+        best = next((r for r in trials if r["outcome"] == "full"), trials[0])
+        strip = Path("strips") / f"{interface}.png"
+        (out / "strips").mkdir(exist_ok=True)
+        _render(out / best["bag"], ["--no-video", "--strip", str(out / strip), "--strip-frames", "6",
+                                    "--strip-size", "200x150"], say)
+        lines.append(f"{interface}, trial {best['trial']} ({best['outcome']}):\n\n![{interface}]({strip})\n")
+    return "\n## What each interface did (frame strips)\n\n" + "\n".join(lines) if lines else ""
 
 
 def run(args: argparse.Namespace, say=print) -> list[dict[str, str]]:
@@ -110,7 +127,8 @@ def run(args: argparse.Namespace, say=print) -> list[dict[str, str]]:
                                     progress=rec.progress, bag=str(Path(rec.bag).relative_to(out)) if rec.bag
                                     else "", elapsed_s=rec.elapsed_s)
             if args.video and rec.bag:
-                _render(Path(rec.bag), args.video_fps, args.video_size, say)
+                _render(Path(rec.bag), ["-o", f"{rec.bag}.mp4", "--fps", f"{args.video_fps:g}",
+                                        "--size", args.video_size], say)
             rows.append(row)
             results.write_rows(out / "results.csv", rows)
             done = [s for s in ("picked", "poured", "in_bin") if row[s] == "1"]
@@ -121,7 +139,8 @@ def run(args: argparse.Namespace, say=print) -> list[dict[str, str]]:
     note = (f"Simulated users (actionmap_teleop.sim_user), {args.trials} trial(s) per interface, seeds "
             f"{args.seed}..{args.seed + args.trials - 1}, time limit {args.time_limit:g} s"
             + (f", user settings {user}" if user else "") + ".")
-    (out / "table.md").write_text(results.table_markdown(summary, note))
+    strips = "" if args.no_strips else _strips(out, rows, say)
+    (out / "table.md").write_text(results.table_markdown(summary, note) + strips)
     results.bar_chart(summary, out / "success_rates.png",
                       f"simulated users: success per sub-task ({args.trials} trials each)")
     say(f"wrote {out / 'results.csv'}, {out / 'table.md'}, {out / 'success_rates.png'}")
