@@ -4,11 +4,18 @@
     analyze --demo-data DIR [--participants 12] [--out REPORT_DIR]
 
 Reads a folder written by `study` (participant_<id>/schedule.json, outcomes.csv,
-questionnaire.csv) and writes report.md (success rates with Wilson intervals, NASA-TLX
-and Likert medians, Kruskal–Wallis and Dunn post-hoc tests at p < alpha), stats.json and
-three PNGs. `--demo-data` first generates a synthetic study folder in DIR (made-up data,
-for trying the analysis) and analyses that.
-Not a ROS node: it only reads files.
+questionnaire.csv) and writes report.md, stats.json and three PNGs. Every participant
+uses every interface, so the tests are within subjects: Friedman's test on one score per
+participant and interface (complete cases; the dropped are counted), then pairwise
+Wilcoxon signed-rank tests (--adjust, Holm by default) only where Friedman is
+significant. The paper's Kruskal–Wallis and Dunn tests follow, labelled as treating the
+interfaces as independent groups, Dunn also only after a significant omnibus test.
+Success rates are per participant (mean over participants, 95 % t-interval; pooled-trial
+Wilson intervals are kept in a table labelled pooled); NASA-TLX and Likert tables show
+medians [IQR]. Too few participants for the tests to reach p < alpha (the smallest
+possible p is computed) is a warning, on stderr and in the report. `--demo-data` first
+generates a synthetic study folder in DIR (made-up data, for trying the analysis) and
+analyses that. Not a ROS node: it only reads files.
 """
 
 from __future__ import annotations
@@ -34,7 +41,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
         "--adjust",
         choices=ADJUSTMENTS,
         default="holm",
-        help="multiple-comparison adjustment of Dunn's p-values (default: holm)",
+        help="multiple-comparison adjustment of the post-hoc p-values, Wilcoxon and Dunn (default: holm)",
     )
     parser.add_argument("--alpha", type=float, default=ALPHA, help="significance level (default 0.05)")
     parser.add_argument(
@@ -77,6 +84,6 @@ def main(argv: list[str] | None = None) -> int:
     print(f"report: {result.report}")
     for fig in result.figures:
         print(f"figure: {fig}")
-    for warning in result.data.warnings:
+    for warning in result.warnings:
         print(f"warning: {warning}", file=sys.stderr)
     return 0

@@ -11,7 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from actionmap_teleop.study.stats import wilson_interval  # noqa: E402
+from actionmap_teleop.study.stats import mean_ci, wilson_interval  # noqa: E402
 
 _COLOURS = plt.get_cmap("tab10").colors
 
@@ -36,16 +36,29 @@ def _violins(ax, groups: Sequence[np.ndarray], colours, rng: np.random.Generator
             ax.hlines(np.median(v), x - 0.3, x + 0.3, color="black", lw=2, zorder=4)
 
 
+def tlx_ylabel(key: str) -> str:
+    """The y label of a NASA-TLX panel: what 0 and 100 mean on that scale (questionnaire.py)."""
+    if key == "performance":
+        return "score (0 = perfect, 100 = failure)"
+    if key == "raw":
+        return "mean of the 6 scales (lower is better)"
+    return "score (0 = very low, 100 = very high)"
+
+
 def tlx_violins(
     values: Mapping[str, Mapping[str, Sequence[float]]],
     scales: Sequence[tuple[str, str]],
     path: str | Path,
 ) -> Path:
-    """One violin panel per NASA-TLX scale (key, title): interfaces side by side, medians as bars."""
+    """One violin panel per NASA-TLX scale (key, title; "raw" = raw TLX): medians as bars.
+
+    Every panel has its own y label: "performance" runs from 0 = perfect to 100 = failure,
+    the other scales from 0 = very low to 100 = very high (lower is better on all).
+    """
     interfaces = list(values)
     cols = 4
     rows = int(np.ceil(len(scales) / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 3.0 * rows), squeeze=False, sharey=True)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.4 * cols, 3.1 * rows), squeeze=False, sharey=True)
     rng = np.random.default_rng(0)  # jitter only
     colours = [_COLOURS[k % 10] for k in range(len(interfaces))]
     for ax, (key, title) in zip(axes.flat, scales, strict=False):
@@ -55,12 +68,12 @@ def tlx_violins(
             range(1, len(interfaces) + 1), [display_name(i) for i in interfaces], fontsize=8, rotation=20
         )
         ax.set_ylim(-5, 105)
+        ax.set_ylabel(tlx_ylabel(key), fontsize=8)
+        ax.tick_params(axis="y", labelleft=True)  # sharey hides them off the first column
         ax.grid(axis="y", alpha=0.3)
     for ax in list(axes.flat)[len(scales) :]:
         ax.axis("off")
-    for row in axes:
-        row[0].set_ylabel("score (0 = low, 100 = high)")
-    fig.suptitle("NASA-TLX per interface (lower is better; bars: medians)")
+    fig.suptitle("NASA-TLX per interface (one point per participant; lower is better; bars: medians)")
     fig.tight_layout()
     return _save(fig, path)
 
@@ -156,6 +169,57 @@ def success_bars(
     ax.set_ylabel("rate (95 % Wilson interval)")
     ax.set_title(title)
     ax.legend(fontsize=8, ncol=max(len(interfaces), 1), loc="upper center")
+    ax.grid(axis="y", alpha=0.3)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def participant_success_bars(
+    rates: Mapping[str, Mapping[str, Sequence[float]]],
+    measures: Sequence[tuple[str, str]],
+    path: str | Path,
+    title: str = "success rate per interface",
+) -> Path:
+    """Mean of per-participant rates (interface -> measure -> one rate per participant).
+
+    Error bars: 95 % t-interval over participants (stats.mean_ci); dots: the participants.
+    """
+    interfaces = list(rates)
+    width = 0.8 / max(len(interfaces), 1)
+    x = np.arange(len(measures))
+    fig, ax = plt.subplots(figsize=(1.6 + 1.5 * len(measures), 4.0))
+    rng = np.random.default_rng(0)  # jitter only
+    for k, i in enumerate(interfaces):
+        pos = x + (k - (len(interfaces) - 1) / 2) * width
+        means, lo, hi = [], [], []
+        for xi, (key, _) in zip(pos, measures, strict=True):
+            v = _finite(rates[i].get(key, []))
+            m, a, b = mean_ci(v)
+            means.append(m)
+            lo.append(max(m - a, 0.0) if np.isfinite(a) else 0.0)
+            hi.append(max(b - m, 0.0) if np.isfinite(b) else 0.0)
+            if v.size:
+                ax.scatter(
+                    xi + rng.uniform(-0.25, 0.25, v.size) * width, v, s=6, color="black", alpha=0.5, zorder=4
+                )
+        ax.bar(
+            pos,
+            means,
+            width,
+            yerr=[lo, hi],
+            capsize=3,
+            color=_COLOURS[k % 10],
+            label=display_name(i),
+            alpha=0.85,
+        )
+    ax.set_xticks(x, [label for _, label in measures])
+    ax.set_ylim(-0.03, 1.05)
+    ax.set_yticks(np.linspace(0, 1, 6))
+    ax.set_ylabel("mean per-participant rate\n(95 % t-interval over participants)", fontsize=9)
+    ax.set_title(title + "\n(dots: participants)", fontsize=10, pad=24)
+    ax.legend(
+        fontsize=8, ncol=max(len(interfaces), 1), loc="lower center", bbox_to_anchor=(0.5, 1.0), frameon=False
+    )
     ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
     return _save(fig, path)

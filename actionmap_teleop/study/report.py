@@ -1,11 +1,17 @@
 """`analyze`: tables, tests and plots over a study folder (layout.py).
 
-Units of analysis:
+The design is within subjects: every participant uses every interface. Units of analysis:
 - questionnaires: one answer per participant and interface;
-- success: the task monitor's outcome per trial, testing trials by default. Rates in the
-  tables and plots pool the trials (with 95 % Wilson intervals); the Kruskal–Wallis and
-  Dunn tests use each participant's rate per interface, so the observations compared
-  are independent participants, not trials of the same person.
+- success: the task monitor's outcome per trial, testing trials by default, summarised
+  as one rate per participant and interface (the participant's trials are not
+  independent of each other). Tables and plots show the mean of these rates with a
+  95 % t-interval over participants; pooled-trial counts with Wilson intervals are kept
+  in a table labelled as pooled.
+Default tests: Friedman on the complete cases (participants with every interface), then
+pairwise Wilcoxon signed-rank tests (Holm) only after a significant Friedman test.
+The paper's Kruskal–Wallis and Dunn tests (independent groups) follow, labelled as such,
+Dunn again only after a significant omnibus test. Too few participants for the tests to
+find anything (stats.min_friedman_p, min_wilcoxon_p) is a warning.
 Interfaces are resolved through each participant's schedule.json (the blind labels'
 ground truth), not through the names written in the CSVs; disagreements are reported.
 """
@@ -14,7 +20,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -31,7 +37,23 @@ from actionmap_teleop.study.questionnaire import (
     TLX_SCALES,
     read_responses,
 )
-from actionmap_teleop.study.stats import ALPHA, DunnPair, KruskalResult, dunn, kruskal, wilson_interval
+from actionmap_teleop.study.stats import (
+    ALPHA,
+    MIN_PARTICIPANTS,
+    DunnPair,
+    FriedmanResult,
+    KruskalResult,
+    WilcoxonPair,
+    dunn,
+    friedman,
+    kruskal,
+    mean_ci,
+    min_friedman_p,
+    min_wilcoxon_p_adjusted,
+    participants_needed,
+    wilcoxon_pairs,
+    wilson_interval,
+)
 
 SUCCESS_MEASURES = (
     ("full", "full success"),
@@ -40,7 +62,8 @@ SUCCESS_MEASURES = (
     ("poured", "poured"),
     ("in_bin", "in bin"),
 )
-TLX_MEASURES = tuple((f"tlx_{k}", title) for k, title, _ in TLX_SCALES) + (("tlx_raw", "Raw TLX (mean)"),)
+RAW_TLX_TITLE = "Raw TLX (mean of the 6 scales)"
+TLX_MEASURES = tuple((f"tlx_{k}", title) for k, title, _ in TLX_SCALES) + (("tlx_raw", RAW_TLX_TITLE),)
 LIKERT_MEASURES = tuple((f"likert_{k}", k) for k in LIKERT_KEYS)
 
 
@@ -56,14 +79,26 @@ class StudyData:
     warnings: list[str] = field(default_factory=list)
 
 
+@dataclass(frozen=True)
+class RateSummary:
+    rates: dict[int, float]  # participant -> rate over their scored trials
+    mean: float  # mean over participants
+    lo: float  # 95 % t-interval over participants (nan with fewer than two)
+    hi: float
+
+
 @dataclass
 class Analysis:
     report: Path
     figures: list[Path]
-    success: dict[str, dict[str, tuple[int, int]]]  # interface -> measure -> (successes, trials)
-    kruskal: dict[str, KruskalResult]
-    dunn: dict[str, list[DunnPair]]
+    success: dict[str, dict[str, tuple[int, int]]]  # pooled: interface -> measure -> (successes, trials)
+    success_rates: dict[str, dict[str, RateSummary]]  # per participant: interface -> measure -> summary
+    friedman: dict[str, FriedmanResult]  # measure -> the default omnibus test
+    wilcoxon: dict[str, list[WilcoxonPair]]  # only measures whose Friedman test is significant
+    kruskal: dict[str, KruskalResult]  # the paper's omnibus test
+    dunn: dict[str, list[DunnPair]]  # only measures whose Kruskal–Wallis test is significant
     data: StudyData
+    warnings: list[str] = field(default_factory=list)  # the data's, then the statistics'
 
 
 def _indicators(row: dict[str, str]) -> dict[str, int]:
@@ -143,11 +178,60 @@ def load_study(study_dir: str | Path, phase: str = TESTING) -> StudyData:
     return StudyData(interfaces, trials, answers, ids, missing, warnings)
 
 
-def _per_participant_rate(pairs: Sequence[tuple[int, int]]) -> list[float]:
+def per_participant_rates(pairs: Sequence[tuple[int, int]]) -> dict[int, float]:
+    """participant -> mean of their 0/1 indicators (participants without a scored trial absent)."""
     by: dict[int, list[int]] = {}
     for pid, v in pairs:
         by.setdefault(pid, []).append(v)
-    return [float(np.mean(v)) for _, v in sorted(by.items())]
+    return {pid: float(np.mean(v)) for pid, v in sorted(by.items())}
+
+
+def _pct(x: float) -> str:
+    return f"{x:.0%}" if math.isfinite(x) else "–"
+
+
+def _num(x: float, fmt: str = ".2f") -> str:
+    return format(x, fmt) if math.isfinite(x) else "–"
+
+
+def sample_size_warnings(
+    friedmans: Mapping[str, FriedmanResult], k: int, *, adjust: str, alpha: float
+) -> list[str]:
+    """Warnings for too few complete participants (smallest n over the measures)."""
+    if not friedmans:
+        return []
+    n = min(r.n for r in friedmans.values())
+    pairs = k * (k - 1) // 2
+    out = []
+    if n < MIN_PARTICIPANTS:
+        out.append(
+            f"only {n} participant(s) with data for every interface (fewer than {MIN_PARTICIPANTS}): "
+            "the p-values of every test in this report (Friedman, Wilcoxon, Kruskal–Wallis, Dunn) "
+            "rest on too few people to mean much; read the tables as descriptive"
+        )
+    if k >= 3:
+        min_f = min_friedman_p(n, k)
+        if not (min_f < alpha):
+            out.append(
+                f"with {n} complete participant(s) and {k} interfaces Friedman's test cannot reach "
+                f"p < {alpha:g} at all (smallest possible p = {_num(min_f, '.3g')})"
+            )
+    min_w = min_wilcoxon_p_adjusted(n, pairs, adjust)
+    if k >= 2 and not (min_w < alpha):
+        need = participants_needed(alpha, k, adjust)
+        out.append(
+            f"with {n} complete participant(s) no pairwise Wilcoxon test can reach adjusted p < {alpha:g} "
+            f"({adjust} over {pairs} pair(s); smallest possible = {_num(min_w, '.3g')}); "
+            f"at least {need} complete participants are needed"
+        )
+    dropped = {key: r.dropped for key, r in friedmans.items() if r.dropped}
+    if dropped:
+        worst = max(dropped.values())
+        out.append(
+            f"{len(dropped)} measure(s) lost up to {worst} participant(s) in the within-subjects tests "
+            "for lack of a score on every interface (column 'dropped')"
+        )
+    return out
 
 
 def _median_iqr(v: Sequence[float]) -> str:
@@ -198,6 +282,7 @@ def analyze(
     out.mkdir(parents=True, exist_ok=True)
     names = data.interfaces
     show = {i: plots.display_name(i) for i in names}
+    n_pairs = len(names) * (len(names) - 1) // 2
 
     success = {
         i: {
@@ -209,19 +294,40 @@ def analyze(
         }
         for i in names
     }
-    measures: list[tuple[str, str, dict[str, list[float]]]] = []
+    success_rates: dict[str, dict[str, RateSummary]] = {}
+    for i in names:
+        success_rates[i] = {}
+        for key, _ in SUCCESS_MEASURES:
+            rates = per_participant_rates(data.trials.get(i, {}).get(key, []))
+            success_rates[i][key] = RateSummary(rates, *mean_ci(list(rates.values())))
+
+    # measure key -> (title, interface -> {participant: score})
+    measures: list[tuple[str, str, dict[str, dict[int, float]]]] = []
     for key, title in SUCCESS_MEASURES:
         measures.append(
             (
                 f"success_{key}",
                 f"success: {title} (per-participant rate)",
-                {i: _per_participant_rate(data.trials.get(i, {}).get(key, [])) for i in names},
+                {i: success_rates[i][key].rates for i in names},
             )
         )
     for key, title in (*TLX_MEASURES, *LIKERT_MEASURES):
-        measures.append((key, title, {i: list(data.answers.get(i, {}).get(key, {}).values()) for i in names}))
-    kw = {key: kruskal(groups) for key, _, groups in measures}
-    posthoc = {key: dunn(groups, adjust=adjust, alpha=alpha) for key, _, groups in measures}
+        measures.append((key, title, {i: dict(data.answers.get(i, {}).get(key, {})) for i in names}))
+
+    fr = {key: friedman(scores, names) for key, _, scores in measures}
+    wx = {
+        key: wilcoxon_pairs(scores, names, adjust=adjust, alpha=alpha)
+        for key, _, scores in measures
+        if fr[key].significant(alpha)
+    }
+    kw = {key: kruskal({i: list(v.values()) for i, v in scores.items()}) for key, _, scores in measures}
+    posthoc = {
+        key: dunn({i: list(v.values()) for i, v in scores.items()}, adjust=adjust, alpha=alpha)
+        for key, _, scores in measures
+        if kw[key].significant(alpha)
+    }
+    stat_warnings = sample_size_warnings(fr, len(names), adjust=adjust, alpha=alpha)
+    warnings = [*data.warnings, *stat_warnings]
 
     tlx_values = {
         i: {k: list(data.answers.get(i, {}).get(f"tlx_{k}", {}).values()) for k in TLX_KEYS}
@@ -235,32 +341,61 @@ def analyze(
     figures = [
         plots.tlx_violins(
             tlx_values,
-            [(k, t) for k, t, _ in TLX_SCALES] + [("raw", "Raw TLX (mean)")],
+            [(k, t) for k, t, _ in TLX_SCALES] + [("raw", RAW_TLX_TITLE)],
             out / "nasa_tlx_violins.png",
         ),
         plots.likert_bars(likert_values, LIKERT_ITEMS, out / "likert.png"),
-        plots.success_bars(
-            success,
+        plots.participant_success_bars(
+            {
+                i: {key: list(success_rates[i][key].rates.values()) for key, _ in SUCCESS_MEASURES}
+                for i in names
+            },
             SUCCESS_MEASURES,
             out / "success_rates.png",
-            title=f"success per interface ({phase} trials)",
+            title=f"success per interface ({phase} trials): mean of per-participant rates",
         ),
     ]
 
     lines = [
         "# User study report",
         "",
-        f"Study folder: `{Path(study_dir)}`; {len(data.participants)} participant(s); "
-        f"success over **{phase}** trials; tests at p < {alpha:g}; Dunn p-values adjusted with "
-        f"**{adjust}** over the {len(names) * (len(names) - 1) // 2} pairs of each measure.",
+        f"Study folder: `{Path(study_dir)}`; {len(data.participants)} participant(s), every one meant to "
+        f"use every interface (a within-subjects design); success over **{phase}** trials; tests at "
+        f"p < {alpha:g}; post-hoc p-values adjusted with **{adjust}** over the {n_pairs} pairs of "
+        "each measure.",
         "",
         "Interfaces: "
         + ", ".join(show[i] for i in names)
         + " (blind labels resolved through each participant's schedule.json).",
         "",
-        "## Success rates",
+    ]
+    if warnings:
+        lines += ["## Warnings", "", *(f"- {w}" for w in warnings), ""]
+    lines += [
+        "## Success rates (per participant)",
         "",
-        "k/n trials, rate and 95 % Wilson interval.",
+        f"Each participant's rate over their {phase} trials, then the mean over participants with a "
+        "95 % t-interval over participants (clipped to 0–100 %); n = participants with a scored trial "
+        "for that measure.",
+        "",
+    ]
+    rows = []
+    for i in names:
+        cells = [show[i]]
+        for key, _ in SUCCESS_MEASURES:
+            r = success_rates[i][key]
+            interval = f" ({_pct(r.lo)}–{_pct(r.hi)})" if math.isfinite(r.lo) else ""
+            cells.append(f"{_pct(r.mean)}{interval}, n = {len(r.rates)}" if r.rates else "–")
+        rows.append(cells)
+    lines += _table(["interface", *(f"{t}: mean (95 % CI)" for _, t in SUCCESS_MEASURES)], rows)
+    lines += [
+        "![success rates](success_rates.png)",
+        "",
+        "### Pooled trials (Wilson intervals)",
+        "",
+        "k/n trials pooled over participants, rate and 95 % Wilson interval. Pooling treats a "
+        "participant's trials as independent, which they are not, so these intervals are too narrow; "
+        "for reference only.",
         "",
     ]
     rows = []
@@ -271,17 +406,19 @@ def analyze(
             lo, hi = wilson_interval(s, n)
             cells.append(f"{s}/{n} ({s / n:.0%}, {lo:.0%}–{hi:.0%})" if n else "–")
         rows.append(cells)
-    lines += _table(["interface", "scored trials", "no outcome", *(t for _, t in SUCCESS_MEASURES)], rows)
+    lines += _table(
+        ["interface", "scored trials", "no outcome", *(f"{t} (pooled)" for _, t in SUCCESS_MEASURES)], rows
+    )
     lines += [
-        "![success rates](success_rates.png)",
-        "",
         "## NASA-TLX",
         "",
-        "Median [IQR], 0 = very low .. 100 = very high (performance: 0 = perfect); lower is better.",
+        "Median [IQR] over participants. Each scale 0 = very low .. 100 = very high, except "
+        "Performance: 0 = perfect .. 100 = failure; lower is better on every scale. Raw TLX = each "
+        "participant's unweighted mean of the six scales.",
         "",
     ]
     lines += _table(
-        ["interface", *(t for _, t in TLX_MEASURES)],
+        ["interface", *(f"{t}: median [IQR]" for _, t in TLX_MEASURES)],
         [
             [show[i], *(_median_iqr(data.answers.get(i, {}).get(k, {}).values()) for k, _ in TLX_MEASURES)]
             for i in names
@@ -292,11 +429,11 @@ def analyze(
         "",
         "## Likert items",
         "",
-        "Median [IQR], 1 = strongly disagree .. 7 = strongly agree.",
+        "Median [IQR] over participants, 1 = strongly disagree .. 7 = strongly agree.",
         "",
     ]
     lines += _table(
-        ["interface", *(k for k in LIKERT_KEYS)],
+        ["interface", *(f"{k}: median [IQR]" for k in LIKERT_KEYS)],
         [
             [show[i], *(_median_iqr(data.answers.get(i, {}).get(k, {}).values()) for k, _ in LIKERT_MEASURES)]
             for i in names
@@ -307,7 +444,74 @@ def analyze(
         "",
         "![Likert](likert.png)",
         "",
-        "## Kruskal–Wallis",
+        "## Friedman test (within subjects, the default analysis)",
+        "",
+        "One score per participant and interface (success: the participant's rate; questionnaires: "
+        "their answer), complete cases only: a participant without a score for some interface is left "
+        "out of that measure (column *dropped*). *smallest p*: the lowest p-value the test can give "
+        f"with n participants and {len(names)} interfaces.",
+        "",
+    ]
+    lines += _table(
+        ["measure", "n", "dropped", "χ²", "df", "p", "smallest p", f"p < {alpha:g}"],
+        [
+            [
+                title,
+                str(fr[key].n),
+                str(fr[key].dropped),
+                _num(fr[key].chi2),
+                str(fr[key].df),
+                _p(fr[key].p) + (f" ({fr[key].note})" if fr[key].note else ""),
+                _num(fr[key].min_p, ".3g"),
+                "**yes**" if fr[key].significant(alpha) else "no",
+            ]
+            for key, title, _ in measures
+        ],
+    )
+    lines += [
+        "## Wilcoxon signed-rank post-hoc (within subjects)",
+        "",
+        f"Pairwise, on the same complete cases, {adjust}-adjusted over the {n_pairs} pairs; only for "
+        f"measures whose Friedman test has p < {alpha:g}. *median a − b*: the median over participants "
+        "of the first interface's score minus the second's; *n ≠ 0*: participants who scored the two "
+        "differently (the test's sample).",
+        "",
+    ]
+    titles = {key: title for key, title, _ in measures}
+    if wx:
+        lines += _table(
+            ["measure", "pair", "n ≠ 0", "median a − b", "W", "p", "p adj", f"p adj < {alpha:g}"],
+            [
+                [
+                    titles[key],
+                    f"{show[q.a]} vs {show[q.b]}",
+                    str(q.nonzero),
+                    f"{q.median_diff:+.3g}",
+                    _num(q.w, "g"),
+                    _p(q.p),
+                    _p(q.p_adj),
+                    "**yes**" if q.significant else "no",
+                ]
+                for key, pairs in wx.items()
+                for q in pairs
+            ],
+        )
+        sig = [
+            f"{titles[k]}: {show[q.a]} vs {show[q.b]} (p adj {_p(q.p_adj)})"
+            for k, v in wx.items()
+            for q in v
+            if q.significant
+        ]
+        lines += ["Significant pairs: " + ("; ".join(sig) if sig else "none"), ""]
+    else:
+        lines += [f"No measure's Friedman test has p < {alpha:g}: no post-hoc tests.", ""]
+    lines += [
+        "## Kruskal–Wallis (the paper's analysis)",
+        "",
+        "As in the paper; treats interfaces as independent groups, which this within-subjects design "
+        "is not (the same participants are in every group), so these p-values are for comparison with "
+        "the paper, not the analysis of record. Every participant with data counts (not only complete "
+        "cases); success uses per-participant rates.",
         "",
     ]
     lines += _table(
@@ -324,30 +528,38 @@ def analyze(
             for key, title, _ in measures
         ],
     )
-    lines += ["## Dunn post-hoc", "", f"z > 0: the first interface ranks higher. Adjustment: {adjust}.", ""]
-    dunn_rows = []
-    for key, title, _ in measures:
-        for pair in posthoc[key]:
-            dunn_rows.append(
+    lines += [
+        "## Dunn post-hoc (the paper's analysis)",
+        "",
+        f"Tie-corrected, {adjust}-adjusted; only for measures whose Kruskal–Wallis test has p < {alpha:g}. "
+        "Independent groups, as in the paper. z > 0: the first interface ranks higher.",
+        "",
+    ]
+    if posthoc:
+        lines += _table(
+            ["measure", "pair", "z", "p", "p adj", f"p adj < {alpha:g}"],
+            [
                 [
-                    title,
+                    titles[key],
                     f"{show[pair.a]} vs {show[pair.b]}",
                     f"{pair.z:+.2f}",
                     _p(pair.p),
                     _p(pair.p_adj),
                     "**yes**" if pair.significant else "no",
                 ]
-            )
-    lines += _table(["measure", "pair", "z", "p", "p adj", f"p adj < {alpha:g}"], dunn_rows)
-    significant = [
-        f"{title}: {show[p.a]} vs {show[p.b]} (p adj {_p(p.p_adj)})"
-        for key, title, _ in measures
-        for p in posthoc[key]
-        if p.significant
-    ]
-    lines += ["Significant pairs: " + ("; ".join(significant) if significant else "none"), ""]
-    if data.warnings:
-        lines += ["## Warnings", "", *(f"- {w}" for w in data.warnings), ""]
+                for key, pairs in posthoc.items()
+                for pair in pairs
+            ],
+        )
+        sig = [
+            f"{titles[k]}: {show[p.a]} vs {show[p.b]} (p adj {_p(p.p_adj)})"
+            for k, v in posthoc.items()
+            for p in v
+            if p.significant
+        ]
+        lines += ["Significant pairs: " + ("; ".join(sig) if sig else "none"), ""]
+    else:
+        lines += [f"No measure's Kruskal–Wallis test has p < {alpha:g}: no post-hoc tests.", ""]
     report = out / "report.md"
     report.write_text("\n".join(lines))
 
@@ -357,10 +569,19 @@ def analyze(
         "alpha": alpha,
         "interfaces": names,
         "participants": data.participants,
-        "success": {i: {k: list(v) for k, v in success[i].items()} for i in names},
+        "success_pooled": {i: {k: list(v) for k, v in success[i].items()} for i in names},
+        "success_per_participant": {
+            i: {
+                k: {"rates": {str(p): r for p, r in v.rates.items()}, "mean": v.mean, "lo": v.lo, "hi": v.hi}
+                for k, v in success_rates[i].items()
+            }
+            for i in names
+        },
+        "friedman": {k: r.__dict__ for k, r in fr.items()},
+        "wilcoxon": {k: [p.__dict__ for p in v] for k, v in wx.items()},
         "kruskal": {k: {"h": r.h, "p": r.p, "df": r.df, "n": r.n, "note": r.note} for k, r in kw.items()},
         "dunn": {k: [p.__dict__ for p in v] for k, v in posthoc.items()},
-        "warnings": data.warnings,
+        "warnings": warnings,
     }
     (out / "stats.json").write_text(json.dumps(_json_safe(stats_doc), indent=2) + "\n")
-    return Analysis(report, figures, success, kw, posthoc, data)
+    return Analysis(report, figures, success, success_rates, fr, wx, kw, posthoc, data, warnings)

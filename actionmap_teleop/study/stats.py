@@ -1,4 +1,13 @@
-"""Statistics of the study: Kruskal–Wallis, Dunn's post-hoc test, Wilson intervals.
+"""Statistics of the study: within-subjects tests (the default), the paper's tests, intervals.
+
+Every participant uses every interface, so the default analysis is within subjects:
+Friedman's test (scipy.stats.friedmanchisquare) on one score per participant and
+interface (complete cases: participants with a score for every interface), followed,
+only when it is significant, by pairwise Wilcoxon signed-rank tests
+(scipy.stats.wilcoxon, two-sided, zero differences dropped) with Holm's adjustment over
+the k(k-1)/2 pairs. `min_friedman_p` and `min_wilcoxon_p` give the smallest p-value
+these tests can reach with n participants, so that a study too small to find anything
+can say so.
 
 As in the paper, each measure (a NASA-TLX scale, a Likert item, a success indicator) is
 compared across interfaces with the Kruskal–Wallis H test and, pairwise, with Dunn's
@@ -10,7 +19,12 @@ test (Dunn 1964) on the pooled ranks:
 two-sided p = 2 (1 - Phi(|z|)), adjusted over all k(k-1)/2 pairs with Holm's step-down
 method by default (Bonferroni on request). Holm controls the family-wise error like
 Bonferroni and is uniformly more powerful. These are the formulas of R's dunn.test and
-of scikit-posthocs' posthoc_dunn.
+of scikit-posthocs' posthoc_dunn. Kruskal–Wallis and Dunn treat the interfaces as
+independent groups, which a within-subjects design is not; they are kept to reproduce
+the paper's analysis.
+
+Success rates: `mean_ci` is the mean of per-participant rates with a t-interval over
+participants (the participant is the unit); `wilson_interval` is for pooled trials.
 """
 
 from __future__ import annotations
@@ -25,6 +39,7 @@ from scipy import stats as sps
 
 ALPHA = 0.05
 ADJUSTMENTS = ("holm", "bonferroni", "none")
+MIN_PARTICIPANTS = 5  # fewer complete participants than this: a warning, whatever the p-values
 
 
 @dataclass(frozen=True)
@@ -135,3 +150,147 @@ def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[f
     centre = (phat + zq * zq / (2 * n)) / denom
     half = zq * math.sqrt(phat * (1 - phat) / n + zq * zq / (4 * n * n)) / denom
     return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+# --- within subjects ------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class CompleteCases:
+    participants: list[int]  # those with a finite score for every interface, sorted
+    matrix: np.ndarray  # participants x interfaces
+    dropped: list[int]  # participants with some score but not all
+
+
+def complete_cases(scores: Mapping[str, Mapping[int, float]], interfaces: Sequence[str]) -> CompleteCases:
+    """Participants with a finite score for every interface (scores: interface -> {participant: value})."""
+    seen = sorted({pid for i in interfaces for pid in scores.get(i, {})})
+    keep, dropped = [], []
+    for pid in seen:
+        row = [float(scores.get(i, {}).get(pid, math.nan)) for i in interfaces]
+        (keep if all(math.isfinite(v) for v in row) else dropped).append(pid)
+    matrix = np.array([[float(scores[i][pid]) for i in interfaces] for pid in keep], dtype=float).reshape(
+        len(keep), len(interfaces)
+    )
+    return CompleteCases(keep, matrix, dropped)
+
+
+@dataclass(frozen=True)
+class FriedmanResult:
+    chi2: float  # nan when undefined
+    p: float
+    df: int
+    n: int  # complete participants
+    dropped: int  # participants left out for lack of a score on some interface
+    min_p: float  # smallest p this test can give with n participants and df + 1 interfaces
+    note: str = ""
+
+    def significant(self, alpha: float = ALPHA) -> bool:
+        return bool(self.p < alpha)
+
+
+def min_friedman_p(n: int, k: int) -> float:
+    """Smallest p of scipy's Friedman test for n participants, k interfaces (all rank alike)."""
+    if n < 2 or k < 3:
+        return math.nan
+    ranks = np.tile(np.arange(1.0, k + 1), (n, 1))
+    return float(sps.friedmanchisquare(*ranks.T).pvalue)
+
+
+def min_wilcoxon_p(n: int) -> float:
+    """Smallest two-sided p of scipy's Wilcoxon signed-rank test with n non-zero differences."""
+    if n < 1:
+        return math.nan
+    return float(sps.wilcoxon(np.arange(1.0, n + 1)).pvalue)
+
+
+def friedman(scores: Mapping[str, Mapping[int, float]], interfaces: Sequence[str]) -> FriedmanResult:
+    """Friedman's chi-square (scipy, tie-corrected) over the complete cases."""
+    cases = complete_cases(scores, interfaces)
+    n, k = len(cases.participants), len(interfaces)
+    base = dict(df=max(k - 1, 0), n=n, dropped=len(cases.dropped), min_p=min_friedman_p(n, k))
+    if k < 3:
+        return FriedmanResult(math.nan, math.nan, note="needs three or more interfaces", **base)
+    if n < 2:
+        return FriedmanResult(math.nan, math.nan, note="fewer than two complete participants", **base)
+    if all(np.all(row == row[0]) for row in cases.matrix):
+        return FriedmanResult(
+            math.nan, math.nan, note="every participant scored all interfaces alike", **base
+        )
+    r = sps.friedmanchisquare(*cases.matrix.T)
+    return FriedmanResult(float(r.statistic), float(r.pvalue), **base)
+
+
+@dataclass(frozen=True)
+class WilcoxonPair:
+    a: str
+    b: str
+    n: int  # complete participants
+    nonzero: int  # of them with a != b (the test's sample size)
+    median_diff: float  # median of a - b over the complete participants
+    w: float  # scipy's statistic: the smaller of the signed-rank sums; nan when every difference is 0
+    p: float  # unadjusted two-sided
+    p_adj: float
+    significant: bool
+
+
+def wilcoxon_pairs(
+    scores: Mapping[str, Mapping[int, float]],
+    interfaces: Sequence[str],
+    adjust: str = "holm",
+    alpha: float = ALPHA,
+) -> list[WilcoxonPair]:
+    """Pairwise Wilcoxon signed-rank tests on the complete cases, adjusted over all pairs."""
+    cases = complete_cases(scores, interfaces)
+    if len(interfaces) < 2 or not cases.participants:
+        return []
+    col = {name: cases.matrix[:, j] for j, name in enumerate(interfaces)}
+    pairs = list(combinations(interfaces, 2))
+    rows = []
+    for a, b in pairs:
+        d = col[a] - col[b]
+        nonzero = int(np.count_nonzero(d))
+        if nonzero == 0:  # no participant told them apart: no evidence of a difference
+            w, p = math.nan, 1.0
+        else:
+            r = sps.wilcoxon(col[a], col[b])
+            w, p = float(r.statistic), float(r.pvalue)
+        rows.append((a, b, nonzero, float(np.median(d)), w, p))
+    p_adj = adjust_pvalues([r[-1] for r in rows], adjust)
+    return [
+        WilcoxonPair(a, b, len(cases.participants), nz, md, w, p, float(q), bool(q < alpha))
+        for (a, b, nz, md, w, p), q in zip(rows, p_adj, strict=True)
+    ]
+
+
+def min_wilcoxon_p_adjusted(n: int, pairs: int, adjust: str = "holm") -> float:
+    """Smallest adjusted p any pair can get: the smallest raw p times the pairs (Holm, Bonferroni)."""
+    p = min_wilcoxon_p(n)
+    if not math.isfinite(p) or adjust == "none" or pairs <= 1:
+        return p
+    return min(1.0, p * pairs)
+
+
+def participants_needed(alpha: float, k: int, adjust: str = "holm", limit: int = 200) -> int:
+    """Fewest complete participants for which Friedman and an adjusted Wilcoxon pair can reach p < alpha."""
+    pairs = k * (k - 1) // 2
+    for n in range(2, limit + 1):
+        if (k < 3 or min_friedman_p(n, k) < alpha) and min_wilcoxon_p_adjusted(n, pairs, adjust) < alpha:
+            return n
+    return limit
+
+
+def mean_ci(values: Sequence[float], confidence: float = 0.95) -> tuple[float, float, float]:
+    """(mean, lo, hi): Student-t interval of the mean, clipped to [0, 1]; (mean, nan, nan) for n < 2.
+
+    Meant for per-participant rates; the clip keeps the interval inside the rates' range.
+    """
+    v = np.asarray(list(values), dtype=float)
+    v = v[np.isfinite(v)]
+    if not v.size:
+        return (math.nan, math.nan, math.nan)
+    m = float(v.mean())
+    if v.size < 2:
+        return (m, math.nan, math.nan)
+    half = float(sps.t.ppf(0.5 + confidence / 2.0, v.size - 1) * v.std(ddof=1) / math.sqrt(v.size))
+    return (m, max(0.0, m - half), min(1.0, m + half))
