@@ -39,11 +39,14 @@ def test_report_tables_and_tests(study: Path, tmp_path: Path) -> None:
     result = analyze(study, tmp_path / "report")
     text = result.report.read_text()
     for heading in (
-        "## Success rates",
+        "## Success rates (per participant)",
+        "### Pooled trials (Wilson intervals)",
         "## NASA-TLX",
         "## Likert items",
-        "## Kruskal–Wallis",
-        "## Dunn post-hoc",
+        "## Friedman test (within subjects, the default analysis)",
+        "## Wilcoxon signed-rank post-hoc (within subjects)",
+        "## Kruskal–Wallis (the paper's analysis)",
+        "## Dunn post-hoc (the paper's analysis)",
     ):
         assert heading in text
     assert result.data.interfaces == ["mode_switching", "scn", "scl", "ae"]
@@ -53,12 +56,16 @@ def test_report_tables_and_tests(study: Path, tmp_path: Path) -> None:
         assert result.success[interface]["full"] == (full, scored)
         assert result.success[interface]["picked"][1] == picked_known < scored  # some subtasks missing
     scn_full, n, _ = _count_from_csvs(study, "scn")
-    assert f"| SCN | 24 | 0 | {scn_full}/24 (" in text
+    assert f"| SCN | 24 | 0 | {scn_full}/24 (" in text  # the pooled table, now labelled pooled
     # The generator makes SCN much easier than AE: the raw TLX must show it, in the right direction.
     assert result.kruskal["tlx_raw"].significant()
     pair = next(p for p in result.dunn["tlx_raw"] if {p.a, p.b} == {"scn", "ae"})
     assert pair.significant and (pair.z < 0) == (pair.a == "scn")
-    assert len(result.dunn["likert_control"]) == 6
+    # Dunn runs only after a significant Kruskal–Wallis test (it used to run for every measure).
+    assert result.kruskal["likert_control"].significant() and len(result.dunn["likert_control"]) == 6
+    assert set(result.dunn) == {k for k, r in result.kruskal.items() if r.significant()}
+    # The default analysis: Friedman on the same per-participant scores, Wilcoxon after it.
+    assert result.friedman["tlx_raw"].significant() and len(result.wilcoxon["tlx_raw"]) == 6
     stats = json.loads((tmp_path / "report" / "stats.json").read_text())
     assert stats["adjust"] == "holm" and stats["kruskal"]["tlx_raw"]["p"] < 0.05
     assert not result.data.warnings
