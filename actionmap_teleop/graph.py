@@ -9,8 +9,8 @@ same list runs two ways:
 
 `live_loop` assembles the teleop loop: the sim robot, the interface (joy_input + mapper for
 a learned map, or mode_switch), a joystick source, and on request the gripper button, the
-task monitor, the study's recorder, the hand-path recorder and the run recorder (a bag to
-render to video). The discovery wait and the
+task monitor, the study's recorder, the hand-path recorder, the run recorder (a bag to
+render to video) and the trial watch (the monitor's client and a status tally). The discovery wait and the
 loggers quietened for a participant (blinding) are defined here once.
 """
 
@@ -49,6 +49,7 @@ NODES: dict[str, tuple[str, str]] = {
     "study": ("study", "StudyNode"),
     "hand_path_recorder": ("hand_path_recorder", "HandPathRecorderNode"),
     "run_recorder": ("run_recorder", "RunRecorderNode"),
+    "trial_watch": ("trial_watch", "TrialWatchNode"),
 }
 GRAPH_LOGGERS = tuple(NODES)  # every node a graph may hold logs under its own name
 
@@ -166,6 +167,7 @@ def live_loop(
     recorder: dict[str, Any] | None = None,
     hand_path: bool = False,
     run_recorder: dict[str, Any] | None = None,
+    trial_watch: bool = False,
     sim: dict[str, Any] | None = None,
 ) -> list[NodeSpec]:
     """The teleop loop: sim robot, interface, the optional nodes, and the joystick source last.
@@ -173,6 +175,8 @@ def live_loop(
     task_monitor: its trial starts when asked (its reset-trial service), not at launch.
     recorder: the study's StudyNode with these parameter overrides (None: no recorder).
     run_recorder: the RunRecorderNode (a run to render: `teleop --video`) with this run info.
+    trial_watch: the TrialWatchNode (`teleop`: starts and ends the monitor's trial, keeps
+    its outcome, tallies the status codes on /diagnostics).
     The joystick source comes last so that it is created once its subscribers exist.
     """
     specs = [NodeSpec("sim_robot", dict(sim or {})), *interface.nodes()]
@@ -186,6 +190,8 @@ def live_loop(
         specs.append(NodeSpec("hand_path_recorder"))
     if run_recorder is not None:
         specs.append(NodeSpec("run_recorder", dict(run_recorder)))
+    if trial_watch:
+        specs.append(NodeSpec("trial_watch"))
     return specs + joy.nodes()
 
 

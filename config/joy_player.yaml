@@ -7,3 +7,5 @@ joy_player:
     rate: 1.0                 # playback speed factor
     wait_for_subscribers: 1   # start once the consumer (joy_input / mode_switch) is connected
     frame_id: joy
+    pace_topic: ""            # e.g. /joint_states: advance playback pace_period s per sim tick; "" = node clock
+    pace_period: 0.01         # s per pace message: the sim's 1 / rate_hz (config/sim_robot.yaml)

@@ -1,16 +1,28 @@
 """`teleop`: the whole live loop in one process (ROS 2 launch is not on PyPI).
 
     teleop [--map scn|scn_loss|scl|ae|ae_loss|mode_switching] [--model FILE] [--allow-list FILE]
-           [--no-model-check] [--bag DIR] [--duration S] [--plot PNG] [--viewer]
-           [--video MP4] [--video-fps FPS] [--video-size WxH] [--record DIR]
+           [--no-model-check] [--user bag|sim] [--seed N] [--bag DIR] [--wall-clock]
+           [--duration S] [--plot PNG] [--viewer] [--video MP4] [--video-fps FPS]
+           [--video-size WxH] [--record DIR]
 
 Starts the sim robot, the chosen interface (joy_input + mapper for a learned map, or
-mode_switch) and a Joy bag player on one executor. Headless, it runs until the bag
-ends, then prints a summary (distance the hand travelled, modes used, final pose) and
-writes a PNG of the hand path. `--video` records the run (joint states, cup, /joy and
-/action, mode, the sim's status) to a bag (`--record`, default next to the video:
-`<video>_bag/`) and, once the loop has ended, renders it to the MP4 with the `render`
-tool in its own process (actionmap_teleop.cli.render): never inside the control loop.
+mode_switch), the gripper button, the task monitor and a joystick source on one executor,
+starts the monitor's trial (the cup task: pick, pour, bin) and lets the source drive:
+- `--user bag` (default): a Joy bag, by default the bundled recording bags/demo_joy (the
+  simulated user doing the whole task with the SCN map: scripts/make_demo_joy_bag.py),
+  replayed open loop, paced by the sim's ticks (joy_player's pace_topic: the same input at
+  the same simulated time however late the ticks come; `--wall-clock`: by the clock);
+- `--user sim`: the simulated user (sim_user) drives the interface live, closed loop,
+  with the strategy and map file study_sim gives it (`--seed`).
+Headless, it runs until the source is done and the cup has settled (or the task monitor
+ends the trial: the cup in the bin, or `--duration` passes), then prints a summary
+(distance the hand travelled, modes used, final pose), the task's outcome (picked /
+poured / in the bin, with the seconds from the start) and how long the motion nodes held
+a joint-limit or collision status, and writes a PNG of the hand path. `--video` records the
+run (joint states, cup, /joy and /action, mode, the sim's status) to a bag (`--record`,
+default next to the video: `<video>_bag/`) and, once the loop has ended, renders it to the
+MP4 with the `render` tool in its own process (actionmap_teleop.cli.render): never inside
+the control loop.
 
 Safety defaults: DDS discovery stays on this machine (ROS_AUTOMATIC_DISCOVERY_RANGE=
 LOCALHOST unless the user set it), and a map file is loaded only if its SHA-256 is in the
@@ -23,13 +35,21 @@ import argparse
 import re
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
 
 from actionmap_teleop.graph import INTERFACES, Interface, JoySource, LiveGraph, live_loop
+from actionmap_teleop.resources import config_file
+from actionmap_teleop.ros.params import load_yaml_parameters
+from actionmap_teleop.status_codes import StatusCode
+from actionmap_teleop.study.simulated import TrialSpec, user_overrides
 
-SETTLE_S = 0.5  # after the bag ends: let the zero command and the last states through
+SETTLE_S = 2.0  # after the source is done: a released cup falls, the monitor sees it land
+START_S = 5.0  # wait this long for the task monitor's services
+USERS = ("bag", "sim")
+SAFETY_CODES = (StatusCode.JOINT_LIMIT, StatusCode.COLLISION_REFUSED)
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
@@ -39,7 +59,12 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--allow-list", help="trusted model digests (manifest JSON or sha256sum lines)")
     parser.add_argument("--no-model-check", action="store_true",
                         help="load the model without checking its SHA-256 (development only)")
+    parser.add_argument("--user", choices=USERS, default="bag",
+                        help="who drives: a Joy bag (default) or the simulated user (sim)")
+    parser.add_argument("--seed", type=int, default=0, help="--user sim: the simulated user's seed (0)")
     parser.add_argument("--bag", help="Joy bag to play (default: the bundled recording)")
+    parser.add_argument("--wall-clock", action="store_true",
+                        help="replay the bag by the clock, not paced by the sim's ticks")
     parser.add_argument("--duration", type=float, default=120.0, help="stop after this many seconds")
     parser.add_argument("--plot", type=Path, help="write the hand path to this PNG")
     parser.add_argument("--viewer", action="store_true", help="open MuJoCo's passive viewer")
@@ -50,9 +75,26 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     args = parser.parse_args(argv)
     if not re.fullmatch(r"\d+x\d+", args.video_size):
         parser.error(f"--video-size must be WIDTHxHEIGHT, e.g. 640x480; got {args.video_size!r}")
+    if args.user == "sim" and (args.bag or args.wall_clock):
+        parser.error("--bag and --wall-clock are for --user bag")
     if args.video is not None and args.record is None:
         args.record = args.video.with_name(args.video.stem + "_bag")
     return args
+
+
+def joy_source(args: argparse.Namespace) -> JoySource:
+    """The bag player (paced by the sim's joint states unless --wall-clock) or the simulated user."""
+    if args.user == "sim":
+        user = user_overrides(TrialSpec(args.map, args.seed, time_limit=args.duration, model=args.model,
+                                        allow_list=args.allow_list))
+        if args.no_model_check:
+            user["verify_model"] = False
+        return JoySource("sim_user", overrides=user)
+    pace = {}
+    if not args.wall_clock:
+        sim = load_yaml_parameters(config_file("sim_robot.yaml"), "sim_robot")
+        pace = {"pace_topic": sim["joint_state_topic"], "pace_period": 1.0 / float(sim["rate_hz"])}
+    return JoySource("bag", args.bag, overrides=pace)
 
 
 def render_command(bag: Path, video: Path, fps: float, size: str, python: str = sys.executable) -> list[str]:
@@ -61,20 +103,49 @@ def render_command(bag: Path, video: Path, fps: float, size: str, python: str = 
             "--size", size]
 
 
+def _source_done(graph: LiveGraph, args: argparse.Namespace) -> bool:
+    if args.user == "sim":
+        return graph["sim_user"].user.finished
+    return graph["joy_player"].finished
+
+
 def run(args: argparse.Namespace) -> dict:
-    """Run the graph until the bag ends (or the duration passes); return the summary."""
+    """Run the graph until the task ends, or the source is done and the cup settled; the summary."""
     from actionmap_teleop.ros.runner import freeze_startup_objects
 
     interface = Interface(args.map, args.model, args.allow_list, verify_model=not args.no_model_check)
     recording = {"interface": args.map, "source": "teleop"} if args.record else None
-    specs = live_loop(interface, JoySource("bag", args.bag), hand_path=True, run_recorder=recording,
-                      sim={"viewer": args.viewer})
-    with LiveGraph(specs) as graph:
-        recorder, player = graph["hand_path_recorder"], graph["joy_player"]
+    joy = joy_source(args)
+    source = [spec.name for spec in joy.nodes()]
+    specs = live_loop(interface, joy, gripper=True, task_monitor=True, hand_path=True,
+                      run_recorder=recording, trial_watch=True, sim={"viewer": args.viewer})
+    with LiveGraph(specs, hold=source) as graph:
+        recorder, watch = graph["hand_path_recorder"], graph["trial_watch"]
         freeze_startup_objects()
-        graph.spin_until(lambda: player.finished, args.duration)
-        graph.spin_for(SETTLE_S)
+        graph.discover()
+        if not graph.spin_until(watch.monitor_available, START_S):
+            raise RuntimeError(f"the task monitor's services did not appear within {START_S:g} s")
+        watch.request_start()  # the monitor's trial starts now (and resets the robot)
+        graph.spin_for(0.1)
+        for name in source:
+            graph.start(name)  # the recording (or the user's clock) starts with the trial
+        start, done_at = time.monotonic(), None
+        while time.monotonic() - start < args.duration and watch.outcome is None:
+            graph.spin_once(0.01)
+            if done_at is None and _source_done(graph, args):
+                done_at = time.monotonic()
+            if done_at is not None and time.monotonic() - done_at > SETTLE_S:
+                break
+        if watch.outcome is None and watch.request_end():
+            graph.spin_until(lambda: watch.outcome is not None, 3.0)
+        graph.spin_for(0.2)  # the zero command and the last states
+        watch.tally.close(watch.now())
         summary = recorder.path.summary(interface=args.map)
+        summary.update(user=args.user, wall_s=time.monotonic() - start, outcome=watch.outcome,
+                       status=watch.tally.summary(),
+                       safety={code.name: watch.tally.total(code) for code in SAFETY_CODES})
+        if args.user == "sim":
+            summary["seed"] = args.seed
         if args.plot:
             recorder.path.plot(args.plot, title=f"hand path, {args.map}")
             summary["plot"] = str(args.plot)
@@ -90,16 +161,58 @@ def run(args: argparse.Namespace) -> dict:
     return summary
 
 
+def format_outcome(outcome: dict | None) -> list[str]:
+    """The task monitor's outcome: the grade, then each sub-task with its time from the start."""
+    if outcome is None:
+        return ["task: no outcome (is the task monitor running?)"]
+    grade = {"full": "full success", "partial": "partial success", "failure": "failure"}
+    lines = [f"task: {grade.get(outcome['outcome'], outcome['outcome'])} "
+             f"({outcome['duration']:.1f} s, ended by {outcome['reason']})"]
+    subtasks, times = outcome.get("subtasks", {}), outcome.get("times", {})
+    labels = {"picked": "picked", "poured": "poured", "in_bin": "in bin"}
+    for key, label in labels.items():
+        t = times.get(key)
+        done = f"yes at {t:.1f} s" if subtasks.get(key) and t is not None else "no"
+        extra = ""
+        if key == "poured":
+            extra = (f" ({100 * outcome.get('pour_fraction', 0.0):.0f} % in the container, "
+                     f"{100 * outcome.get('spilled_fraction', 0.0):.0f} % spilled)")
+        lines.append(f"  {label}: {done}{extra}")
+    if outcome.get("resets"):
+        lines.append(f"  resets: {outcome['resets']}")
+    return lines
+
+
+def format_status(s: dict) -> list[str]:
+    """Joint-limit and collision time of the motion nodes, and the other non-OK codes they held."""
+    safety = s.get("safety", {})
+    limit_s, limit_n = safety.get("JOINT_LIMIT", (0.0, 0))
+    refused_s, refused_n = safety.get("COLLISION_REFUSED", (0.0, 0))
+    lines = [f"joint limit: {limit_s:.1f} s ({limit_n}x); "
+             f"collisions refused: {refused_s:.1f} s ({refused_n}x)"]
+    others = [f"{node.lstrip('/')} {code} {v['s']:.1f} s ({v['n']}x)"
+              for node, codes in s.get("status", {}).items() for code, v in codes.items()
+              if code not in ("OK", *(c.name for c in SAFETY_CODES))]
+    if others:
+        lines.append("other status: " + ", ".join(others))
+    return lines
+
+
 def format_summary(s: dict) -> str:
     p, rpy = np.asarray(s["final_position"]), np.degrees(s["final_rpy"])
+    who = "the bag" if s.get("user", "bag") == "bag" else f"the simulated user (seed {s.get('seed', 0)})"
     lines = [
-        f"interface: {s['interface']}",
+        f"interface: {s['interface']}, driven by {who}",
         f"duration: {s['duration_s']:.1f} s, {s['samples']} hand poses",
         f"hand travelled: {s['distance_m']:.3f} m",
         f"modes used: {', '.join(s['modes']) if s['modes'] else '-'}",
         f"final hand position: x={p[0]:.3f} y={p[1]:.3f} z={p[2]:.3f} m",
         f"final hand rpy: {rpy[0]:.1f} {rpy[1]:.1f} {rpy[2]:.1f} deg",
     ]
+    if "outcome" in s:
+        lines += format_outcome(s["outcome"])
+    if "safety" in s:
+        lines += format_status(s)
     if "plot" in s:
         lines.append(f"plot: {s['plot']}")
     if "record" in s:

@@ -15,6 +15,14 @@ moving), logs "finished", sets `finished` and completes the `done` future; the e
 then exits, while an embedding process (teleop) watches `finished` itself.
 Playback waits until `wait_for_subscribers` subscriptions have matched, so the first
 messages are not lost to DDS discovery.
+
+Paced playback (`pace_topic`, e.g. the sim's /joint_states): the player's clock is not the
+node clock but advances `pace_period` s per message on that topic (one sim tick: the sim
+integrates a fixed 1 / rate_hz per tick), and the messages due are published right after
+each one. A recording of a run through the sim, timed in the sim's ticks, then replays
+open loop with the same input at the same simulated time however late the sim's ticks
+come on a loaded machine (in real time a late tick is a lost one: a slower sim would
+move the arm less than it did while recording, a faster one more).
 """
 
 from __future__ import annotations
@@ -22,12 +30,13 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from sensor_msgs.msg import Joy
+from sensor_msgs.msg import JointState, Joy
 
 from actionmap_teleop.joy.bag import read_joy_bag
 from actionmap_teleop.joy.msgs import JOY_QOS, make_joy
 from actionmap_teleop.joy.source import FiniteJoySource
 from actionmap_teleop.resources import package_dir
+from actionmap_teleop.ros import topics
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.runner import run_node
 
@@ -47,6 +56,10 @@ PARAMS = [
         read_only=True,
     ),
     Param("frame_id", str, "header frame_id of the published messages", read_only=True),
+    Param("pace_topic", str, "sensor_msgs/JointState ticks that advance playback; empty: the node clock",
+          read_only=True),
+    Param("pace_period", float, "s of playback per message on pace_topic (the sim's 1 / rate_hz)",
+          (1e-4, 10.0), read_only=True),
 ]
 
 _POLL_S = 0.01  # while waiting for subscribers
@@ -74,11 +87,17 @@ class JoyPlayerNode(FiniteJoySource):
         self._i = 0
         self._waiting_logged = False
         self.pub = self.create_publisher(Joy, p["topic"], JOY_QOS)
+        self.paced = bool(p["pace_topic"])
+        self._pace_ns = int(round(p["pace_period"] * 1e9))
+        self._paced_ns = 0  # the paced clock: pace messages since start x pace_period
+        if self.paced:
+            self.create_subscription(JointState, p["pace_topic"], self._on_pace, topics.CONTROL_QOS)
         self._timer = self.create_timer(_POLL_S, self._tick)
         duration = (self.samples[-1].t_ns - t0) * 1e-9
         self.get_logger().info(
             f"playing {len(self.samples)} Joy messages ({duration:.1f} s) from {self.bag_path} on "
             f"{p['topic']} at rate {p['rate']:g}{', looping' if self.loop else ''}"
+            + (f", paced by {p['pace_topic']} ({p['pace_period']:g} s a message)" if self.paced else "")
         )
 
     def _tick(self) -> None:
@@ -93,7 +112,26 @@ class JoyPlayerNode(FiniteJoySource):
                     )
                     self._waiting_logged = True
                 return
+            if self.paced:  # from now on the pace messages drive playback
+                self._start_ns = self._paced_ns = 0
+                self._timer.cancel()
+                return
             self._start_ns = now
+        if self._play(now):
+            return
+        # Sleep until the next message is due: one timer, re-armed for each message.
+        delay = max(self._start_ns + self._offsets[self._i] - self.get_clock().now().nanoseconds, 100_000)
+        self._timer.timer_period_ns = delay
+        self._timer.reset()
+
+    def _on_pace(self, msg: JointState) -> None:
+        if self._start_ns is None or self.finished:
+            return
+        self._paced_ns += self._pace_ns
+        self._play(self._paced_ns)
+
+    def _play(self, now: int) -> bool:
+        """Publish what is due by `now` (the player's clock); True when playback has finished."""
         while self._i < len(self.samples) and self._start_ns + self._offsets[self._i] <= now:
             s = self.samples[self._i]
             self.pub.publish(make_joy(self.get_clock().now().to_msg(), s.axes, s.buttons, self.frame_id))
@@ -103,13 +141,10 @@ class JoyPlayerNode(FiniteJoySource):
             self.passes += 1
             if not self.loop:
                 self._finish()
-                return
+                return True
             self._start_ns += self._offsets[-1] + self._loop_gap
             self._i = 0
-        # Sleep until the next message is due: one timer, re-armed for each message.
-        delay = max(self._start_ns + self._offsets[self._i] - self.get_clock().now().nanoseconds, 100_000)
-        self._timer.timer_period_ns = delay
-        self._timer.reset()
+        return False
 
     def _finish(self) -> None:
         last = self.samples[-1]

@@ -38,7 +38,7 @@ from actionmap_teleop.ros.realtime import CycleMonitor
 from actionmap_teleop.status_codes import HALTING, Problem, StatusCode
 
 __all__ = ["DIAGNOSTICS_PERIOD_S", "HALTING", "HARDWARE_ID", "LEVELS", "Problem", "StatusCode",
-           "StatusPublisher", "fresh_refusal", "read_status", "status_message"]
+           "StatusPublisher", "StatusTally", "fresh_refusal", "read_status", "status_message"]
 
 HARDWARE_ID = "actionmap_teleop"
 DIAGNOSTICS_PERIOD_S = 1.0  # /diagnostics heartbeat: diagnostic_updater's default period
@@ -137,3 +137,52 @@ class StatusPublisher:
             array = DiagnosticArray(status=[msg])
             array.header.stamp = self.node.get_clock().now().to_msg()
             self.diagnostics_pub.publish(array)
+
+
+class StatusTally:
+    """How long each node spent in each status code, from its status messages in time order.
+
+    `add(node, code, t)` for every status seen (e.g. each one on /diagnostics, where a new
+    code arrives at once); a code lasts from its first message until another code comes
+    from the same node, or until `close(t)`. `seconds[(node, code)]` is the total time,
+    `entries[(node, code)]` how often the node entered the code.
+    """
+
+    def __init__(self) -> None:
+        self.seconds: dict[tuple[str, StatusCode], float] = {}
+        self.entries: dict[tuple[str, StatusCode], int] = {}
+        self._current: dict[str, tuple[StatusCode, float]] = {}
+
+    def add(self, node: str, code: StatusCode, t: float) -> None:
+        current = self._current.get(node)
+        if current is not None:
+            self._credit(node, current, t)
+            if current[0] == code:
+                self._current[node] = (code, t)
+                return
+        key = (node, code)
+        self.entries[key] = self.entries.get(key, 0) + 1
+        self.seconds.setdefault(key, 0.0)
+        self._current[node] = (code, t)
+
+    def _credit(self, node: str, current: tuple[StatusCode, float], t: float) -> None:
+        key = (node, current[0])
+        self.seconds[key] = self.seconds.get(key, 0.0) + max(t - current[1], 0.0)
+
+    def close(self, t: float) -> None:
+        """Count the codes still held up to t."""
+        for node, current in self._current.items():
+            self._credit(node, current, t)
+            self._current[node] = (current[0], t)
+
+    def total(self, code: StatusCode) -> tuple[float, int]:
+        """(seconds, entries) of that code over all nodes."""
+        keys = [k for k in self.seconds if k[1] == code]
+        return sum(self.seconds[k] for k in keys), sum(self.entries[k] for k in keys)
+
+    def summary(self) -> dict[str, dict[str, dict[str, float]]]:
+        """{node: {code name: {"s": seconds, "n": entries}}}, JSON-ready."""
+        out: dict[str, dict[str, dict[str, float]]] = {}
+        for (node, code), seconds in sorted(self.seconds.items(), key=lambda kv: (kv[0][0], kv[0][1])):
+            out.setdefault(node, {})[code.name] = {"s": round(seconds, 3), "n": self.entries[(node, code)]}
+        return out

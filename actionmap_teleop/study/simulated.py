@@ -5,9 +5,10 @@ the home pose with a full cup): sim_user -> /joy -> joy_input -> mapper (a learn
 mode_switch -> sim_robot, plus gripper_button (the grasp button), task_monitor (scoring)
 and the study's recorder node (StudyNode: /joy, /joint_states, /hand_pose, the mode, the
 cup state, the sim's status, the task events and the outcome go to the bag, after a
-/run_info record naming the interface, for the `render` tool). The graph is actionmap_teleop.graph's
-`live_loop`, the same as `teleop`'s and the study's, so a trial runs exactly what a person
-would drive.
+/run_info record naming the interface, for the `render` tool) and the trial watch (how long
+each motion node held each status code, from /diagnostics: TrialRecord.status). The graph
+is actionmap_teleop.graph's `live_loop`, the same as `teleop`'s and the study's, so a trial
+runs exactly what a person would drive.
 
 A trial ends when the task monitor publishes an outcome by itself (the cup stands in the
 bin), or `time_limit` + `settle` s after the start (the user stops at `time_limit`; the
@@ -61,6 +62,7 @@ class TrialRecord:
     ended_by: str  # task | user_done | time
     messages: int  # written to the bag
     bag: str
+    status: dict[str, Any] = field(default_factory=dict)  # {node: {code: {"s", "n"}}} from /diagnostics
 
 
 def _progress_listener(node, topic: str):
@@ -93,10 +95,11 @@ def user_overrides(spec: TrialSpec) -> dict[str, Any]:
 
 
 def trial_graph(spec: TrialSpec) -> list[NodeSpec]:
-    """The trial's nodes: the live loop with gripper, task monitor, recorder and the simulated user."""
+    """The trial's nodes: the live loop with gripper, task monitor, recorder, trial watch (the
+    status tally) and the simulated user."""
     interface = Interface(spec.interface, spec.model, spec.allow_list)
     return live_loop(interface, JoySource("sim_user", overrides=user_overrides(spec)),
-                     gripper=True, task_monitor=True, recorder={})
+                     gripper=True, task_monitor=True, recorder={}, trial_watch=True)
 
 
 def _string(text: str):
@@ -137,8 +140,10 @@ def run_trial(spec: TrialSpec, bag: Path | str | None = None, quiet: bool = True
             graph.spin_until(lambda: study.outcome is not None, 3.0)
         graph.spin_for(0.1)  # the last progress report
         messages = study.stop()
+        watch = graph["trial_watch"]
+        watch.tally.close(watch.now())
         record = TrialRecord(spec, study.outcome, dict(progress) or user.progress(), list(study.events),
-                             elapsed, ended_by, 0, "")
+                             elapsed, ended_by, 0, "", watch.tally.summary())
     if bag is not None and messages:
         bag = Path(bag)
         bag.parent.mkdir(parents=True, exist_ok=True)
