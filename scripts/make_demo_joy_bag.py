@@ -1,42 +1,42 @@
 #!/usr/bin/env python3
 """Write the bundled joystick recording, bags/demo_joy (rosbag2, sqlite3, topic /joy).
 
-    python scripts/make_demo_joy_bag.py [--seeds 1,2,0,3] [--out bags/demo_joy] [--force]
-                                        [--replays 2] [--domain-id D]
+    python scripts/make_demo_joy_bag.py [--out bags/demo_joy] [--force]
 
-The recording is a run of the simulated user doing the whole cup task (pick, pour, drop the
-cup in the bin) with the bundled SCN map through the real live graph: one study_sim trial
-(actionmap_teleop.study.simulated.run_trial: sim_user -> /joy -> joy_input -> mapper ->
-sim_robot, gripper_button, task_monitor; the greedy user, `greedy_map`, seed SEED, the
-sim_user's default settings of config/sim_user.yaml). Its /joy is what the user published:
-the Logitech layout's 6 axes and 12 buttons, the stick on axes 0/1 and the gripper button
-(button 0: the grasp, then the release) pressed inside it, at the user's 50 Hz.
+A plausible 26 s session on a 2-axis stick at 50 Hz, as the joy driver would publish it
+(axis 0 = left/right with left +1, axis 1 = up/down with up +1; 4 buttons). Deflections
+rise and fall smoothly (raised-cosine ramps, ~0.35 s), a hand holding a stick wobbles a
+little (small smooth noise while deflected) and a centred stick reads a few hundredths off
+zero (below joy_input's 0.05 dead zone). Deterministic (fixed seed and start time), so
+re-running gives the same content.
 
-Each message is stamped in the sim's time, not the wall clock's: the sim integrates a
-fixed 1/rate_hz per control tick, and on a loaded machine ticks come late and are lost
-(the greedy user drove a sim ticking at 50-60 Hz of its nominal 100 here), so a recording
-in wall time replayed open loop would move the arm further or less far than it moved
-while recording. A /joy message received between the sim's joint states k and k+1 (the
-sim publishes one per tick) gets the time (k + fraction) * dt. `teleop` replays it with
-joy_player paced by /joint_states (one dt per tick), the same input at the same sim time.
-
-Checks, and exit status 1 if one fails: the trial is a full success with no joint-limit
-status (mapper or sim, from /diagnostics) and no refused collision; then `--replays`
-replays of the new bag through `teleop`'s graph (open loop) each end in a full success
-without either. The trial runs in real time, so a re-run with the same seed gives a similar
-but not the same recording (the machine's timing enters the closed loop).
-
-Seed 1 was chosen (seeds 0-5 all gave full successes; seed 1 was the shortest, with the
-largest margin in replays): ~9 s of sim time (18 s of wall time while recording here).
+Timeline (s)      stick                          buttons (held ~0.15 s)
+ 0.0 -  1.5       centred
+ 1.5 -  4.0       up 0.8
+ 4.0 -  5.0       centred                        4.5: button 0 (gripper toggle / free)
+ 5.0 -  7.5       left 0.7
+ 7.5 -  8.5       centred
+ 8.5 - 11.5       diagonal up-left (0.6, 0.6)
+11.5 - 12.5       centred
+12.5 - 14.5       back (down) 0.7
+14.5 - 15.5       centred                        15.0: button 1 (mode_switch: next mode)
+15.5 - 17.5       up 0.8
+17.5 - 18.0       centred
+18.0 - 20.0       right 0.7 (axis 0 = -0.7)
+20.0 - 21.0       centred                        20.5: button 1 (next mode again)
+21.0 - 23.0       up-right (-0.5, 0.6)
+23.0 - 24.0       centred                        23.5: button 2 (mode_switch: previous mode)
+24.0 - 25.5       left 0.6
+25.5 - 26.0       centred                        25.7: button 3 (free)
+So mode_switch (next = 1, previous = 2) goes xy -> xz -> yz -> xz, with stick motion in
+each mode. No press of the reset button (mode_switch's 6): the bag has buttons 0-3 only.
 """
 
 from __future__ import annotations
 
 import argparse
-import bisect
-import shutil
+import math
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -44,122 +44,90 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from actionmap_teleop.joy.bag import iter_messages, read_joy_bag, write_joy_bag  # noqa: E402
+from actionmap_teleop.joy.bag import read_joy_bag, write_joy_bag  # noqa: E402
 
-SEEDS = (1, 2, 0, 3)  # tried in this order; the first that passes every check is written
-INTERFACE = "scn"
-TIME_LIMIT_S = 60.0  # of user time: a trial that needs longer is not a demo
-START_NS = 1_767_225_600 * 1_000_000_000  # 2026-01-01T00:00:00Z: the bag's time origin
-SAFETY = ("JOINT_LIMIT", "COLLISION_REFUSED")
+RATE_HZ = 50.0
+START_NS = 1_767_225_600 * 1_000_000_000  # 2026-01-01T00:00:00Z: fixed, for a reproducible bag
+N_BUTTONS = 4
+RAMP_S = 0.35
+
+# (start_s, end_s, axis0, axis1): stick holds; outside them it is centred.
+HOLDS = [
+    (1.5, 4.0, 0.0, 0.8),
+    (5.0, 7.5, 0.7, 0.0),
+    (8.5, 11.5, 0.6, 0.6),
+    (12.5, 14.5, 0.0, -0.7),
+    (15.5, 17.5, 0.0, 0.8),
+    (18.0, 20.0, -0.7, 0.0),
+    (21.0, 23.0, -0.5, 0.6),
+    (24.0, 25.5, 0.6, 0.0),
+]
+PRESSES = [(4.5, 0), (15.0, 1), (20.5, 1), (23.5, 2), (25.7, 3)]  # (time_s, button)
+PRESS_S = 0.15
+DURATION_S = 26.0
 
 
-def sim_time_joy(trial_bag: Path, dt: float) -> list[tuple[int, list[float], list[int]]]:
-    """The trial's /joy as (t_ns, axes, buttons), t the sim's time (ticks x dt) from START_NS."""
-    ticks: list[int] = []
-    joys = []
-    for m in iter_messages(trial_bag, ["/joint_states", "/joy"]):
-        if m.topic == "/joint_states":
-            ticks.append(m.t_ns)
-        else:
-            joys.append((m.t_ns, [float(a) for a in m.msg.axes], [int(b) for b in m.msg.buttons]))
-    if len(ticks) < 2 or not joys:
-        raise RuntimeError(f"{trial_bag} has no joint states or no /joy")
-    out = []
-    for t, axes, buttons in joys:
-        k = min(max(bisect.bisect_right(ticks, t) - 1, 0), len(ticks) - 2)
-        frac = min(max((t - ticks[k]) / max(ticks[k + 1] - ticks[k], 1), 0.0), 1.0)
-        out.append((k + frac, axes, buttons))
-    k0 = out[0][0]
-    samples = [(START_NS + int(round((k - k0) * dt * 1e9)), axes, buttons) for k, axes, buttons in out]
-    for i in range(1, len(samples)):  # strictly increasing (two messages inside one tick stay ordered)
-        if samples[i][0] <= samples[i - 1][0]:
-            samples[i] = (samples[i - 1][0] + 1000, *samples[i][1:])
+def _envelope(t: float, start: float, end: float) -> float:
+    """0 -> 1 -> 0 with raised-cosine ramps of RAMP_S inside [start, end]."""
+    if t <= start or t >= end:
+        return 0.0
+    rise = min(1.0, (t - start) / RAMP_S)
+    fall = min(1.0, (end - t) / RAMP_S)
+    return 0.5 - 0.5 * math.cos(math.pi * min(rise, fall))
+
+
+def _smooth_noise(rng: np.random.Generator, n: int, sigma: float, alpha: float = 0.1) -> np.ndarray:
+    """Low-pass filtered Gaussian noise (first-order), std ~sigma: a hand's slow wobble."""
+    white = rng.normal(0.0, sigma / math.sqrt(alpha / (2 - alpha)), size=(n, 2))
+    out = np.zeros_like(white)
+    for i in range(1, n):
+        out[i] = (1 - alpha) * out[i - 1] + alpha * white[i]
+    return out
+
+
+def demo_samples() -> list[tuple[int, list[float], list[int]]]:
+    rng = np.random.default_rng(20260101)
+    n = int(DURATION_S * RATE_HZ) + 1
+    wobble = _smooth_noise(rng, n, 0.02)
+    rest_noise = _smooth_noise(rng, n, 0.008, alpha=0.3)
+    samples = []
+    for i in range(n):
+        t = i / RATE_HZ
+        stick = np.zeros(2)
+        deflected = 0.0
+        for start, end, a0, a1 in HOLDS:
+            e = _envelope(t, start, end)
+            stick += e * np.array([a0, a1])
+            deflected = max(deflected, e)
+        stick += deflected * wobble[i] + (1.0 - deflected) * rest_noise[i]
+        stick = np.clip(np.round(stick, 4), -1.0, 1.0)
+        buttons = [0] * N_BUTTONS
+        for t_press, b in PRESSES:
+            if t_press <= t < t_press + PRESS_S:
+                buttons[b] = 1
+        # A real driver's stamps jitter a little around the nominal period.
+        jitter_ns = int(rng.normal(0.0, 0.7e6)) if 0 < i < n - 1 else 0
+        samples.append((START_NS + int(round(t * 1e9)) + jitter_ns, stick.tolist(), buttons))
     return samples
-
-
-def problems(outcome: dict | None, safety: dict[str, tuple[float, int]]) -> list[str]:
-    found = []
-    if outcome is None or outcome.get("outcome") != "full":
-        found.append(f"not a full success: {outcome and outcome.get('outcome')} "
-                     f"(missing {outcome and outcome.get('missing')})")
-    found += [f"{code}: {s:.2f} s ({n}x)" for code, (s, n) in safety.items() if n]
-    return found
-
-
-def _safety_of(status: dict) -> dict[str, tuple[float, int]]:
-    return {code: (sum(c.get(code, {}).get("s", 0.0) for c in status.values()),
-                   sum(c.get(code, {}).get("n", 0) for c in status.values())) for code in SAFETY}
-
-
-def _describe(outcome: dict | None) -> str:
-    if outcome is None:
-        return "no outcome"
-    times = ", ".join(f"{k} {v:.1f} s" for k, v in outcome["times"].items() if v is not None)
-    return f"{outcome['outcome']} ({times})"
-
-
-def attempt(seed: int, out: Path, replays: int, domain_id: int | None, dt: float) -> bool:
-    """One trial with this seed, its recording written to `out` and replayed: True if all passed."""
-    from actionmap_teleop.cli import teleop
-    from actionmap_teleop.study.simulated import TrialSpec, run_trial
-
-    with tempfile.TemporaryDirectory() as tmp:
-        record = run_trial(TrialSpec(INTERFACE, seed, time_limit=TIME_LIMIT_S, domain_id=domain_id),
-                           Path(tmp) / "trial")
-        found = problems(record.outcome, _safety_of(record.status))
-        print(f"trial: {INTERFACE}, seed {seed}: {_describe(record.outcome)}, {record.elapsed_s:.1f} s "
-              f"of wall time, ended by {record.ended_by}; status {record.status}", flush=True)
-        if found:
-            print("  no demo: " + "; ".join(found), flush=True)
-            return False
-        samples = sim_time_joy(Path(record.bag), dt)
-    count = write_joy_bag(out, samples, "/joy", overwrite=True)
-    back = read_joy_bag(out)
-    assert len(back) == count
-    axes = np.array([s.axes for s in back])
-    buttons = np.array([s.buttons for s in back])
-    presses = np.sum(np.diff(buttons, axis=0) > 0, axis=0)
-    print(f"wrote {out}: {count} Joy messages on /joy, {(back[-1].t_ns - back[0].t_ns) * 1e-9:.2f} s of "
-          f"sim time, {axes.shape[1]} axes in [{axes.min():.2f}, {axes.max():.2f}], button presses "
-          f"{ {b: int(n) for b, n in enumerate(presses) if n} }", flush=True)
-    ok = True
-    for i in range(replays):
-        replay = teleop.parse_args(["--map", INTERFACE, "--bag", str(out), "--duration", "90"])
-        summary = teleop.run(replay)
-        found = problems(summary["outcome"], summary["safety"])
-        print(f"replay {i + 1}: {_describe(summary['outcome'])}, {summary['wall_s']:.1f} s of wall time"
-              + (": " + "; ".join(found) if found else ""), flush=True)
-        ok = ok and not found
-    return ok
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--seeds", default=",".join(map(str, SEEDS)),
-                        help=f"the simulated user's seeds to try in order ({','.join(map(str, SEEDS))})")
     parser.add_argument("--out", type=Path, default=ROOT / "bags" / "demo_joy")
     parser.add_argument("--force", action="store_true", help="replace an existing bag")
-    parser.add_argument("--replays", type=int, default=2, help="replays through teleop that must succeed (2)")
-    parser.add_argument("--domain-id", type=int, help="ROS domain id of the graphs")
     args = parser.parse_args(argv)
-    if args.out.exists() and not args.force:
-        parser.error(f"{args.out} exists (--force replaces it)")
-
-    from actionmap_teleop.resources import config_file
-    from actionmap_teleop.ros.params import load_yaml_parameters
-
-    dt = 1.0 / float(load_yaml_parameters(config_file("sim_robot.yaml"), "sim_robot")["rate_hz"])
-    with tempfile.TemporaryDirectory() as tmp:
-        candidate = Path(tmp) / "demo_joy"
-        for seed in (int(s) for s in args.seeds.split(",")):
-            if attempt(seed, candidate, args.replays, args.domain_id, dt):
-                if args.out.exists():
-                    shutil.rmtree(args.out)
-                shutil.copytree(candidate, args.out)
-                print(f"make_demo_joy_bag: {args.out} is seed {seed}'s run")
-                return 0
-    print("make_demo_joy_bag: no seed gave a demo; try other --seeds", file=sys.stderr)
-    return 1
+    samples = demo_samples()
+    count = write_joy_bag(args.out, samples, "/joy", overwrite=args.force)
+    back = read_joy_bag(args.out)
+    assert len(back) == count
+    axes = np.array([s.axes for s in back])
+    buttons = np.array([s.buttons for s in back])
+    presses = int(np.sum(np.diff(buttons, axis=0) > 0))
+    print(
+        f"wrote {args.out}: {count} Joy messages on /joy, {(back[-1].t_ns - back[0].t_ns) * 1e-9:.2f} s, "
+        f"axes range [{axes.min():.2f}, {axes.max():.2f}], {presses} button presses"
+    )
+    return 0
 
 
 if __name__ == "__main__":

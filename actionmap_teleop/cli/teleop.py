@@ -8,8 +8,7 @@
 Starts the sim robot, the chosen interface (joy_input + mapper for a learned map, or
 mode_switch), the gripper button, the task monitor and a joystick source on one executor,
 starts the monitor's trial (the cup task: pick, pour, bin) and lets the source drive:
-- `--user bag` (default): a Joy bag, by default the bundled recording bags/demo_joy (the
-  simulated user doing the whole task with the SCN map: scripts/make_demo_joy_bag.py),
+- `--user bag` (default): a Joy bag, by default the bundled recording bags/demo_joy,
   replayed open loop, paced by the sim's ticks (joy_player's pace_topic: the same input at
   the same simulated time however late the ticks come; `--wall-clock`: by the clock);
 - `--user sim`: the simulated user (sim_user) drives the interface live, closed loop,

@@ -30,13 +30,13 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState, Joy
 
 from actionmap_teleop.joy.bag import read_joy_bag
 from actionmap_teleop.joy.msgs import JOY_QOS, make_joy
 from actionmap_teleop.joy.source import FiniteJoySource
 from actionmap_teleop.resources import package_dir
-from actionmap_teleop.ros import topics
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.runner import run_node
 
@@ -63,6 +63,9 @@ PARAMS = [
 ]
 
 _POLL_S = 0.01  # while waiting for subscribers
+# Every tick counts: a deep queue, so ticks that come while the executor is busy are not lost.
+PACE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
 
 
 class JoyPlayerNode(FiniteJoySource):
@@ -90,8 +93,9 @@ class JoyPlayerNode(FiniteJoySource):
         self.paced = bool(p["pace_topic"])
         self._pace_ns = int(round(p["pace_period"] * 1e9))
         self._paced_ns = 0  # the paced clock: pace messages since start x pace_period
+        self._pace_from_ns = 0  # pace messages stamped before this (the start) are not counted
         if self.paced:
-            self.create_subscription(JointState, p["pace_topic"], self._on_pace, topics.CONTROL_QOS)
+            self.create_subscription(JointState, p["pace_topic"], self._on_pace, PACE_QOS)
         self._timer = self.create_timer(_POLL_S, self._tick)
         duration = (self.samples[-1].t_ns - t0) * 1e-9
         self.get_logger().info(
@@ -114,6 +118,7 @@ class JoyPlayerNode(FiniteJoySource):
                 return
             if self.paced:  # from now on the pace messages drive playback
                 self._start_ns = self._paced_ns = 0
+                self._pace_from_ns = now  # ticks queued while the player waited do not count
                 self._timer.cancel()
                 return
             self._start_ns = now
@@ -126,6 +131,8 @@ class JoyPlayerNode(FiniteJoySource):
 
     def _on_pace(self, msg: JointState) -> None:
         if self._start_ns is None or self.finished:
+            return
+        if msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec < self._pace_from_ns:
             return
         self._paced_ns += self._pace_ns
         self._play(self._paced_ns)
