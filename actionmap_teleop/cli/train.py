@@ -6,9 +6,11 @@
 
 Not a ROS node: it reads data, trains (train.pipeline.train_to_file, the fast loop of
 train.loop, with the arguments as one train.settings.TrainSettings, checked there) and
-writes <file.pt>, <stem>.report.json and <stem>.loss.png. Bad data are refused before
-training (exit 2). Ctrl-C finishes the current epoch and exports the best model so far
-(exit 130); a second Ctrl-C stops at once, still exporting the best finished epoch.
+writes <file.pt>, <stem>.report.json and <stem>.loss.png (each atomically). Bad data are
+refused before training (exit 2), as is a run whose loss turns NaN/Inf (exit 2, nothing
+written). Ctrl-C finishes the current epoch and exports the best model so far (exit 130,
+the only way to get 130); a second Ctrl-C stops at once, still exporting the best finished
+epoch.
 """
 
 from __future__ import annotations
@@ -73,7 +75,7 @@ def main(args: list[str] | None = None) -> int:
     import torch
 
     from ..train.native import NativeUnavailableError
-    from ..train.pipeline import prepare_data, train_to_file
+    from ..train.pipeline import TrainingError, prepare_data, train_to_file
     from ..train.settings import TrainSettings
     from ..train.sources import DataError
 
@@ -115,11 +117,16 @@ def main(args: list[str] | None = None) -> int:
         parallel = _parallelism(ns.processes, torch.get_num_threads())
         print(f"train: {split.source}: {len(split.train)}/{len(split.val)}/{len(split.test)} tuples "
               f"(train/val/test), {parallel}", file=sys.stderr, flush=True)
-        report = train_to_file(settings, split=split, progress=not ns.no_progress, stop=stop.is_set)
-    except (DataError, NativeUnavailableError) as err:
+        report = train_to_file(settings, split=split, progress=not ns.no_progress, stop=stop.is_set,
+                               log=lambda text: print(f"train: {text}", file=sys.stderr, flush=True))
+    except (DataError, TrainingError, NativeUnavailableError) as err:
         print(f"train: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
+        if not stop.is_set():  # not a Ctrl-C of ours: a failure, not an interruption
+            print("train: error: training stopped before the first epoch finished; nothing written",
+                  file=sys.stderr)
+            return EXIT_BAD_INPUT
         print("train: interrupted before the first epoch finished; nothing written", file=sys.stderr)
         return EXIT_INTERRUPTED
     finally:

@@ -4,16 +4,23 @@ The `train` executable (cli/train.py) is a thin shell around `train_to_file`; th
 bundled maps (scripts/make_bundled_maps.py) are made by the same function. One
 train.settings.TrainSettings (checked when made) describes the run. Steps:
 
-1. `prepare_data`: load the --data source (train.sources), refuse bad input before any
-   training (missing or empty data set, NaN/Inf, inconsistent joint counts, non-joint
-   data, fewer training tuples than one mini-batch, no validation tuples), then METHOD §2
-   preprocessing (EMA, stride-3 differences, seeded 90/5/5 split).
+1. `prepare_data`: load the --data source (train.sources, which also refuses archives
+   that would inflate beyond their size limit before reading them), refuse bad input
+   before any training (missing or empty data set, NaN/Inf, inconsistent joint counts,
+   non-joint data, values that overflow float32, fewer training tuples than one
+   mini-batch, no validation tuples), then METHOD §2 preprocessing (EMA, stride-3
+   differences, seeded 90/5/5 split), then `check_trainable`: no motion at all (every
+   stride difference below MIN_MOTION) and values that are not finite once normalised
+   as the loop normalises them (float32) are refused too.
 2. `train_to_file`: train.loop.train_map (the fast loop) with a progress bar, stopping
-   early when `stop()` turns true (Ctrl-C in the CLI) or on KeyboardInterrupt; the best
+   early when `stop()` turns true (Ctrl-C in the CLI) or on KeyboardInterrupt; a
+   non-finite loss ends the run with TrainingError (nothing written). The best
    validation checkpoint is exported (written beside the target, validated, then moved
    into place so an interrupted run never leaves half a file).
 3. `map_metrics` on the test split, and the report `<stem>.report.json` and
-   `<stem>.loss.png` next to the model.
+   `<stem>.loss.png` next to the model, each written atomically too (train.atomic). A
+   run first removes the ".train-*" temporaries a killed run left in its output folder
+   (only those no running `train` holds).
 """
 
 from __future__ import annotations
@@ -21,7 +28,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -36,11 +42,20 @@ from ..maps.lipschitz import max_jacobian_norm
 from ..maps.losses import oddness_residual
 from ..maps.model_file import ActionMap, export_map, load_map
 from ..robot.panda import ARM_JOINTS
+from .atomic import atomic_write, remove_stale, scratch_dir
 from .loop import EpochStats, TrainResult, train_map
 from .settings import TrainSettings
 from .sources import DataError, load_source, parse_source
 
 REPORT_FORMAT = 1
+# Below this (rad per stride, on every joint of every training tuple) the demonstrations do not
+# move: a map trained on them would be noise scaled up by the velocity normalisation.
+MIN_MOTION = 1e-6
+FLOAT32_MAX = float(np.finfo(np.float32).max)
+
+
+class TrainingError(RuntimeError):
+    """Training went wrong on data that passed the checks (a NaN/Inf loss): nothing is written."""
 
 
 def report_paths(out: Path | str) -> tuple[Path, Path]:
@@ -67,6 +82,11 @@ def prepare_data(
                 "drive the robot; use robotasks9:<dir>/<task> (the same task in joint space via IK)"
             )
         demos, label = load_source(src), data
+    peak = max(float(np.abs(t).max()) for t in demos.trajectories)
+    if peak > FLOAT32_MAX:
+        raise DataError(
+            f"--data {label!r}: values up to {peak:.3g} overflow float32 (largest {FLOAT32_MAX:.3g}), "
+            "the precision maps are trained in; joint angles are in radians")
     if joint_space and demos.joint_names != tuple(ARM_JOINTS):
         raise DataError(
             f"--data {label!r}: columns {demos.joint_names or f'({demos.dim} unnamed)'} are not the "
@@ -79,7 +99,33 @@ def prepare_data(
     if len(split.val) == 0:
         raise DataError(
             f"--data {label!r}: too few tuples ({len(split.train)}) to hold out a validation split")
+    check_trainable(split, label)
     return split
+
+
+def check_trainable(split: TupleSplit, label: str) -> None:
+    """DataError unless the tuples move and stay finite once normalised in float32 (as train.loop does)."""
+    motion = float(np.abs(split.train.xdot).max())
+    if not motion >= MIN_MOTION:
+        raise DataError(
+            f"--data {label!r}: the demonstrations do not move: the largest joint change over a stride of "
+            f"{split.stride} samples is {motion:.3g} rad (at least {MIN_MOTION:g} needed); a map needs "
+            "motion to learn from")
+    n = split.normalisation
+    stats = np.concatenate([n.state_mean, n.state_std, [n.velocity_scale]])
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        finite = bool(np.isfinite(stats).all())
+        for part in (split.train, split.val, split.test):
+            if not finite:
+                break
+            x = (part.x.astype(np.float32) - n.state_mean.astype(np.float32)) / n.state_std.astype(np.float32)
+            xdot = part.xdot.astype(np.float32) / np.float32(n.velocity_scale)
+            finite = bool(np.isfinite(x).all() and np.isfinite(xdot).all())
+    if not finite:
+        raise DataError(
+            f"--data {label!r}: values are not finite after normalisation (state std up to "
+            f"{float(n.state_std.max()):.3g}, velocity scale {n.velocity_scale:.3g}): the data are "
+            "too large to train on in float32")
 
 
 # ---------------------------------------------------------------------------- training
@@ -112,26 +158,36 @@ def train_to_file(
     split: TupleSplit | None = None,
     progress: bool = True,
     stop: Callable[[], bool] | None = None,
+    log: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
     """Train, export the best-validation map to settings.out, write report + plot; returns the report.
 
     `split` skips loading settings.data (give prepare_data's result); `stop()` is polled
     after every epoch and ends training early (the best model so far is exported, report
-    says interrupted). Raises ValueError without settings.out, DataError before training
-    for bad data, and KeyboardInterrupt if interrupted before one epoch finished (nothing
-    is written then).
+    says interrupted); `log(text)` hears what is done to the files. Raises ValueError
+    without settings.out, DataError before training for bad data, TrainingError when a
+    loss turns NaN/Inf (training stops there), and KeyboardInterrupt if interrupted before
+    one epoch finished (nothing is written in either case).
     """
+    say = log or (lambda text: None)
     if settings.out is None:
         raise ValueError("train_to_file needs settings.out, the model file to write")
+    if Path(settings.out).parent.is_dir():
+        for stale in remove_stale(Path(settings.out).parent):
+            say(f"removed {stale}, left by a killed run")
     split = split if split is not None else prepare_data(settings.data, seed=settings.seed,
                                                          batch_size=settings.batch_size)
     label = settings.label
     bar = _Progress(settings.epochs, label, progress)
     stopped = False
+    diverged: EpochStats | None = None
 
     def on_epoch(s: EpochStats) -> bool:
-        nonlocal stopped
+        nonlocal stopped, diverged
         bar.update(s)
+        if not (math.isfinite(s.train_loss) and math.isfinite(s.val_loss)):
+            diverged = s
+            return False
         if stop is not None and stop():
             stopped = True
             return False
@@ -141,8 +197,17 @@ def train_to_file(
     try:
         tr, va = split.train, split.val
         result = train_map(settings, tr.x, tr.xdot, va.x, va.xdot, on_epoch=on_epoch)
+    except KeyboardInterrupt:
+        if diverged is None:
+            raise
+        result = None
     finally:
         bar.close()
+    if diverged is not None:
+        raise TrainingError(
+            f"training diverged: at epoch {diverged.epoch} the training loss is {diverged.train_loss:.4g} "
+            f"and the validation loss {diverged.val_loss:.4g}; nothing written (a smaller --lr may help: "
+            f"it is {settings.lr:g})")
     seconds = time.monotonic() - t0
     interrupted = stopped or result.interrupted
 
@@ -154,8 +219,9 @@ def train_to_file(
     out.parent.mkdir(parents=True, exist_ok=True)
     # Written under its final name in a scratch folder beside it (the archive's inner folder
     # is named after the file), then moved into place: a stopped run never leaves half a file.
-    with tempfile.TemporaryDirectory(dir=out.parent, prefix=".train-") as scratch:
-        os.replace(export_map(result.decoder, meta, Path(scratch) / out.name), out)
+    with scratch_dir(out.parent) as scratch:
+        say(f"exporting the best model (epoch {result.best_epoch}) to {out}")
+        os.replace(export_map(result.decoder, meta, scratch / out.name), out)
     amap = load_map(out)
 
     metrics = map_metrics(result, split, amap, jacobian_steps=settings.jacobian_steps)
@@ -197,8 +263,9 @@ def train_to_file(
         },
     }
     json_path, png_path = report_paths(out)
-    json_path.write_text(json.dumps(report, indent=1, allow_nan=False) + "\n")
-    plot_losses(result, png_path, title=f"{label} on {settings.data}")
+    text = json.dumps(report, indent=1, allow_nan=False) + "\n"
+    atomic_write(json_path, lambda tmp: tmp.write_text(text))
+    atomic_write(png_path, lambda tmp: plot_losses(result, tmp, title=f"{label} on {settings.data}"))
     report["files"] = {"model": str(out), "report": str(json_path), "plot": str(png_path)}
     return report
 

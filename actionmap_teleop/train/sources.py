@@ -9,6 +9,11 @@
     npz:<file.npz>                 joint trajectories in a NumPy .npz: one (T_i, 7) array per
                                    demo (in name order) and a scalar `sample_period` (s)
 
+An .npz is a zip archive: before anything is decompressed, `check_npz_sizes` reads its
+directory (each member's declared uncompressed size) and each array's header (shape and
+dtype) and refuses an archive that would take more than MAX_NPZ_BYTES, so a small file
+that inflates to gigabytes is refused in milliseconds with bounded memory.
+
 Every loader returns a data.demos.Demonstrations, which already refuses empty data sets,
 NaN/Inf values and inconsistent joint counts with a message naming the culprit. Errors
 are raised as DataError (a ValueError) prefixed with the source text, so the CLI can
@@ -17,7 +22,9 @@ print them as they are.
 
 from __future__ import annotations
 
+import math
 import re
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -25,6 +32,8 @@ import numpy as np
 
 from ..data.demos import Demonstrations
 from ..robot.panda import ARM_JOINTS
+
+MAX_NPZ_BYTES = 1 << 30  # 1 GiB uncompressed in all: far beyond any demonstration set (MBs)
 
 SCHEMES = ("robotasks9", "robotasks9-pose", "bags", "scripted-cup", "npz")
 SYNTAX = """\
@@ -120,6 +129,7 @@ def _load(src: DataSource) -> Demonstrations:
 def _load_npz(path: Path) -> Demonstrations:
     if not path.is_file():
         raise FileNotFoundError(f"{path} does not exist" if not path.exists() else f"{path} is not a file")
+    check_npz_sizes(path)
     try:
         with np.load(path, allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files}
@@ -138,3 +148,48 @@ def _load_npz(path: Path) -> Demonstrations:
                          f"{len(ARM_JOINTS)} ({', '.join(ARM_JOINTS)})")
     return Demonstrations(demos.trajectories, demos.sample_period, ARM_JOINTS, demos.source,
                           demos.fingerprint)
+
+
+def check_npz_sizes(path: Path, limit: int = MAX_NPZ_BYTES) -> None:
+    """ValueError unless the .npz's members, as declared, fit in `limit` bytes uncompressed.
+
+    Reads only the zip directory (ZipInfo.file_size) and each .npy member's header: an
+    array's shape x itemsize must fit its member and the total must fit the limit.
+    """
+    try:
+        zf = zipfile.ZipFile(path)
+    except (zipfile.BadZipFile, OSError) as err:
+        raise ValueError(f"cannot read {path} as .npz (a zip archive of .npy arrays): {err}") from err
+    with zf:
+        members = zf.infolist()
+        declared = sum(info.file_size for info in members)
+        if declared > limit:
+            raise ValueError(
+                f"{path}: its {len(members)} members would inflate to {declared / 2**20:.0f} MiB, more than "
+                f"the {limit / 2**20:.0f} MiB limit (train.sources.MAX_NPZ_BYTES); refused before reading")
+        total = 0
+        for info in members:
+            if not info.filename.endswith(".npy"):
+                continue
+            try:
+                with zf.open(info) as f:
+                    version = np.lib.format.read_magic(f)
+                    if version == (1, 0):
+                        shape, _, dtype = np.lib.format.read_array_header_1_0(f)
+                    elif version == (2, 0):
+                        shape, _, dtype = np.lib.format.read_array_header_2_0(f)
+                    else:
+                        shape, _, dtype = np.lib.format._read_array_header(f, version)
+                    header = f.tell()
+            except (ValueError, OSError, zipfile.BadZipFile, EOFError) as err:
+                raise ValueError(f"cannot read {path} as .npz: member {info.filename}: {err}") from err
+            nbytes = math.prod(int(n) for n in shape) * dtype.itemsize
+            if nbytes > info.file_size - header:
+                raise ValueError(
+                    f"{path}: member {info.filename} declares a {shape} {dtype} array ({nbytes} bytes) "
+                    f"but holds {info.file_size - header} bytes of data")
+            total += nbytes
+            if total > limit:
+                raise ValueError(
+                    f"{path}: its arrays would take {total / 2**20:.0f} MiB, more than the "
+                    f"{limit / 2**20:.0f} MiB limit (train.sources.MAX_NPZ_BYTES); refused before reading")
