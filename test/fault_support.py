@@ -93,6 +93,28 @@ class CommandLog:
         return [c for tc, c in self.commands if tc >= t]
 
 
+class RosoutLog:
+    """Every /rosout line (rcl_interfaces/Log) of the graph, the ones logged before it subscribed
+    included (rosout is transient local): `lines(name, level, containing)`."""
+
+    def __init__(self, node: Node) -> None:
+        from rcl_interfaces.msg import Log
+        from rclpy.qos import DurabilityPolicy
+
+        self.messages: list[Log] = []
+        qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        node.create_subscription(Log, "/rosout", self.messages.append, qos)
+
+    def lines(self, name: str | None = None, level: int | None = None, containing: str = "") -> list[str]:
+        return [m.msg for m in self.messages
+                if (name is None or m.name == name) and (level is None or m.level == level)
+                and containing in m.msg]
+
+    def warnings(self, name: str, containing: str = "") -> list[str]:
+        return self.lines(name, 30, containing)  # rcl_interfaces/Log.WARN
+
+
 class Feeder:
     """Publishes an action (Joy) and a joint state every 10 ms, stamped now unless told otherwise."""
 

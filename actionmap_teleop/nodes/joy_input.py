@@ -20,6 +20,10 @@ replayed-with-old-stamps source is caught there instead of being refreshed here.
 
 Bad input (a picked axis NaN/Inf, fewer axes than an index needs) gets a throttled warning
 and a zero action, still published: the mapper sees a fresh zero, not a silent stream.
+Odd but possible settings are accepted with a WARN (ros/params.py's `sane` ranges): a
+|scale| beyond 10 or a max_action_norm beyond 10 (the maps' actions are in the unit disc),
+at start-up and on a live change; an `axes` index beyond the axes the joystick reports
+gets one WARN when the first Joy with that many axes arrives.
 """
 
 from __future__ import annotations
@@ -42,14 +46,17 @@ PARAMS = [
     REALTIME_PRIORITY,
     Param("action_topic", str, "action output (sensor_msgs/Joy with n axes)", read_only=True),
     Param("axes", list, "Joy axis index of each action component; -1: component is 0", read_only=True),
-    Param("scale", list, "per-component factor (after the dead zone)", live=True),
+    Param("scale", list, "per-component factor (after the dead zone)", live=True, sane=(-10.0, 10.0),
+          sane_reason="the stick's range is ±1 and the maps take actions in the unit disc, so a larger "
+          "factor only turns the stick into an on/off switch"),
     Param("invert", list, "per-component sign flip", live=True),
     Param(
         "deadzone", float, "|v| <= deadzone -> 0, the rest rescaled to reach ±1", (0.0, 0.95), live=True
     ),
     Param("enable_button", int, "deadman button that must be held; -1: none", (-1, 63), live=True),
     Param(
-        "max_action_norm", float, "the action vector's norm is clipped to this", (1e-6, 1e6), live=True
+        "max_action_norm", float, "the action vector's norm is clipped to this", (1e-6, 1e6), live=True,
+        sane=(1e-3, 10.0), sane_reason="the maps' actions are in the unit disc (norm 1)",
     ),
 ]
 
@@ -63,6 +70,7 @@ class JoyInputNode(Node):
         request_realtime(p["realtime_priority"], self.get_logger())
         self.mapping = self._mapping(p)
         self.rejected = 0  # Joy messages that could not be mapped
+        self._axis_counts_checked: set[int] = set()  # Joy axis counts the `axes` indices were checked against
         self.pub = topics.advertise(self, Joy, p["action_topic"], topics.CONTROL_QOS)
         # Depth 10 like the Joy publishers: every sample is mapped, none silently dropped
         # (under a flood the queue keeps the newest 10, so memory stays bounded).
@@ -91,6 +99,8 @@ class JoyInputNode(Node):
         self.mapping = self._mapping({**self.params, **changes})
 
     def _on_joy(self, msg: Joy) -> None:
+        if len(msg.axes) not in self._axis_counts_checked:
+            self._check_axes(len(msg.axes))
         try:
             action = self.mapping.map(msg.axes, msg.buttons)
         except JoyInputError as err:
@@ -103,6 +113,17 @@ class JoyInputNode(Node):
         if self.mapping.enable_button >= 0:
             out.buttons = [int(button_held(msg.buttons, self.mapping.enable_button))]
         self.pub.publish(out)
+
+
+    def _check_axes(self, n_axes: int) -> None:
+        """One WARN per Joy axis count that the configured `axes` indices do not fit."""
+        self._axis_counts_checked.add(n_axes)
+        beyond = [i for i in self.mapping.axes if i >= n_axes]
+        if beyond:
+            self.get_logger().warn(
+                f"parameter axes := {list(self.mapping.axes)}: axis index {beyond[0]} is beyond the {n_axes} "
+                f"axes the Joy on {self.params['joy_topic']} has (indices 0 to {n_axes - 1}): every action "
+                "is zero until the joystick has that axis; check axes against `ros2 topic echo` of the Joy")
 
 
 def main(args: list[str] | None = None) -> int:

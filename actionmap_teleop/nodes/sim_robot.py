@@ -11,6 +11,9 @@ Safety: no command within `command_timeout` -> zero velocity; a NaN/Inf or
 wrong-length command -> rejected (throttled warning) and zero velocity; the `reset`
 service (std_srvs/Trigger) returns to the home pose and discards the held command and
 any command sent before the reset, so nothing sent before it moves the arm after it.
+Two commanders fight over the arm (the newest command wins each tick): when more than one
+publisher is matched on `command_topic`, a WARN names their nodes, once per change of
+that set (checked at COMMANDERS_CHECK_HZ, off the control path); an INFO when one is left.
 
 Commands are dropped by age, not only by arrival: Float64MultiArray has no header, so the
 age is taken from the DDS source timestamp (the writer's wall clock when it published,
@@ -69,6 +72,7 @@ from actionmap_teleop.sim.scene_shapes import cup_shapes, cups_state, static_sha
 BASE_FRAME = "panda_link0"
 MARKERS_RATE_HZ = 10.0  # how often the scene markers are checked for a moved cup
 MARKERS_TOLERANCE = 1e-3  # m (and quaternion components): smaller moves are not republished
+COMMANDERS_CHECK_HZ = 1.0  # how often the publishers on command_topic are listed
 VIEWER_CLOSE_S = 5.0  # wait this long for the viewer's window to close at shutdown
 
 PARAMS = [
@@ -126,6 +130,8 @@ class SimRobotNode(Node):
         self._advertise_viewer_topics(p)
         self.viewer = self._open_viewer() if p["viewer"] else None
         self.timer = self.create_timer(self.dt, self._tick)
+        self._commanders: tuple[str, ...] = ()  # the nodes publishing on command_topic, as last checked
+        self.commanders_timer = self.create_timer(1.0 / COMMANDERS_CHECK_HZ, self._check_commanders)
         self._publish(self.sim.state())
         self.get_logger().info(
             f"Panda sim at {p['rate_hz']:g} Hz: {p['command_topic']} -> {p['joint_state_topic']}, "
@@ -253,6 +259,23 @@ class SimRobotNode(Node):
         o = pose.pose.orientation
         o.w, o.x, o.y, o.z = snap.quaternion
         self.cup_pose_pub.publish(pose)
+
+    def _check_commanders(self) -> None:
+        """WARN when more than one publisher commands the arm (timer at COMMANDERS_CHECK_HZ)."""
+        topic = self.params["command_topic"]
+        infos = self.get_publishers_info_by_topic(self.resolve_topic_name(topic))
+        names = tuple(sorted(
+            (i.node_namespace.rstrip("/") + "/" + i.node_name) if i.node_name else "(unknown node)"
+            for i in infos))
+        if names == self._commanders:
+            return
+        before, self._commanders = self._commanders, names
+        if len(names) > 1:
+            self.get_logger().warn(
+                f"{len(names)} publishers on {topic}: {', '.join(names)}: they fight over the arm (each "
+                "tick executes whichever command came last); stop all but one commander")
+        elif len(before) > 1:
+            self.get_logger().info(f"one commander on {topic} again: {', '.join(names) or 'none'}")
 
     # --- viewers: /robot_description, /scene_markers -----------------------------------------------
     def _advertise_viewer_topics(self, p: dict) -> None:

@@ -17,6 +17,11 @@ What `ros2 param` says is what the node does:
 - every other parameter is declared read-only and a set is refused with
   "read-only: restart the node to change it".
 
+A value outside `range` is impossible and refused; a value inside it but outside `sane` is
+merely odd (e.g. a joystick scale of 1e9): it is accepted with a WARN naming the parameter,
+the value and the sane range, at start-up and on every live change to such a value. For a
+list of numbers `sane` bounds each item.
+
 An integer is accepted for a float parameter (`-p rate_hz:=500`, `ros2 param set
 /mapper speed_scale 1`), and integer lists for float lists. A value of the wrong type
 or out of range at start-up raises `ParameterError`, which `run_node` turns into one
@@ -89,6 +94,8 @@ class Param:
     # Kept so the nodes' PARAMS read as before: every parameter that is not `live` is read-only.
     read_only: bool = False
     live: bool = False  # applied at run time (the node's apply hook); else refused as read-only
+    sane: tuple[float, float] | None = None  # outside it (inside `range`): accepted with a WARN
+    sane_reason: str = ""  # why values outside `sane` are odd, for the WARN
 
     def __post_init__(self) -> None:
         if self.live and self.read_only:
@@ -128,6 +135,20 @@ class Param:
         if self.range is not None and not self.range[0] <= value <= self.range[1]:
             raise ParameterError(self.name, given, "is out of range", self.allowed())
         return value
+
+    def oddity(self, value: Any) -> str | None:
+        """The WARN for a value outside `sane` (None when it is inside or there is no `sane`)."""
+        if self.sane is None:
+            return None
+        lo, hi = self.sane
+        items = list(value) if isinstance(value, (list, tuple, array.array)) else [value]
+        odd = [v for v in items if _kind(v) in (int, float) and not lo <= v <= hi]
+        if not odd:
+            return None
+        what = "an item" if len(items) > 1 or self.type is list else "a value"
+        why = f": {self.sane_reason}" if self.sane_reason else ""
+        return (f"parameter {self.name} := {_show(value)} is outside the sane range {lo:g} to {hi:g} "
+                f"for {what} ({_show(odd[0])}){why}; accepted, but check it")
 
     def _check_items(self, value: list, item: type | None) -> list:
         if item is None or not value:
@@ -198,6 +219,8 @@ def declare_parameters(
         # parameter would fail its type check) is not applied a second time.
         declared = node.declare_parameter(p.name, value, p.descriptor(), ignore_override=True)
         values[p.name] = declared.value
+        if (odd := p.oddity(value)) is not None:
+            node.get_logger().warn(odd)
     _LiveParameters(node, {p.name: p for p in params}, values, apply).register()
     return values
 
@@ -276,6 +299,8 @@ class _LiveParameters:
             old = self.values[name]
             self.values[name] = new
             self.node.get_logger().info(f"parameter {name}: {_show(old)} -> {_show(new)}")
+            if (odd := self.specs[name].oddity(new)) is not None:
+                self.node.get_logger().warn(odd)
         return SetParametersResult(successful=True)
 
     def _explain_read_only(self) -> None:
