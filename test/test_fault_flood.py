@@ -88,8 +88,9 @@ def report(r: dict) -> str:
             f"final message won: {r['final_wins']}")
 
 
-def test_flood_is_bounded_and_the_latest_input_wins(tmp_path, capsys) -> None:
+def test_flood_is_bounded_and_the_latest_input_wins(tmp_path, capsys, record_property) -> None:
     result = run_flood(tmp_path, FLOOD_S)
+    record_property("observed", report(result).removeprefix("[flood] "))
     with capsys.disabled():
         print("\n" + report(result))
     check(result)

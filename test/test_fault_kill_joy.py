@@ -23,7 +23,7 @@ def stamp_s(msg) -> float:
     return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
 
 
-def test_killed_joy_source_halts_and_never_resumes_from_old_input(tmp_path, capsys) -> None:
+def test_killed_joy_source_halts_and_never_resumes_from_old_input(tmp_path, capsys, record_property) -> None:
     domain = next_domain_id()
     with RosGraph(scn_loop(tmp_path), domain_id=domain) as g:
         node = g.node("kill_joy_test")
@@ -50,10 +50,12 @@ def test_killed_joy_source_halts_and_never_resumes_from_old_input(tmp_path, caps
             first_still = still[0]
             assert all(not np.any(m.velocity[:7]) for m in after[first_still:]), "moved again after stopping"
             latency = stamp_s(after[first_still]) - last_input
+            observed = (f"halted {latency * 1e3:.0f} ms after the last input "
+                        f"({(stamp_s(after[first_still]) - kill_time) * 1e3:.0f} ms after SIGKILL); "
+                        f"bound {(INPUT_TIMEOUT + PERIOD) * 1e3:.0f} ms + {SLACK * 1e3:.0f} ms slack")
+            record_property("observed", observed + "; a restarted source moves it only with fresh input")
             with capsys.disabled():
-                print(f"\n[kill joy] halted {latency * 1e3:.0f} ms after the last input "
-                      f"({(stamp_s(after[first_still]) - kill_time) * 1e3:.0f} ms after SIGKILL); "
-                      f"bound {(INPUT_TIMEOUT + PERIOD) * 1e3:.0f} ms + {SLACK * 1e3:.0f} ms slack")
+                print(f"\n[kill joy] {observed}")
             assert latency <= INPUT_TIMEOUT + PERIOD + SLACK, f"halted {latency:.3f} s after the last input"
 
             # Dead source: nothing moves, however long (the held action only gets older).

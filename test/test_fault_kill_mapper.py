@@ -25,7 +25,7 @@ def stamp_s(msg) -> float:
     return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
 
 
-def test_sim_halts_when_the_mapper_dies_and_resumes_with_a_new_one(tmp_path, capsys) -> None:
+def test_sim_halts_when_the_mapper_dies_and_resumes_with_a_new_one(tmp_path, capsys, record_property) -> None:
     domain = next_domain_id()
     loop = scn_loop(tmp_path)
     mapper_cmd = next(spec for spec in loop if spec.name == "mapper").command()  # its own process
@@ -61,9 +61,11 @@ def test_sim_halts_when_the_mapper_dies_and_resumes_with_a_new_one(tmp_path, cap
             last_command = heard[-1]
             halt = next(m for m in states if stamp_s(m) > last_command and not np.any(m.velocity[:7]))
             latency = stamp_s(halt) - last_command
+            observed = (f"sim stopped {latency * 1e3:.0f} ms after the last command "
+                        f"(command_timeout {COMMAND_TIMEOUT * 1e3:.0f} ms + one period)")
+            record_property("observed", observed + "; a restarted mapper resumes (status OK)")
             with capsys.disabled():
-                print(f"\n[kill mapper] sim stopped {latency * 1e3:.0f} ms after the last command "
-                      f"(command_timeout {COMMAND_TIMEOUT * 1e3:.0f} ms + one period)")
+                print(f"\n[kill mapper] {observed}")
             assert COMMAND_TIMEOUT - 0.05 < latency <= COMMAND_TIMEOUT + PERIOD + SLACK, latency
             assert all(not np.any(m.velocity[:7]) for m in states if stamp_s(m) >= stamp_s(halt))
 

@@ -12,7 +12,7 @@ MOVE = [0.3, -0.2, 0.2, 0.3, 0.0, 0.0, 0.5]
 RESETS = 100
 
 
-def test_hundred_resets_while_commands_stream() -> None:
+def test_hundred_resets_while_commands_stream(record_property) -> None:
     with RosGraph() as g:
         probe = SimProbe(g)
         home = probe.robot.sim.home
@@ -32,6 +32,8 @@ def test_hundred_resets_while_commands_stream() -> None:
 
             # The state the reset publishes may be taken just after the response.
             assert g.spin_until(at_home, 1.0), f"reset {i}: no zero-velocity state at home after the call"
+        record_property("observed", f"{RESETS} resets at 250 Hz commands: all succeeded, each at home with "
+                                    f"zero velocity; the arm moved between {moved_between} of them")
         assert moved_between > RESETS // 4, "the commands did not keep streaming during the resets"
         assert all(np.all(np.isfinite(probe.positions(m))) for m in probe.states)
         assert stamp_s(probe.states[-1]) > asked  # the sim kept publishing throughout
