@@ -108,7 +108,8 @@ class Collector:
         self.results: dict[str, dict] = {}
 
     def pytest_runtest_logreport(self, report) -> None:
-        r = self.results.setdefault(report.nodeid, {"passed": True, "observed": [], "why": "", "seconds": 0.0})
+        r = self.results.setdefault(report.nodeid,
+                                    {"passed": True, "observed": [], "why": "", "seconds": 0.0})
         r["seconds"] += report.duration
         r["observed"] += [v for k, v in report.user_properties if k == "observed" and v not in r["observed"]]
         if report.failed or (report.when == "call" and report.skipped):

@@ -158,8 +158,9 @@ def test_callbacks_never_raise_and_never_move_on_bad_input(graph, inputs) -> Non
 
 
 def test_the_property_runs_covered_motion(graph, record_property) -> None:
-    record_property("observed", f"100 generated sequences through the callbacks and 15 over DDS: no exception, "
-                                f"no NaN, every command within the limits; {len(MOVED)} valid cases moved")
+    record_property("observed", "100 generated sequences through the callbacks and 15 over DDS: no "
+                                f"exception, no NaN, every command within the limits; {len(MOVED)} valid "
+                                "cases moved")
     assert len(MOVED) > 3, "the generated cases hardly ever had valid input: the properties above are vacuous"
 
 

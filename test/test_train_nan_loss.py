@@ -16,7 +16,8 @@ def test_nan_loss_is_an_error_not_an_interruption(capsys, tmp_path, record_prope
             "--out", str(out)]
     assert main(args) == 2
     err = capsys.readouterr().err
-    record_property("observed", "exit 2: " + err.strip().splitlines()[-1].removeprefix("train: error: ")[:140])
+    last = err.strip().splitlines()[-1]
+    record_property("observed", "exit 2: " + last.removeprefix("train: error: ")[:140])
     assert "train: error: training diverged" in err and "nan" in err and "--lr" in err, err
     assert "interrupted" not in err and "Traceback" not in err, err
     assert not out.exists() and not out.with_name("never.report.json").exists()
