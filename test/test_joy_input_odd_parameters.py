@@ -22,10 +22,11 @@ def test_odd_scale_and_norm_warn_at_start_up(record_property):
         norm = log.warnings("joy_input", "parameter max_action_norm")
         assert len(scale) == 1 and "1000000000.0" in scale[0] and "-10 to 10" in scale[0], scale
         assert len(norm) == 1 and "1000000.0" in norm[0] and "unit disc" in norm[0], norm
-        record_property("observed", f"start-up WARNs: {scale[0][:60]}...; {norm[0][:60]}...")
+        record_property("observed", "scale [1e9, 1e9], max_action_norm 1e6 accepted with one WARN each "
+                                    "('outside the sane range -10 to 10', '... 0.001 to 10')")
 
 
-def test_odd_live_change_warns_and_sane_values_do_not():
+def test_odd_live_change_warns_and_sane_values_do_not(record_property):
     with RosGraph() as g:
         log = RosoutLog(g.node("log_probe"))
         node = g.add(JoyInputNode(context=g.context))
@@ -42,3 +43,5 @@ def test_odd_live_change_warns_and_sane_values_do_not():
         assert list(node.mapping.scale) == [1.5, 1.5] and node.mapping.max_norm == 20.0  # accepted
         refused = node.set_parameters([Parameter("max_action_norm", value=1e7)])[0]  # beyond the range
         assert not refused.successful and node.mapping.max_norm == 20.0
+        record_property("observed", "live scale [2, -50] and max_action_norm 20: one WARN each; back to "
+                                    "[1.5, 1.5]: none; 1e7 (beyond the range): refused")

@@ -15,7 +15,7 @@ def test_values_beyond_float32_are_refused(capsys, tmp_path, record_property):
     assert main(["--data", data, "--map", "scn", "--epochs", "2", "--no-progress", "--out", str(out)]) == 2
     err = capsys.readouterr().err
     last = err.strip().splitlines()[-1]
-    record_property("observed", "exit 2: " + last.removeprefix("train: error: ")[:140])
+    record_property("observed", "exit 2: " + last.split("': ", 1)[-1].split(", the precision")[0])
     assert "train: error:" in err and "overflow float32" in err and "e+200" in err, err
     assert "interrupted" not in err and "Traceback" not in err, err
     assert not out.exists() and list(tmp_path.iterdir()) == [tmp_path / "huge.npz"]

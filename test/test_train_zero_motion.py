@@ -22,6 +22,6 @@ def test_demonstrations_without_motion_are_refused(capsys, tmp_path, wiggle, rec
     err = capsys.readouterr().err
     last = err.strip().splitlines()[-1]
     record_property("observed", f"{'constant' if wiggle == 0 else 'wiggle 1e-8'}: exit 2, "
-                                + last[last.find("the largest"):][:100])
+                                + last[last.find("the largest"):].split(";")[0])
     assert "train: error:" in err and "do not move" in err and "Traceback" not in err, err
     assert not out.exists()
