@@ -36,10 +36,12 @@ def test_sim_halts_when_the_mapper_dies_and_resumes_with_a_new_one(tmp_path, cap
         states: list[JointState] = []
         node.create_subscription(JointState, topics.JOINT_STATES, states.append, RECORD_QOS)
         cmds = CommandLog(node)
-        heard: list[float] = []  # node-clock time each command was heard
-        clock = node.get_clock()
+        # When each command was sent: its DDS source timestamp (the mapper's wall clock, the clock
+        # the sim ages commands by and stamps its states with; the time this process heard it
+        # lags by this process's own delay, up to 100 ms on a loaded machine).
+        heard: list[float] = []
         node.create_subscription(Float64MultiArray, topics.JOINT_VELOCITY_COMMAND,
-                                 lambda m: heard.append(clock.now().nanoseconds * 1e-9), RECORD_QOS)
+                                 lambda m, info: heard.append(info["source_timestamp"] * 1e-9), RECORD_QOS)
         sim_status = StatusLog(node, "/sim_robot/status")
         mapper_status = StatusLog(node, "/mapper/status")
 
@@ -56,8 +58,8 @@ def test_sim_halts_when_the_mapper_dies_and_resumes_with_a_new_one(tmp_path, cap
             assert np.any(cmds.commands[-1][1]), "the killed mapper had no chance to send a zero"
             assert not np.any(states[-1].velocity[:7]), "the sim kept moving without commands"
             assert sim_status.last() == StatusCode.COMMAND_TIMEOUT
-            # Halting latency: from the mapper's last command (heard here, on the same clock as
-            # the sim's stamps) to the sim's first zero-velocity state after it.
+            # Halting latency: from the mapper's last command (as sent, on the same clock as the
+            # sim's stamps) to the sim's first zero-velocity state after it.
             last_command = heard[-1]
             halt = next(m for m in states if stamp_s(m) > last_command and not np.any(m.velocity[:7]))
             latency = stamp_s(halt) - last_command
