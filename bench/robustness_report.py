@@ -178,7 +178,10 @@ def main(argv: list[str] | None = None) -> int:
             "`.venv/bin/python bench/robustness_report.py`);\n"
             "*observed* holds the figures those tests measured on this run, *held* says every test of\n"
             "the row passed. Times are wall-clock on a shared machine, so they vary from run to run;\n"
-            "the bounds the tests enforce are in *expected*.\n\n"
+            "the bounds the tests enforce are in *expected*. The tests give each graph a DDS domain of\n"
+            "its own, but a ROS graph another run starts on the same machine in the same domain joins\n"
+            "it (sim_robot then warns of a second commander, the last row's attack) and can fail the\n"
+            "motion rows: generate it while no other ROS tests run.\n\n"
             f"Generated {datetime.date.today().isoformat()} on {platform.machine()}, {os.cpu_count()} cores "
             f"(load {load:.1f}), Python {platform.python_version()}, in {seconds:.0f} s: "
             f"**{held} of {len(rows)} attacks held.**\n\n" + text)
