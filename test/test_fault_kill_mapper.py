@@ -25,7 +25,7 @@ def stamp_s(msg) -> float:
     return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
 
 
-def test_sim_halts_when_the_mapper_dies_and_resumes_with_a_new_one(tmp_path, capsys) -> None:
+def test_sim_halts_when_the_mapper_dies_and_resumes_with_a_new_one(tmp_path, capsys, record_property) -> None:
     domain = next_domain_id()
     loop = scn_loop(tmp_path)
     mapper_cmd = next(spec for spec in loop if spec.name == "mapper").command()  # its own process
@@ -36,10 +36,12 @@ def test_sim_halts_when_the_mapper_dies_and_resumes_with_a_new_one(tmp_path, cap
         states: list[JointState] = []
         node.create_subscription(JointState, topics.JOINT_STATES, states.append, RECORD_QOS)
         cmds = CommandLog(node)
-        heard: list[float] = []  # node-clock time each command was heard
-        clock = node.get_clock()
+        # When each command was sent: its DDS source timestamp (the mapper's wall clock, the clock
+        # the sim ages commands by and stamps its states with; the time this process heard it
+        # lags by this process's own delay, up to 100 ms on a loaded machine).
+        heard: list[float] = []
         node.create_subscription(Float64MultiArray, topics.JOINT_VELOCITY_COMMAND,
-                                 lambda m: heard.append(clock.now().nanoseconds * 1e-9), RECORD_QOS)
+                                 lambda m, info: heard.append(info["source_timestamp"] * 1e-9), RECORD_QOS)
         sim_status = StatusLog(node, "/sim_robot/status")
         mapper_status = StatusLog(node, "/mapper/status")
 
@@ -56,14 +58,16 @@ def test_sim_halts_when_the_mapper_dies_and_resumes_with_a_new_one(tmp_path, cap
             assert np.any(cmds.commands[-1][1]), "the killed mapper had no chance to send a zero"
             assert not np.any(states[-1].velocity[:7]), "the sim kept moving without commands"
             assert sim_status.last() == StatusCode.COMMAND_TIMEOUT
-            # Halting latency: from the mapper's last command (heard here, on the same clock as
-            # the sim's stamps) to the sim's first zero-velocity state after it.
+            # Halting latency: from the mapper's last command (as sent, on the same clock as the
+            # sim's stamps) to the sim's first zero-velocity state after it.
             last_command = heard[-1]
             halt = next(m for m in states if stamp_s(m) > last_command and not np.any(m.velocity[:7]))
             latency = stamp_s(halt) - last_command
+            observed = (f"sim stopped {latency * 1e3:.0f} ms after the last command "
+                        f"(command_timeout {COMMAND_TIMEOUT * 1e3:.0f} ms + one period)")
+            record_property("observed", observed + "; a restarted mapper resumes (status OK)")
             with capsys.disabled():
-                print(f"\n[kill mapper] sim stopped {latency * 1e3:.0f} ms after the last command "
-                      f"(command_timeout {COMMAND_TIMEOUT * 1e3:.0f} ms + one period)")
+                print(f"\n[kill mapper] {observed}")
             assert COMMAND_TIMEOUT - 0.05 < latency <= COMMAND_TIMEOUT + PERIOD + SLACK, latency
             assert all(not np.any(m.velocity[:7]) for m in states if stamp_s(m) >= stamp_s(halt))
 
