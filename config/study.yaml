@@ -11,6 +11,10 @@ study:
     testing_s: 180.0              # 3 min
     seed: 20260101                # the study's randomisation seed: keep it fixed for the whole study
     joy_topic: /joy
+    action_topic: /action         # the map's 2-D input
+    command_topic: /forward_velocity_controller/commands
+    gripper_topic: /gripper/command
+    cup_pose_topic: /cup_pose
     joint_state_topic: /joint_states
     hand_pose_topic: /hand_pose
     mode_topic: /mode_switch/mode

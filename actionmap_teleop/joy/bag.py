@@ -13,6 +13,8 @@ Two layers:
   a bag holding everything up to its last commit. Such a bag has no metadata.yaml (that is
   written on close); `iter_messages` / `iter_raw` / `bag_topics` read it from its .db3 file
   (`unfinished_storage`), rolling back an interrupted transaction on a temporary copy.
+  `BagStreamThread` runs a BagStream on a thread of its own: `write` only queues, so a ROS
+  callback never waits for serialisation or a commit's fsync.
 - Joy: `write_joy_bag` / `read_joy_bag` with plain (t_ns, axes, buttons) tuples.
 
 Bags are rosbag2 version 9 (the Jazzy format) in sqlite3 storage, so `ros2 bag info/play`
@@ -22,9 +24,11 @@ time in nanoseconds.
 
 from __future__ import annotations
 
+import queue
 import shutil
 import sqlite3
 import tempfile
+import threading
 import time
 from collections.abc import Iterable, Iterator, Sequence
 from contextlib import contextmanager
@@ -304,6 +308,73 @@ class BagStream:
             self._writer.abort()
         finally:
             shutil.rmtree(self.path, ignore_errors=True)
+
+
+class BagStreamThread:
+    """A BagStream written by a thread of its own: `write` queues (never blocks), the thread
+    serialises, writes and commits (at least every `commit_period` s while messages wait);
+    `close` drains the queue and finishes the bag. A writer that dies keeps what was committed.
+
+    Messages are written as they are: an rclpy message must not be changed after `write`.
+    A write error stops the writing (`error` says why); what was committed stays.
+    """
+
+    def __init__(self, path: str | Path, commit_period: float = COMMIT_PERIOD) -> None:
+        self.path = Path(path)
+        self.commit_period = float(commit_period)
+        self.count = 0  # messages written to the bag
+        self.queued = 0
+        self.error: BaseException | None = None
+        self._queue: queue.SimpleQueue = queue.SimpleQueue()
+        self._opened = threading.Event()
+        self._closed = False
+        self._thread = threading.Thread(target=self._run, name=f"bag:{self.path.name}", daemon=True)
+        self._thread.start()
+        self._opened.wait()
+        if self.error is not None:
+            raise self.error
+
+    def write(self, topic: str, msgtype: str, t_ns: int, msg: Any) -> None:
+        if not self._closed:
+            self.queued += 1
+            self._queue.put((topic, msgtype, t_ns, msg))
+
+    def _run(self) -> None:
+        try:
+            stream = BagStream(self.path, self.commit_period)
+        except BaseException as err:  # noqa: BLE001 - handed to the caller of __init__
+            self.error = err
+            self._opened.set()
+            return
+        self._opened.set()
+        while True:
+            try:
+                item = self._queue.get(timeout=self.commit_period / 2)
+            except queue.Empty:
+                if self.error is None:
+                    stream.commit_if_due()
+                continue
+            if item is None:
+                break
+            if self.error is not None:
+                continue
+            try:
+                stream.write(*item)
+                self.count = stream.count
+            except Exception as err:  # noqa: BLE001 - keep what is committed, say why
+                self.error = err
+        try:
+            self.count = stream.close()
+        except Exception as err:  # noqa: BLE001
+            self.error = self.error or err
+
+    def close(self, timeout: float | None = 30.0) -> int:
+        """Write what is queued, finish the bag (metadata.yaml); the message count (idempotent)."""
+        if not self._closed:
+            self._closed = True
+            self._queue.put(None)
+        self._thread.join(timeout)
+        return self.count
 
 
 # --- Joy --------------------------------------------------------------------------------

@@ -1,6 +1,11 @@
 """`StudyNode`: the study session's own node in each trial's graph (not an executable).
 
-It records the topics to a buffer (written to the trial's bag afterwards), listens to the
+It records the topics as they arrive: streamed to the trial's bag (`start(bag)`, a
+BagStreamThread: each message written at once, committed every 0.25 s, so an interrupted
+trial keeps its recording) or kept in memory (`start()`, `stop()` returns them). The bag
+holds everything needed to replay and render the trial: /joy, /action, the joint velocity
+commands, the gripper command, joint states, hand and cup pose, the cup's state, the mode,
+the sim's status, the monitor's events and outcome, after a /run_info record. It listens to the
 task monitor's events and outcome, starts the monitor's trial when the countdown starts
 (its reset-trial service) and ends it when the time is up (its end-trial service, which
 publishes the outcome). A participant's reset is the sim's /reset: the monitor sees it,
@@ -18,14 +23,16 @@ from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState, Joy
-from std_msgs.msg import String
+from std_msgs.msg import Bool, Float64MultiArray, String
 from std_srvs.srv import Trigger
 
+from actionmap_teleop.joy.bag import BagStreamThread
 from actionmap_teleop.joy.msgs import JOY_QOS
 from actionmap_teleop.ros import topics
 from actionmap_teleop.ros.messages import parse_json_message
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.throttled_log import ThrottledLogger
+from actionmap_teleop.sim.run_log import run_info_message
 
 NODE_NAME = "study"
 
@@ -38,6 +45,11 @@ PARAMS = [
     Param("testing_s", float, "duration of a testing trial (s)", (1.0, 3600.0), True),
     Param("seed", int, "randomisation seed of the study (same seed: same schedules)", None, True),
     Param("joy_topic", str, "recorded: joystick input (sensor_msgs/Joy)", read_only=True),
+    Param("action_topic", str, "recorded: the map's 2-D input (sensor_msgs/Joy)", read_only=True),
+    Param("command_topic", str, "recorded: joint velocity commands (std_msgs/Float64MultiArray)",
+          read_only=True),
+    Param("gripper_topic", str, "recorded: gripper command (std_msgs/Bool)", read_only=True),
+    Param("cup_pose_topic", str, "recorded: the cup's pose (geometry_msgs/PoseStamped)", read_only=True),
     Param("joint_state_topic", str, "recorded: robot joint states (sensor_msgs/JointState)", read_only=True),
     Param("hand_pose_topic", str, "recorded: hand pose (geometry_msgs/PoseStamped)", read_only=True),
     Param("mode_topic", str, "recorded: mode-switching mode (std_msgs/String)", read_only=True),
@@ -85,7 +97,12 @@ class StudyNode(Node):
         self.throttled = ThrottledLogger(self.get_logger())
         self.params = p = declare_parameters(self, PARAMS, f"{NODE_NAME}.yaml", overrides)
         self.recording = False
-        self.messages: list[tuple[str, str, int, Any]] = []
+        self.messages: list[tuple[str, str, int, Any]] = []  # start() without a bag
+        self.stream: BagStreamThread | None = None  # start(bag)
+        self.recorded: dict[str, int] = {}  # topic -> messages recorded in this trial
+        self.joy_received = 0  # /joy messages since start-up, recording or not: the source is live
+        self.joint_states_received = 0  # the sim is up
+        self.mode: str | None = None  # the interface's current mode (mode switching)
         self.events: list[dict[str, Any]] = []
         self.outcome: dict[str, Any] | None = None
         self.outcomes_received = 0
@@ -93,8 +110,12 @@ class StudyNode(Node):
         self._pending: list = []  # service futures, kept so their results can be read
         record = [
             (Joy, p["joy_topic"], "sensor_msgs/msg/Joy", JOY_QOS),
+            (Joy, p["action_topic"], "sensor_msgs/msg/Joy", RECORD_QOS),
+            (Float64MultiArray, p["command_topic"], "std_msgs/msg/Float64MultiArray", RECORD_QOS),
+            (Bool, p["gripper_topic"], "std_msgs/msg/Bool", RECORD_QOS),
             (JointState, p["joint_state_topic"], "sensor_msgs/msg/JointState", RECORD_QOS),
             (PoseStamped, p["hand_pose_topic"], "geometry_msgs/msg/PoseStamped", RECORD_QOS),
+            (PoseStamped, p["cup_pose_topic"], "geometry_msgs/msg/PoseStamped", RECORD_QOS),
             (String, p["mode_topic"], "std_msgs/msg/String", topics.MODE_QOS),
             (String, p["cup_state_topic"], "std_msgs/msg/String", RECORD_QOS),
             (DiagnosticStatus, p["robot_status_topic"], "diagnostic_msgs/msg/DiagnosticStatus", RECORD_QOS),
@@ -108,29 +129,62 @@ class StudyNode(Node):
         self.robot_reset_client = self.create_client(Trigger, p["robot_reset_service"])
 
     # --- recording -------------------------------------------------------------------------------
-    def start(self) -> None:
+    def start(self, bag=None, info: dict[str, Any] | None = None) -> None:
+        """Start recording: streamed to a new bag folder `bag`, or into `messages` (bag None).
+
+        info: a /run_info record (JSON) written first, for the render tool.
+        """
         self.messages, self.events, self.outcome = [], [], None
         self.outcomes_received = self.resets = 0
+        self.recorded = {}
+        self.stream = BagStreamThread(bag) if bag is not None else None
+        if info is not None:
+            topic, msgtype, text = run_info_message(info)
+            self._record(topic, msgtype, String(data=text))
         self.recording = True
 
     def stop(self) -> list[tuple[str, str, int, Any]]:
+        """Stop recording (a bag is finished: metadata.yaml); the messages kept in memory."""
         self.recording = False
+        if self.stream is not None:
+            self.stream.close()
         return self.messages
+
+    @property
+    def message_count(self) -> int:
+        return sum(self.recorded.values())
 
     def _now_ns(self) -> int:
         return self.get_clock().now().nanoseconds
 
+    def _record(self, topic: str, type_name: str, msg) -> None:
+        self.recorded[topic] = self.recorded.get(topic, 0) + 1
+        if self.stream is not None:
+            self.stream.write(topic, type_name, self._now_ns(), msg)
+        else:
+            self.messages.append((topic, type_name, self._now_ns(), msg))
+
     def _recorder(self, topic: str, type_name: str):
+        is_joy = topic == self.params["joy_topic"]
+        is_state = topic == self.params["joint_state_topic"]
+        is_mode = topic == self.params["mode_topic"]
+
         def on_message(msg) -> None:
+            if is_joy:
+                self.joy_received += 1
+            elif is_state:
+                self.joint_states_received += 1
+            elif is_mode:
+                self.mode = msg.data
             if self.recording:
-                self.messages.append((topic, type_name, self._now_ns(), msg))
+                self._record(topic, type_name, msg)
 
         return on_message
 
     def _on_event(self, msg: String) -> None:
         if not self.recording:
             return
-        self.messages.append((self.params["events_topic"], "std_msgs/msg/String", self._now_ns(), msg))
+        self._record(self.params["events_topic"], "std_msgs/msg/String", msg)
         doc = parse_json_message(msg.data)
         if doc is None:
             self.throttled.warn("bad-event", f"task event is not a JSON object: {msg.data[:80]!r}")
@@ -140,7 +194,7 @@ class StudyNode(Node):
     def _on_outcome(self, msg: String) -> None:
         if not self.recording:
             return
-        self.messages.append((self.params["outcome_topic"], "std_msgs/msg/String", self._now_ns(), msg))
+        self._record(self.params["outcome_topic"], "std_msgs/msg/String", msg)
         doc = parse_json_message(msg.data)
         if doc is None:
             self.throttled.warn("bad-outcome",
@@ -152,6 +206,11 @@ class StudyNode(Node):
     # --- services --------------------------------------------------------------------------------
     def monitor_available(self) -> bool:
         return self.end_client.service_is_ready()
+
+    def destroy_node(self) -> None:
+        if self.stream is not None:
+            self.stream.close()
+        super().destroy_node()
 
     def request_reset(self) -> bool:
         """Ask the robot to go back to the home pose (the task monitor counts it as a reset)."""

@@ -17,6 +17,11 @@ Services    `end_trial_service` (std_srvs/Trigger): end the running trial and pu
             `~/reset_trial`): reset the robot (`robot_reset_service`, unless empty) and start a
             new trial; a running trial is dropped (a trial_aborted event, no outcome).
 
+Trials are numbered from `first_trial` (the study passes its own trial number, so the
+events' "trial" field is the study's). When reset_trial resets the robot, the set-up reset
+is known exactly (the last cup state's reset counter + 1): every later reset is counted,
+however soon after the start (the study counts the participant's resets the same way).
+
 A trial also ends by itself when the cup stands in the bin (`end_when_binned`) or after
 `max_duration` s (0: never). Times are the sim's stamps (snapshots) and this node's clock
 (services). The scoring is actionmap_teleop.task.monitor (see there: sub-tasks, attempts,
@@ -64,6 +69,8 @@ PARAMS = [
         read_only=True,
     ),
     Param("start_on_launch", bool, "start the first trial at start-up", read_only=True),
+    Param("first_trial", int, "number of the first trial (events' and outcome's \"trial\")", (1, 100000),
+          read_only=True),
     Param("pour_target", str, "the object the contents are poured into", read_only=True),
     Param("bin", str, "the object the cup is dropped into", read_only=True),
     Param(
@@ -117,7 +124,9 @@ class TaskMonitorNode(Node):
                 start_grace=p["start_grace"],
             )
         )
+        self.monitor.trial = p["first_trial"] - 1
         self.rejected = 0  # snapshots that could not be read
+        self._last_resets: int | None = None  # the sim's reset counter in the last cup state
         self._last_snapshot_s: float | None = None
         self.events_pub = self.create_publisher(String, p["events_topic"], EVENTS_QOS)
         self.outcome_pub = self.create_publisher(String, p["outcome_topic"], OUTCOME_QOS)
@@ -162,6 +171,7 @@ class TaskMonitorNode(Node):
             self.throttled.warn("bad-cup-state", f"ignored a bad cup state: {err}")
             return
         self._last_snapshot_s = self._now()
+        self._last_resets = snap.resets
         if not self.monitor.running:
             return
         self._emit(self.monitor.update(snap))
@@ -197,15 +207,17 @@ class TaskMonitorNode(Node):
         if self.monitor.running:
             dropped = self.monitor.end(now, "reset_trial")
             self._emit([self.monitor.event("trial_aborted", now, outcome=dropped.to_dict())])
-        robot = ""
+        robot, base = "", None
         if self.robot_reset is not None:
             if self.robot_reset.service_is_ready():
-                self.robot_reset.call_async(Trigger.Request())  # its counter bump lands in the start grace
+                self.robot_reset.call_async(Trigger.Request())
                 robot = "robot reset requested; "
+                if self._last_resets is not None:  # the set-up reset is the next one
+                    base = self._last_resets + 1
             else:
                 robot = f"no robot reset service {self.params['robot_reset_service']}; "
                 self.get_logger().warn(robot.rstrip("; "))
-        self._emit(self.monitor.start(now))
+        self._emit(self.monitor.start(now, resets_base=base))
         response.success = True
         response.message = f"{robot}trial {self.monitor.trial} started"
         return response

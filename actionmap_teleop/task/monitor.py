@@ -128,17 +128,25 @@ class TaskMonitor:
         self._last: TaskSnapshot | None = None
 
     # --- trial -----------------------------------------------------------------------------------
-    def start(self, t: float) -> list[TaskEvent]:
-        """Begin a new trial at time t (the current mode, if known, is its starting mode)."""
+    def start(self, t: float, resets_base: int | None = None) -> list[TaskEvent]:
+        """Begin a new trial at time t (the current mode, if known, is its starting mode).
+
+        resets_base: the sim's reset counter once the trial's own set-up is done (the caller
+        asked for that reset: last counter + 1). Every reset beyond it is counted, however
+        soon; snapshots before the set-up reset landed are not scored. None: not known, the
+        first snapshot's counter is the base and a reset within `start_grace` s is the set-up.
+        """
         self.trial += 1
         self.running = True
         self.outcome = None
         self.t_start = float(t)
-        self._resets_base: int | None = None  # the sim's counter when the trial began
+        self._resets_base: int | None = resets_base  # the sim's counter when the trial began
+        self._base_known = resets_base is not None
         self.resets = 0
         self.mode_switches = 0
         self._new_attempt()
         self._was_held = False
+        self._last = None
         return [self.event("trial_started", t, mode=self._mode)]
 
     def _new_attempt(self) -> None:
@@ -194,7 +202,12 @@ class TaskMonitor:
         events: list[TaskEvent] = []
         if self._resets_base is None:
             self._resets_base = snap.resets
-        if snap.resets > self._resets_base + self.resets and snap.t - self.t_start <= c.start_grace:
+        if self._base_known and snap.resets < self._resets_base:
+            return events  # the set-up reset has not landed yet: what came before it is not the trial's
+        if self._base_known and self._last is None:
+            self._new_attempt()  # the first snapshot after the set-up reset
+        if (not self._base_known and snap.resets > self._resets_base + self.resets
+                and snap.t - self.t_start <= c.start_grace):
             self._resets_base = snap.resets - self.resets  # the set-up's reset: the trial starts after it
             self._new_attempt()
         resets = snap.resets - self._resets_base
