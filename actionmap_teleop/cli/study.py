@@ -1,23 +1,34 @@
 """`study`: runs the user-study protocol with one participant (METHOD.md §6).
 
-    study --participant N [--study-dir study] [--seed S] [--joy joystick|bag|script]
+    study --participant N [--study-dir study] [--seed S] [--joy joystick|bag|script|sim_user]
           [--participant-input FILE] [--trial-seconds S] [--resume] [--show-schedule]
 
 Mode switching first, then the data-driven maps in the participant's balanced, randomised,
 single-blind order (shown only as "interface A/B/C"); per interface two training and two
 testing trials; a reset to the home pose at any time (type r + Enter; e + Enter ends a
-trial early); every trial recorded to a bag with the task monitor's events and outcome; a
-questionnaire (NASA-TLX, Likert) after each interface. Results go to
-STUDY_DIR/participant_<N>/ (see actionmap_teleop.study.layout). The session itself is
-actionmap_teleop.study.session; each trial's graph comes from actionmap_teleop.graph.
+trial early); every trial recorded to a bag as it runs, with the task monitor's events and
+outcome; a questionnaire (NASA-TLX, Likert) after each interface. A trial starts once the
+joystick is live. Results go to STUDY_DIR/participant_<N>/ (see actionmap_teleop.study.layout;
+the nodes' ROS logs to its ros.log). The session itself is actionmap_teleop.study.session;
+each trial's graph comes from actionmap_teleop.graph. `--joy sim_user` lets the simulated
+participant (actionmap_teleop.sim_user) drive every trial: a dry run that does the task.
+
+Exit status: 0 done (or the --show-schedule listing printed); 1 bad arguments, files or
+a scripted trial that could not start; 2 usage; 3 stopped at a prompt (Ctrl-D, or q while
+waiting for the joystick); 130 interrupted (Ctrl-C); 141 output pipe closed (`| head`).
+Stopped and interrupted sessions continue with --resume (the trial that was running is run
+again; its partial recording is kept as bag.interrupted<k>).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
+
+EXIT_OK, EXIT_ERROR, EXIT_STOPPED, EXIT_INTERRUPTED, EXIT_BROKEN_PIPE = 0, 1, 3, 130, 141
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
@@ -42,9 +53,9 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--allow-list", help="trusted digests of --model files (manifest JSON or sha256sum)")
     parser.add_argument(
         "--joy",
-        choices=("joystick", "bag", "script"),
+        choices=("joystick", "bag", "script", "sim_user"),
         default="joystick",
-        help="joystick source (default: the live joystick)",
+        help="joystick source (default: the live joystick; sim_user: the simulated participant)",
     )
     parser.add_argument("--joy-file", help="bag folder (--joy bag) or script file (--joy script)")
     parser.add_argument("--joy-dev", help="joystick device (--joy joystick), e.g. /dev/input/js0")
@@ -82,9 +93,25 @@ def _models(pairs: list[str]) -> dict[str, str]:
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(sys.argv[1:] if argv is None else argv)
+    try:
+        return _main(args)
+    except BrokenPipeError:  # `study --show-schedule | head`: the reader has gone; so do we
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())  # Python's flush at exit must not fail again
+        os.close(devnull)
+        return EXIT_BROKEN_PIPE
+
+
+def _main(args: argparse.Namespace) -> int:
     from actionmap_teleop.study.protocol import make_schedule
     from actionmap_teleop.study.questionnaire import ScriptedInput
-    from actionmap_teleop.study.session import SessionOptions, protocol_from_config, run_session
+    from actionmap_teleop.study.session import (
+        SessionOptions,
+        SessionStoppedError,
+        TrialNotReadyError,
+        protocol_from_config,
+        run_session,
+    )
 
     try:
         protocol = protocol_from_config(
@@ -101,7 +128,8 @@ def main(argv: list[str] | None = None) -> int:
                 print(
                     f"{t.number:2d}  {t.display_name:15s} {t.interface:15s} {t.phase:8s} {t.duration_s:g} s"
                 )
-            return 0
+            sys.stdout.flush()
+            return EXIT_OK
         options = SessionOptions(
             study_dir=args.study_dir,
             participant=args.participant,
@@ -121,9 +149,12 @@ def main(argv: list[str] | None = None) -> int:
         result = run_session(options)
     except KeyboardInterrupt:
         print("\nstudy: interrupted; continue later with --resume", file=sys.stderr)
-        return 130
-    except (ValueError, FileNotFoundError, FileExistsError, KeyError) as err:
+        return EXIT_INTERRUPTED
+    except SessionStoppedError as err:
+        print(f"\nstudy: stopped ({err}); continue later with --resume", file=sys.stderr)
+        return EXIT_STOPPED
+    except (ValueError, FileNotFoundError, FileExistsError, KeyError, TrialNotReadyError) as err:
         print(f"study: {err}", file=sys.stderr)
-        return 1
+        return EXIT_ERROR
     print(f"study: participant {args.participant} done: {result.folder.root}")
-    return 0
+    return EXIT_OK

@@ -3,13 +3,28 @@
 Each trial gets a fresh graph in its own rclpy context, from actionmap_teleop.graph like
 `teleop`'s: the sim robot (so every trial starts at the home pose with the scene as
 configured), the trial's interface (mode_switch, or joy_input + mapper with the map's
-model), the joystick source, the task monitor (when this process runs it) and the
-`StudyNode` recorder. A trial ends when its
-time is up, when the experimenter types `e`, or when the task monitor publishes an
-outcome on its own (it judged the trial over); otherwise the monitor's end-trial service
-is called and its outcome awaited. The recording is then written to the trial's bag and
-the outcome to outcomes.csv, so an interrupted session loses at most the current trial
-(`--resume` continues after the last completed trial and questionnaire).
+model), the gripper button, the joystick source, the task monitor (when this process runs
+it; its trials are numbered with the study's) and the `StudyNode` recorder.
+
+A trial starts only once its graph is up (joint states), the task monitor answers and the
+joystick source is live (a first Joy received); until then the runner says what is
+missing and waits (`q` + Enter stops the session). It ends when its time is up ("time's
+up"), when the experimenter types `e` (in the first EARLY_END_S s it asks again and the
+trial can then be redone), or when the task monitor publishes an outcome on its own (the
+cup is in the bin); otherwise the monitor's end-trial service is called and its outcome
+awaited. The experimenter sees each outcome. Keys are read only during a trial; what was
+typed before a prompt or a trial is discarded. A trial without any joystick input is never
+saved as a result: it is run again.
+
+Recording: the trial's bag is written as it runs (nodes/study.py, crash-safe); a trial that
+is interrupted (Ctrl-C, a crash) keeps its partial bag as `bag.interrupted<k>` with an
+`interrupted<k>.json` note, and `--resume` runs it again. An interrupted session loses at
+most the current trial's result (`--resume` continues after the last completed trial and
+questionnaire, and says where). The graph's ROS logs go to the participant's `ros.log`,
+not to the participant's terminal (the countdown line stays clean).
+
+Ctrl-D at any prompt stops the session cleanly (`SessionStoppedError`); Ctrl-C interrupts it
+(KeyboardInterrupt); both can be resumed.
 
 Single-blind: everything this module prints names the blind label only, and the graph's
 nodes log at WARN so start-up lines ("loaded SCN map ...") do not reveal the map.
@@ -17,15 +32,18 @@ nodes log at WARN so start-up lines ("loaded SCN map ...") do not reveal the map
 
 from __future__ import annotations
 
+import contextlib
+import os
 import select
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
 from actionmap_teleop.graph import (
+    MODE_SWITCHING,
     Interface,
     JoySource,
     LiveGraph,
@@ -33,11 +51,13 @@ from actionmap_teleop.graph import (
     keep_discovery_local,
     live_loop,
     quiet_loggers,
+    with_overrides,
 )
 from actionmap_teleop.resources import config_file
 from actionmap_teleop.ros.messages import parse_json_message
 from actionmap_teleop.ros.params import load_yaml_parameters
 from actionmap_teleop.study.layout import (
+    SUBTASKS,
     ParticipantDir,
     append_outcome,
     outcome_row,
@@ -62,6 +82,26 @@ from actionmap_teleop.study.questionnaire import (
     read_responses,
 )
 
+JOY_SOURCES = ("joystick", "bag", "script", "sim_user")
+EARLY_END_S = 5.0  # `e` sooner than this into a trial asks again; such a trial can be redone
+READY_TIMEOUT_S = 30.0  # scripted sessions (nobody to wait for): give up on a graph not ready by then
+NO_INPUT_RETRIES = 2  # scripted sessions: a trial without joystick input is run again at most this often
+TASK_TEXT = ("pick the cup on the blue box, pour its contents into the red container, "
+             "drop the cup in the green bin")
+MODE_NAMES = {
+    "xy": "XY translation", "xz": "XZ translation", "yz": "YZ translation",
+    "yaw_pitch": "yaw-pitch rotation", "pitch_roll": "pitch-roll rotation", "yaw_roll": "yaw-roll rotation",
+}
+BUTTON_NAMES = {0: "the trigger", 1: "the thumb button"}  # the study's joystick (mode_switch.yaml)
+
+
+class SessionStoppedError(Exception):
+    """The experimenter stopped the session at a prompt (Ctrl-D, or q while waiting)."""
+
+
+class TrialNotReadyError(RuntimeError):
+    """A scripted session's trial graph did not get ready (say what is missing)."""
+
 
 def protocol_from_config(
     *,
@@ -85,13 +125,25 @@ def protocol_from_config(
     return ProtocolConfig.from_params(params)
 
 
+def gripper_button() -> int:
+    """The joystick button that toggles the gripper (config/gripper_button.yaml)."""
+    return int(load_yaml_parameters(config_file("gripper_button.yaml"), "gripper_button")["button"])
+
+
+def grasp_hint() -> str:
+    b = gripper_button()
+    name = BUTTON_NAMES.get(b)
+    named = f" ({name})" if name else ""
+    return f"To grasp: joystick button {b}{named} closes the gripper; press it again to open."
+
+
 @dataclass
 class SessionOptions:
     study_dir: Path
     participant: int
     protocol: ProtocolConfig
     trial_seconds: float | None = None  # every trial this long (dry runs, tests)
-    joy: str = "joystick"  # joystick | bag | script
+    joy: str = "joystick"  # joystick | bag | script | sim_user (a simulated participant)
     joy_file: str | None = None  # bag folder or script file
     joy_dev: str | None = None
     task_monitor: str = "internal"  # internal | external | none
@@ -103,6 +155,8 @@ class SessionOptions:
     domain_id: int | None = None
     study_overrides: dict[str, Any] = field(default_factory=dict)  # StudyNode parameters
     quiet_graph: bool = True  # graph nodes log at WARN (blinding)
+    ros_log: bool = True  # the graph's ROS logs (stderr) to the participant's ros.log
+    ready_timeout: float = READY_TIMEOUT_S  # scripted sessions only
 
 
 @dataclass
@@ -138,18 +192,30 @@ def describe_event(event: dict[str, Any]) -> str:
 
 
 def format_status(
-    trial: Trial, block_size: int, remaining_s: float, resets: int, last_event: str = ""
+    trial: Trial, block_size: int, remaining_s: float, resets: int, last_event: str = "",
+    mode: str | None = None,
 ) -> str:
     """The countdown line: only the blind label, never the true interface."""
     parts = [
         trial.display_name,
         f"trial {trial.index_in_block}/{block_size} ({trial.phase})",
         f"{_clock(remaining_s)} left",
-        f"resets {resets}",
     ]
+    if mode:
+        parts.append(f"mode: {MODE_NAMES.get(mode, mode)}")
+    parts.append(f"resets {resets}")
     if last_event:
         parts.append(f"last: {last_event}")
     return " | ".join(parts)
+
+
+def describe_outcome(outcome: dict[str, Any] | None, row: dict[str, str]) -> str:
+    """One line for the experimenter: the outcome and which sub-tasks were done."""
+    if outcome is None:
+        return "outcome: none (no outcome from the task monitor)"
+    names = {"picked": "picked", "poured": "poured", "in_bin": "in bin"}
+    done = ", ".join(f"{names[k]} {'yes' if row.get(k) == '1' else 'no'}" for k in SUBTASKS)
+    return f"outcome: {row['outcome']} ({done}), resets {row.get('resets') or '?'}"
 
 
 class TerminalUI:
@@ -182,39 +248,219 @@ class TerminalUI:
             self._status_open = False
 
 
-def _stdin_command(stream: TextIO) -> str | None:
-    """A line typed on the terminal, if one is waiting (never blocks)."""
-    try:
-        ready, _, _ = select.select([stream], [], [], 0)
-    except (ValueError, OSError, TypeError):  # no real file behind it (tests, closed stdin)
+EOF_KEY = "<eof>"  # Keys.line() on Ctrl-D (a terminal) or a closed input
+
+
+class Keys:
+    """Lines typed at the terminal, read without blocking, only while they mean something.
+
+    Reads the file descriptor itself (not Python's buffer), so nothing typed is held back;
+    `discard` drops whatever was typed so far (tcflush on a terminal, else it drains what
+    select() says is waiting), called before every prompt and every trial. A stream without
+    a file descriptor (a StringIO) gives no keys.
+    """
+
+    def __init__(self, stream: TextIO | None) -> None:
+        self.fd: int | None = None
+        self.tty = False
+        self.closed = False
+        self._buffer = b""
+        if stream is not None:
+            try:
+                self.fd = stream.fileno()
+                self.tty = os.isatty(self.fd)
+            except (AttributeError, OSError, ValueError):
+                self.fd = None
+
+    def _ready(self) -> bool:
+        if self.fd is None or self.closed:
+            return False
+        try:
+            ready, _, _ = select.select([self.fd], [], [], 0)
+        except (ValueError, OSError):
+            self.fd = None
+            return False
+        return bool(ready)
+
+    def discard(self) -> None:
+        self._buffer = b""
+        if self.fd is None or self.closed:
+            return
+        if self.tty:
+            import termios
+
+            with contextlib.suppress(termios.error, OSError):
+                termios.tcflush(self.fd, termios.TCIFLUSH)
+            return
+        while self._ready():
+            data = os.read(self.fd, 4096)
+            if not data:
+                self.closed = True
+                return
+
+    def line(self) -> str | None:
+        """The next line typed (stripped, lower case), EOF_KEY on end of input, or None."""
+        if b"\n" not in self._buffer and self._ready():
+            data = os.read(self.fd, 4096)
+            if not data:
+                if not self.tty:  # a closed pipe stays closed; a terminal's Ctrl-D is one key
+                    self.closed = True
+                self._buffer = b""
+                return EOF_KEY
+            self._buffer += data
+        if b"\n" in self._buffer:
+            text, self._buffer = self._buffer.split(b"\n", 1)
+            return text.decode(errors="replace").strip().lower()
         return None
-    if not ready:
-        return None
-    line = stream.readline()
-    return line.strip().lower() if line else None
+
+
+def prompter(input_fn: Callable[[str], str], keys: Keys) -> Callable[[str], str]:
+    """input_fn that first drops what was typed before the prompt; Ctrl-D: SessionStoppedError."""
+
+    def prompt(text: str) -> str:
+        keys.discard()
+        try:
+            return input_fn(text)
+        except EOFError:
+            raise SessionStoppedError("end of input (Ctrl-D) at a prompt") from None
+
+    return prompt
+
+
+@contextlib.contextmanager
+def ros_logs_to(path: Path | None) -> Iterator[None]:
+    """Send this process's stderr (where the ROS nodes log) to `path` while the block runs."""
+    if path is None:
+        yield
+        return
+    path.parent.mkdir(parents=True, exist_ok=True)
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with path.open("ab") as log:
+        os.dup2(log.fileno(), 2)
+        try:
+            yield
+        finally:
+            with contextlib.suppress(Exception):
+                sys.stderr.flush()
+            os.dup2(saved, 2)
+            os.close(saved)
 
 
 # --- the trial graph -----------------------------------------------------------------------------
 
 
-def trial_graph(opts: SessionOptions, trial: Trial) -> list[NodeSpec]:
-    """The trial's nodes: the live loop with the study's recorder and (internal) the task monitor."""
-    interface = Interface(trial.interface, opts.models.get(trial.interface), opts.allow_list)
-    if opts.joy not in ("joystick", "bag", "script"):
-        raise ValueError(f"unknown joystick source {opts.joy!r} (joystick, bag or script)")
+def joy_source(opts: SessionOptions, trial: Trial) -> JoySource:
+    if opts.joy not in JOY_SOURCES:
+        raise ValueError(f"unknown joystick source {opts.joy!r} ({', '.join(JOY_SOURCES)})")
+    if opts.joy == "sim_user":  # a simulated participant, closed loop, for dry runs
+        from actionmap_teleop.study.simulated import TrialSpec, user_overrides
+
+        spec = TrialSpec(trial.interface, seed=1000 * opts.participant + trial.number,
+                         time_limit=trial.duration_s + 30.0, model=opts.models.get(trial.interface),
+                         allow_list=opts.allow_list)
+        return JoySource("sim_user", overrides=user_overrides(spec))
     # A recording starts once the interface and the recorder listen, and goes round again.
     replay = opts.joy != "joystick"
-    joy = JoySource(opts.joy, opts.joy_file, opts.joy_dev, loop=replay,
-                    wait_for_subscribers=2 if replay else 0)
-    return live_loop(interface, joy, task_monitor=opts.task_monitor == "internal",
-                     recorder=opts.study_overrides)
+    return JoySource(opts.joy, opts.joy_file, opts.joy_dev, loop=replay,
+                     wait_for_subscribers=2 if replay else 0)
 
 
-def _spare_path(path: Path) -> Path:
+def trial_graph(opts: SessionOptions, trial: Trial) -> list[NodeSpec]:
+    """The trial's nodes: the live loop with the gripper button, the study's recorder and
+    (internal) the task monitor, which numbers its trial with the study's number."""
+    interface = Interface(trial.interface, opts.models.get(trial.interface), opts.allow_list)
+    specs = live_loop(interface, joy_source(opts, trial), gripper=True,
+                      task_monitor=opts.task_monitor == "internal", recorder=opts.study_overrides)
+    return with_overrides(specs, {"task_monitor": {"first_trial": trial.number}})
+
+
+def _spare(path: Path, kind: str) -> Path:
     k = 1
-    while path.with_name(f"{path.name}.incomplete{k}").exists():
+    while path.with_name(f"{path.name}.{kind}{k}").exists():
         k += 1
-    return path.with_name(f"{path.name}.incomplete{k}")
+    return path.with_name(f"{path.name}.{kind}{k}")
+
+
+def set_aside(bag: Path, kind: str, note: dict[str, Any]) -> Path | None:
+    """Move a trial's bag out of the way as bag.<kind><k> with a <kind><k>.json note beside it."""
+    if not bag.exists():
+        return None
+    spare = _spare(bag, kind)
+    bag.rename(spare)
+    suffix = spare.name.split(".", 1)[1]
+    write_trial_record(bag.parent / f"{suffix}.json", {"bag": spare.name, **note})
+    return spare
+
+
+def _missing(opts: SessionOptions, study, monitor_needed: bool) -> list[str]:
+    missing = []
+    if not study.joint_states_received:
+        missing.append(f"the robot simulation ({study.params['joint_state_topic']})")
+    if monitor_needed and not study.monitor_available():
+        missing.append(f"the task monitor ({study.params['end_trial_service']})")
+    if not study.joy_received:
+        if opts.joy == "joystick":
+            dev = opts.joy_dev or "the joystick device"
+            missing.append(f"joystick input on {study.params['joy_topic']} (nothing from {dev}: "
+                           "is the joystick plugged in and switched on?)")
+        else:
+            missing.append(f"joystick input on {study.params['joy_topic']} (the {opts.joy} source)")
+    return missing
+
+
+def wait_until_ready(opts: SessionOptions, graph, ui: TerminalUI, keys: Keys | None) -> None:
+    """Spin until the graph is up, the monitor answers and a first Joy came; say what is missing.
+
+    Interactive: waits as long as it takes (q + Enter or Ctrl-D: SessionStoppedError). Scripted:
+    TrialNotReadyError after opts.ready_timeout s.
+    """
+    study = graph["study"]
+    internal = opts.task_monitor == "internal"
+    began = time.monotonic()
+    deadline = began + (opts.ready_timeout if keys is None else float("inf"))
+    external_deadline = began + study.params["service_timeout"]
+    warned_external = False
+    shown: list[str] = []
+    shown_at = 0.0
+    if keys is not None:
+        keys.discard()
+    while True:
+        graph.spin_once(0.02)
+        now = time.monotonic()
+        missing = _missing(opts, study, internal)
+        if opts.task_monitor == "external" and not study.monitor_available():
+            if now < external_deadline:
+                missing.append(f"the task monitor ({study.params['end_trial_service']})")
+            elif not warned_external:
+                ui.say(f"  (no task monitor at {study.params['end_trial_service']}: "
+                       "the trial is recorded without an outcome)")
+                warned_external = True
+        if not missing:
+            if shown:
+                ui.say("  ready.")
+            return
+        if now > deadline:
+            raise TrialNotReadyError("the trial cannot start; missing: " + "; ".join(missing))
+        if now - began > 1.0 and (missing != shown or now - shown_at > 15.0):
+            hint = " (q + Enter stops the session)" if keys is not None else ""
+            ui.say("  waiting for: " + "; ".join(missing) + hint)
+            shown, shown_at = missing, now
+        if keys is not None:
+            key = keys.line()
+            if key in ("q", EOF_KEY):
+                raise SessionStoppedError("stopped while waiting for the trial's graph")
+            if key:
+                ui.say("  the trial starts once the graph is ready; q + Enter stops the session")
+
+
+def _ask_redo(prompt: Callable[[str], str], elapsed: float) -> bool:
+    while True:
+        answer = prompt(f"  The trial ended after {elapsed:.1f} s. Redo it? [y/n] ").strip().lower()
+        if answer in ("y", "yes", ""):
+            return True
+        if answer in ("n", "no"):
+            return False
 
 
 def run_trial(
@@ -224,70 +470,109 @@ def run_trial(
     trial: Trial,
     ui: TerminalUI,
     interactive_stdin: TextIO | None,
-) -> TrialResult:
-    from actionmap_teleop.joy.bag import write_messages
-
+    prompt: Callable[[str], str] | None = None,
+) -> TrialResult | None:
+    """One trial; None when it is not a result (no joystick input, or ended early and to be redone)."""
+    keys = Keys(interactive_stdin) if interactive_stdin is not None else None
     block_size = sum(1 for t in schedule.trials if t.block == trial.block)
     scripted_resets = opts.scripted.resets_for(trial.number) if opts.scripted else []
     ended_by, outcome, response_text = "time", None, ""
-    with LiveGraph(trial_graph(opts, trial), domain_id=opts.domain_id) as graph:
-        study = graph["study"]
-        graph.discover()
-        if opts.task_monitor != "none":
-            timeout = study.params["service_timeout"]
-            if not graph.spin_until(study.monitor_available, timeout):
-                ui.say(
-                    f"  (no task monitor at {study.params['end_trial_service']}: "
-                    "the trial is recorded without an outcome)"
-                )
-        ui.say(f"{trial.display_name}, trial {trial.index_in_block}/{block_size} ({trial.phase}): go!")
-        study.start()
-        if opts.task_monitor != "none" and not study.request_start():
-            ui.say(
-                f"  (the task monitor offers no {study.params['reset_trial_service']}: "
-                "it scores from its own start)"
-            )
-        start = time.monotonic()
-        elapsed = 0.0
-        while elapsed < trial.duration_s:
-            graph.spin_once(0.02)
-            elapsed = time.monotonic() - start
-            while scripted_resets and elapsed >= scripted_resets[0]:
-                scripted_resets.pop(0)
-                study.request_reset()
-            command = _stdin_command(interactive_stdin) if interactive_stdin is not None else None
-            if command == "r" and study.request_reset():
-                ui.say("  reset: back to the home pose")
-            elif command == "e":
-                ended_by = "experimenter"
-                break
-            if study.outcome is not None:  # the monitor ended the trial itself
-                ended_by = "task"
-                break
-            last = describe_event(study.events[-1]) if study.events else ""
-            ui.status(format_status(trial, block_size, trial.duration_s - elapsed, study.resets, last))
-        elapsed = min(time.monotonic() - start, trial.duration_s) if ended_by == "time" else elapsed
-        ui.status(format_status(trial, block_size, trial.duration_s - elapsed, study.resets), force=True)
-        ui.end_status()
-        if study.outcome is None and opts.task_monitor != "none":
-            future = study.request_end()
-            if future is not None:
-                graph.spin_until(lambda: study.outcome is not None, study.params["outcome_timeout"])
-                if future.done() and future.result() is not None:
-                    response_text = future.result().message
-        outcome = study.outcome
-        if outcome is None and response_text:  # a monitor may answer with the outcome itself
-            doc = parse_json_message(response_text)
-            outcome = doc if doc is not None and "outcome" in doc else None
-        messages, events, resets = study.stop(), list(study.events), study.resets
-
+    trial_dir = folder.trial_dir(trial)
     bag = folder.bag(trial)
-    bag.parent.mkdir(parents=True, exist_ok=True)
-    if bag.exists():  # left by an interrupted run of this trial: keep it, out of the way
-        bag.rename(_spare_path(bag))
-    count = write_messages(bag, messages) if messages else 0
-    if not messages:
-        bag.mkdir()  # an empty trial folder says "nothing was received", the row says the rest
+    trial_dir.mkdir(parents=True, exist_ok=True)
+    set_aside(bag, "interrupted", {"why": "left by a run of this trial that did not finish"})
+    started, start, elapsed, counts = False, time.monotonic(), 0.0, {}
+    log = folder.root / "ros.log" if opts.ros_log else None
+    try:
+        with ros_logs_to(log), LiveGraph(trial_graph(opts, trial), domain_id=opts.domain_id) as graph:
+            study = graph["study"]
+            graph.discover()
+            wait_until_ready(opts, graph, ui, keys)
+            if keys is not None:
+                keys.discard()  # keys typed before the start mean nothing now
+            ui.say(f"{trial.display_name}, trial {trial.index_in_block}/{block_size} ({trial.phase}): go!")
+            study.start(bag, info={"interface": trial.interface, "source": "study",
+                                   "participant": schedule.participant, "trial": trial.number})
+            started = True
+            if opts.task_monitor != "none" and not study.request_start():
+                ui.say(f"  (the task monitor offers no {study.params['reset_trial_service']}: "
+                       "it scores from its own start)")
+            start = time.monotonic()
+            confirm_end = False
+            while elapsed < trial.duration_s:
+                graph.spin_once(0.02)
+                elapsed = time.monotonic() - start
+                while scripted_resets and elapsed >= scripted_resets[0]:
+                    scripted_resets.pop(0)
+                    study.request_reset()
+                command = keys.line() if keys is not None else None
+                if command == "r":
+                    if study.request_reset():
+                        ui.say("  reset: back to the home pose")
+                elif command == "e" and (confirm_end or elapsed >= EARLY_END_S):
+                    ended_by = "experimenter"
+                    break
+                elif command == "e":
+                    confirm_end = True
+                    ui.say(f"  only {elapsed:.1f} s into the trial: e + Enter again ends it "
+                           "(you can then redo it)")
+                elif command == EOF_KEY:
+                    ui.say("  (Ctrl-D does nothing during a trial: e + Enter ends it, "
+                           "Ctrl-C stops the session)")
+                elif command:
+                    ui.say(f"  unknown key {command!r}: r + Enter = reset to the home pose, "
+                           "e + Enter = end the trial")
+                if study.outcome is not None:  # the monitor ended the trial itself
+                    ended_by = "task"
+                    break
+                last = describe_event(study.events[-1]) if study.events else ""
+                ui.status(format_status(trial, block_size, trial.duration_s - elapsed, study.resets, last,
+                                        study.mode if trial.interface == MODE_SWITCHING else None))
+            elapsed = min(time.monotonic() - start, trial.duration_s) if ended_by == "time" else elapsed
+            mode = study.mode if trial.interface == MODE_SWITCHING else None
+            ui.status(format_status(trial, block_size, trial.duration_s - elapsed, study.resets, mode=mode),
+                      force=True)
+            ui.end_status()
+            ui.say({"time": "  time's up: the trial is over.",
+                    "experimenter": f"  trial ended by the experimenter after {elapsed:.1f} s.",
+                    "task": f"  trial ended after {elapsed:.1f} s: the cup is in the green bin."}[ended_by])
+            if study.outcome is None and opts.task_monitor != "none":
+                future = study.request_end()
+                if future is not None:
+                    graph.spin_until(lambda: study.outcome is not None, study.params["outcome_timeout"])
+                    if future.done() and future.result() is not None:
+                        response_text = future.result().message
+            graph.spin_for(0.1)  # the last messages into the bag
+            outcome = study.outcome
+            if outcome is None and response_text:  # a monitor may answer with the outcome itself
+                doc = parse_json_message(response_text)
+                outcome = doc if doc is not None and "outcome" in doc else None
+            study.stop()
+            counts, events, resets = dict(study.recorded), list(study.events), study.resets
+            bag_error = study.stream.error if study.stream is not None else None
+    except BaseException as err:
+        if started:  # the graph (and with it the bag's writer) is gone: the bag is finished
+            spare = set_aside(bag, "interrupted", {
+                "why": type(err).__name__ + (f": {err}" if str(err) else ""),
+                "elapsed_s": round(time.monotonic() - start, 3)})
+            if spare is not None:
+                ui.say(f"\n  trial interrupted: its recording so far is kept in "
+                       f"{spare.relative_to(folder.root)}")
+        raise
+
+    count = sum(counts.values())
+    joy = counts.get(study.params["joy_topic"], 0)
+    if bag_error is not None:
+        ui.say(f"  warning: the bag could not be written completely: {bag_error}")
+    if joy == 0:
+        set_aside(bag, "noinput", {"why": "no joystick input during the trial", "elapsed_s": elapsed})
+        ui.say("  no joystick input during this trial: it is not saved and will be run again.")
+        return None
+    early = ended_by == "experimenter" and elapsed < EARLY_END_S
+    if early and prompt is not None and _ask_redo(prompt, elapsed):
+        set_aside(bag, "redone", {"why": "ended early, redone", "elapsed_s": elapsed})
+        ui.say("  the trial will be run again.")
+        return None
     row = outcome_row(
         schedule.participant,
         trial,
@@ -298,7 +583,7 @@ def run_trial(
         bag=str(bag.relative_to(folder.root)) if count else "",
     )
     write_trial_record(
-        folder.trial_dir(trial) / "trial.json",
+        trial_dir / "trial.json",
         {
             "trial": trial.__dict__,
             "elapsed_s": elapsed,
@@ -306,13 +591,13 @@ def run_trial(
             "outcome": outcome,
             "study_resets": resets,
             "messages": count,
+            "topics": counts,
             "events": events,
             "end_trial_response": response_text,
         },
     )
     append_outcome(folder.outcomes, row)
-    if outcome is None and opts.task_monitor != "none":
-        ui.say("  no outcome from the task monitor for this trial")
+    ui.say("  " + describe_outcome(outcome, row))
     return TrialResult(trial, row, outcome, count, events)
 
 
@@ -349,32 +634,61 @@ def _prepare_folder(opts: SessionOptions, schedule: Schedule) -> tuple[Participa
     return folder, done_trials, done_labels
 
 
+def where_it_picks_up(schedule: Schedule, done_trials: set[int], done_labels: set[str]) -> str:
+    """What a resumed session does next, in the participant's words (blind labels only)."""
+    for block in schedule.blocks():
+        first = block[0]
+        for trial in block:
+            if trial.number not in done_trials:
+                return (f"trial {trial.number} of {len(schedule.trials)}: {trial.display_name}, "
+                        f"trial {trial.index_in_block}/{len(block)} ({trial.phase})")
+        if first.label not in done_labels:
+            return f"the questionnaire for {first.display_name}"
+    return "nothing: the session is complete"
+
+
 def run_session(
     opts: SessionOptions,
     ui: TerminalUI | None = None,
     input_fn: Callable[[str], str] = input,
     stdin: TextIO | None = None,
 ) -> SessionResult:
-    """The participant's whole session; returns what was recorded."""
+    """The participant's whole session; returns what was recorded.
+
+    Raises SessionStoppedError (Ctrl-D at a prompt, q while waiting), KeyboardInterrupt (Ctrl-C),
+    TrialNotReadyError (a scripted session whose graph never got ready).
+    """
     keep_discovery_local()
+    os.environ.setdefault("RCUTILS_COLORIZED_OUTPUT", "0")  # plain text in ros.log
     ui = ui or TerminalUI()
     schedule = make_schedule(opts.participant, opts.protocol)
     if opts.trial_seconds is not None:
         schedule = with_trial_seconds(schedule, opts.trial_seconds)
+    resumed = opts.resume and participant_dir(opts.study_dir, opts.participant).schedule.exists()
     folder, done_trials, done_labels = _prepare_folder(opts, schedule)
     if opts.quiet_graph:
         quiet_loggers()
     interactive = opts.scripted is None
     stdin = stdin if stdin is not None else (sys.stdin if interactive else None)
+    keys = Keys(stdin)
+    prompt = prompter(input_fn, keys)
     results: list[TrialResult] = []
     responses = []
     ui.say(
         f"Participant {opts.participant}: {len(schedule.blocks())} interfaces, "
-        f"{len(schedule.trials)} trials. Task: pick the cup on the blue box, pour it into the red "
-        "container, drop the cup in the green box."
+        f"{len(schedule.trials)} trials. Task: {TASK_TEXT}."
     )
+    ui.say(grasp_hint())
     if interactive:
         ui.say("During a trial: r + Enter = reset to the home pose, e + Enter = end the trial.")
+    if resumed:
+        interrupted = sorted(str(p.relative_to(folder.root)) for p in folder.root.glob("trials/*/bag*")
+                             if p.name == "bag" or ".interrupted" in p.name)
+        next_up = where_it_picks_up(schedule, done_trials, done_labels)
+        ui.say(f"Resuming: {len(done_trials)} of {len(schedule.trials)} trials and {len(done_labels)} "
+               f"questionnaire(s) done; picking up at {next_up}.")
+        if interrupted:
+            ui.say("  recordings of interrupted trials (kept): " + ", ".join(interrupted))
     for block in schedule.blocks():
         first = block[0]
         if all(t.number in done_trials for t in block) and first.label in done_labels:
@@ -383,17 +697,26 @@ def run_session(
         for trial in block:
             if trial.number in done_trials:
                 continue
-            if opts.wait_for_enter:
-                input_fn(
-                    f"Press Enter to start trial {trial.index_in_block}/{len(block)} ({trial.phase}, "
-                    f"{_clock(trial.duration_s)}) "
-                )
-            results.append(run_trial(opts, folder, schedule, trial, ui, stdin))
+            retries = 0
+            while True:
+                if opts.wait_for_enter:
+                    prompt(
+                        f"Press Enter to start trial {trial.index_in_block}/{len(block)} ({trial.phase}, "
+                        f"{_clock(trial.duration_s)}) "
+                    )
+                result = run_trial(opts, folder, schedule, trial, ui, stdin if interactive else None,
+                                   prompt if interactive else None)
+                if result is not None:
+                    results.append(result)
+                    break
+                retries += 1
+                if not interactive and retries > NO_INPUT_RETRIES:
+                    raise TrialNotReadyError(f"trial {trial.number} got no joystick input in {retries} tries")
         if first.label not in done_labels:
             if opts.scripted is not None:
                 answers = opts.scripted.answers(first.label)
             else:
-                answers = ask(first.display_name, input_fn, ui.say)
+                answers = ask(first.display_name, prompt, ui.say)
             response = make_response(schedule.participant, first.block, first.label, first.interface, answers)
             append_response(folder.questionnaire, response)
             responses.append(response)
