@@ -26,7 +26,7 @@ questionnaires:
   A:
     tlx: {mental: 60, physical: 50, temporal: 45, performance: 40, effort: 55, frustration: 35}
     likert: {intuitive: 3, precise: 2, smooth: 4, undo: 3, control: 7}
-resets: {2: [1.2]}   # after the monitor's 1 s start grace, so it counts
+resets: {2: [0.3]}   # right at the start: the study and the monitor both count it
 """
 
 
@@ -83,6 +83,12 @@ def test_one_participant_end_to_end(tmp_path: Path, capfd) -> None:
     # Single-blind: the participant's terminal names the label only, even in the nodes' logs.
     assert "interface A, trial 2/2 (testing)" in out and "mode switching" in out
     assert "scn" not in (out + err).lower().replace(str(tmp_path).lower(), "")
+    # The screen names the grasp button (config/gripper_button.yaml) and the README's words.
+    assert "joystick button 0 (the trigger) closes the gripper" in out and "green bin" in out
+    assert "green box" not in out
+    assert out.count("time's up") == 4 and out.count("outcome: ") == 4
+    assert "[WARN]" not in out + err and "[ERROR]" not in out + err  # ROS logs go to ros.log
+    assert (folder / "ros.log").exists()
 
     with (folder / "outcomes.csv").open() as f:
         rows = list(csv.DictReader(f))
@@ -97,14 +103,22 @@ def test_one_participant_end_to_end(tmp_path: Path, capfd) -> None:
         bag = folder / "trials" / trial / "bag"
         assert r["bag"] == f"trials/{trial}/bag" and float(r["elapsed_s"]) == pytest.approx(1.5, abs=0.1)
         topics = bag_topics(bag)
-        assert {"/joy", "/joint_states", "/hand_pose"} <= set(topics)
+        assert {"/joy", "/joint_states", "/hand_pose", "/forward_velocity_controller/commands",
+                "/cup_state", "/cup_pose", "/run_info"} <= set(topics), topics
+        if r["interface"] == "mode_switching":
+            assert "/mode_switch/mode" in topics
+        else:
+            assert "/action" in topics
         assert _hand_travel(bag) > 0.002, f"{trial}: the scripted stick did not move the hand"
         record = json.loads((folder / "trials" / trial / "trial.json").read_text())
         assert {"/task/events", "/task/outcome"} <= set(topics)
         assert r["outcome"] in ("full", "partial", "failure") and r["missing_keys"] == ""
         assert record["outcome"]["outcome"] == r["outcome"]
         assert record["events"][0]["event"] == "trial_started"
-    assert rows[1]["resets"] == "1", "the monitor did not see the participant's reset"
+        assert {e["trial"] for e in record["events"]} == {int(r["trial"])}  # the study's number
+        assert record["outcome"]["trial"] == int(r["trial"])
+        assert r["resets"] == r["study_resets"], "the study and the monitor count resets alike"
+    assert rows[1]["resets"] == "1", "the monitor did not count the participant's reset at 0.3 s"
 
     with (folder / "questionnaire.csv").open() as f:
         q = list(csv.DictReader(f))

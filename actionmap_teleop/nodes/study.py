@@ -141,6 +141,8 @@ class StudyNode(Node):
         if info is not None:
             topic, msgtype, text = run_info_message(info)
             self._record(topic, msgtype, String(data=text))
+        if self.mode is not None:  # latched, so it came before the start: the trial's first mode
+            self._record(self.params["mode_topic"], "std_msgs/msg/String", String(data=self.mode))
         self.recording = True
 
     def stop(self) -> list[tuple[str, str, int, Any]]:

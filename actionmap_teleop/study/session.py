@@ -356,7 +356,7 @@ def joy_source(opts: SessionOptions, trial: Trial) -> JoySource:
     if opts.joy == "sim_user":  # a simulated participant, closed loop, for dry runs
         from actionmap_teleop.study.simulated import TrialSpec, user_overrides
 
-        spec = TrialSpec(trial.interface, seed=1000 * opts.participant + trial.number,
+        spec = TrialSpec(trial.interface, seed=100 * (opts.participant - 1) + trial.number - 1,
                          time_limit=trial.duration_s + 30.0, model=opts.models.get(trial.interface),
                          allow_list=opts.allow_list)
         return JoySource("sim_user", overrides=user_overrides(spec))
