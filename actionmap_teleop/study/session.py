@@ -399,7 +399,7 @@ def _missing(opts: SessionOptions, study, monitor_needed: bool) -> list[str]:
         missing.append(f"the robot simulation ({study.params['joint_state_topic']})")
     if monitor_needed and not study.monitor_available():
         missing.append(f"the task monitor ({study.params['end_trial_service']})")
-    if not study.joy_received:
+    if not study.joy_received and opts.joy != "sim_user":  # the simulated user starts with the trial
         if opts.joy == "joystick":
             dev = opts.joy_dev or "the joystick device"
             missing.append(f"joystick input on {study.params['joy_topic']} (nothing from {dev}: "
@@ -484,7 +484,10 @@ def run_trial(
     started, start, elapsed, counts = False, time.monotonic(), 0.0, {}
     log = folder.root / "ros.log" if opts.ros_log else None
     try:
-        with ros_logs_to(log), LiveGraph(trial_graph(opts, trial), domain_id=opts.domain_id) as graph:
+        # A simulated participant is live by construction; its clock starts with the trial.
+        hold = ("sim_user",) if opts.joy == "sim_user" else ()
+        specs = trial_graph(opts, trial)
+        with ros_logs_to(log), LiveGraph(specs, domain_id=opts.domain_id, hold=hold) as graph:
             study = graph["study"]
             graph.discover()
             wait_until_ready(opts, graph, ui, keys)
@@ -497,6 +500,9 @@ def run_trial(
             if opts.task_monitor != "none" and not study.request_start():
                 ui.say(f"  (the task monitor offers no {study.params['reset_trial_service']}: "
                        "it scores from its own start)")
+            if hold:
+                graph.spin_for(0.1)  # the set-up reset first
+                graph.start("sim_user")
             start = time.monotonic()
             confirm_end = False
             while elapsed < trial.duration_s:
