@@ -1,0 +1,198 @@
+"""Two participants through `study` on a pseudo-terminal, as an experimenter runs it: Ctrl-C and
+Ctrl-D at the prompts and during a trial stop it cleanly (documented exit codes, no traceback),
+`--resume` says where it picks up and carries on, an interrupted trial keeps its partial bag,
+and every trial is scored; the simulated participant (`--joy sim_user`, on AE) grasps with the
+gripper. (Whether a 25 s AE trial is a full success depends on the machine's load: the sure
+full success is test_study_gripper_task.py's.)
+`--show-schedule | head` ends quietly too (exit 141)."""
+
+from __future__ import annotations
+
+import csv
+import fcntl
+import hashlib
+import os
+import re
+import select
+import subprocess
+import sys
+import termios
+import time
+from pathlib import Path
+
+from ros_graph import next_domain_id
+
+from actionmap_teleop.joy.bag import bag_topics
+from actionmap_teleop.resources import model_file
+
+REPO = Path(__file__).resolve().parents[1]
+ANSI = re.compile(rb"\x1b\[[0-9;]*[A-Za-z]|\r")
+
+
+class Terminal:
+    """`study` with a pseudo-terminal as its controlling terminal (Ctrl-C, Ctrl-D as typed)."""
+
+    def __init__(self, argv: list[str]) -> None:
+        master, slave = os.openpty()
+        env = {**os.environ, "PYTHONPATH": str(REPO), "PYTHONUNBUFFERED": "1"}
+
+        def controlling_tty() -> None:
+            os.setsid()
+            fcntl.ioctl(0, termios.TIOCSCTTY, 0)
+
+        self.proc = subprocess.Popen([sys.executable, "-c", "from actionmap_teleop.cli.study import main; "
+                                      "raise SystemExit(main())", *argv],
+                                     stdin=slave, stdout=slave, stderr=slave, env=env, cwd=REPO,
+                                     preexec_fn=controlling_tty)
+        os.close(slave)
+        self.master = master
+        self.seen = b""
+        self.pos = 0  # expect() searches from here
+
+    def _read(self, timeout: float) -> None:
+        ready, _, _ = select.select([self.master], [], [], timeout)
+        if ready:
+            try:
+                self.seen += os.read(self.master, 65536)
+            except OSError:  # the child closed the terminal
+                time.sleep(timeout)
+
+    def expect(self, text: str, timeout: float = 90.0) -> None:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            k = self.screen().find(text, self.pos)
+            if k >= 0:
+                self.pos = k + len(text)
+                return
+            self._read(0.1)
+        raise AssertionError(f"timed out waiting for {text!r}; screen:\n{self.screen()[-3000:]}")
+
+    def send(self, data: str) -> None:
+        os.write(self.master, data.encode())
+
+    def screen(self) -> str:
+        return ANSI.sub(b"", self.seen).decode(errors="replace")
+
+    def wait(self, timeout: float = 60.0) -> int:
+        end = time.monotonic() + timeout
+        while self.proc.poll() is None and time.monotonic() < end:
+            self._read(0.1)
+        self._read(0.2)
+        code = self.proc.wait(timeout=60.0)
+        os.close(self.master)
+        assert "Traceback" not in self.screen(), self.screen()
+        return code
+
+
+ANSWERS = ["40", "30", "20", "10", "30", "20", "5", "4", "6", "5", "4"]  # 6 TLX, 5 Likert
+
+
+def _answer_questionnaire(term: Terminal) -> None:
+    for answer in ANSWERS:
+        term.expect("]: ")
+        term.send(answer + "\n")
+
+
+def test_two_participants_on_a_terminal(tmp_path: Path) -> None:
+    allow = tmp_path / "allow.txt"
+    allow.write_text(hashlib.sha256(model_file("ae.pt").read_bytes()).hexdigest() + "  ae.pt\n")
+    study = tmp_path / "study"
+
+    def argv(participant: int, *more: str) -> list[str]:
+        return ["--participant", str(participant), "--study-dir", str(study), "--no-baseline", "--maps", "ae",
+                "--training-trials", "1", "--testing-trials", "1", "--trial-seconds", "25",
+                "--joy", "sim_user", "--allow-list", str(allow), "--domain-id", str(next_domain_id()), *more]
+
+    transcript = []
+    # Participant 1, run 1: Ctrl-C at the first "Press Enter".
+    term = Terminal(argv(1))
+    term.expect("Press Enter to start trial 1/2")
+    term.send("\x03")
+    assert term.wait() == 130 and "continue later with --resume" in term.screen()
+    transcript.append(term.screen())
+
+    # Run 2: it says where it picks up; Ctrl-C during the trial keeps the partial bag.
+    term = Terminal(argv(1, "--resume"))
+    term.expect("picking up at trial 1 of 2: interface A, trial 1/2 (training)")
+    term.expect("Press Enter to start trial 1/2")
+    term.send("e\n")  # typed at the prompt: the Enter starts the trial, the e is no key of the trial
+    term.expect(": go!")
+    time.sleep(2.0)
+    term.send("\x03")
+    assert term.wait() == 130
+    assert "its recording so far is kept in trials/01_ae/bag.interrupted1" in term.screen()
+    transcript.append(term.screen())
+    partial = study / "participant_01" / "trials" / "01_ae"
+    assert "/joint_states" in bag_topics(partial / "bag.interrupted1")
+    assert (partial / "interrupted1.json").is_file()
+    assert not (study / "participant_01" / "outcomes.csv").exists()
+
+    # Run 3: Ctrl-D at the prompt ends cleanly (exit 3).
+    term = Terminal(argv(1, "--resume"))
+    term.expect("Press Enter to start trial 1/2")
+    term.send("\x04")
+    assert term.wait() == 3 and "stopped (end of input (Ctrl-D) at a prompt)" in term.screen()
+    transcript.append(term.screen())
+
+    # Run 4: both trials; Ctrl-D at the first questionnaire question.
+    term = Terminal(argv(1, "--resume"))
+    term.expect("Press Enter to start trial 1/2")
+    term.send("\n")
+    term.expect("outcome: ", timeout=120)
+    term.expect("Press Enter to start trial 2/2")
+    term.send("\n")
+    term.expect("outcome: ", timeout=120)
+    term.expect("]: ")
+    term.send("\x04")
+    assert term.wait() == 3
+    screen = term.screen()
+    transcript.append(screen)
+    assert "mode:" not in screen  # a learned map has no modes; the countdown line is clean:
+    assert "[WARN]" not in screen and "[ERROR]" not in screen  # ROS logs go to ros.log
+
+    # Run 5: picks up at the questionnaire, then completes.
+    term = Terminal(argv(1, "--resume"))
+    term.expect("picking up at the questionnaire for interface A")
+    _answer_questionnaire(term)
+    term.expect("Session complete")
+    assert term.wait() == 0
+    transcript.append(term.screen())
+
+    # Participant 2 in one go, Ctrl-C at a questionnaire prompt and --resume to finish.
+    term = Terminal(argv(2))
+    for n in (1, 2):
+        term.expect(f"Press Enter to start trial {n}/2")
+        term.send("\n")
+        term.expect("outcome: ", timeout=120)
+    term.expect("]: ")
+    term.send("\x03")
+    assert term.wait() == 130
+    term = Terminal(argv(2, "--resume"))
+    term.expect("picking up at the questionnaire for interface A")
+    _answer_questionnaire(term)
+    assert term.wait() == 0
+
+    grasped = []
+    for participant in (1, 2):
+        folder = study / f"participant_{participant:02d}"
+        with (folder / "outcomes.csv").open() as f:
+            rows = list(csv.DictReader(f))
+        assert [r["trial"] for r in rows] == ["1", "2"]
+        for r in rows:
+            assert r["outcome"] in ("full", "partial", "failure") and r["missing_keys"] == "", r
+            assert r["resets"] == r["study_resets"]
+            grasped.append(r["picked"] == "1" and "/gripper/command" in bag_topics(folder / r["bag"]))
+        with (folder / "questionnaire.csv").open() as f:
+            assert len(list(csv.DictReader(f))) == 1
+    assert any(grasped), "no trial grasped the cup with the gripper"
+    Path(os.environ.get("STUDY_PTY_TRANSCRIPT", tmp_path / "transcript.txt")).write_text(
+        "\n=====\n".join(transcript))
+
+    # --show-schedule into a pipe its reader closed (`| head`): no BrokenPipeError traceback.
+    proc = subprocess.Popen([sys.executable, "-c", "from actionmap_teleop.cli.study import main; "
+                             "raise SystemExit(main())", "--participant", "1", "--show-schedule"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=REPO,
+                            env={**os.environ, "PYTHONPATH": str(REPO)})
+    proc.stdout.close()  # the reader is gone before the first line
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=60) == 141 and "Traceback" not in err, err
