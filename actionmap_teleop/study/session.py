@@ -688,8 +688,10 @@ def run_session(
     if interactive:
         ui.say("During a trial: r + Enter = reset to the home pose, e + Enter = end the trial.")
     if resumed:
+        done_dirs = {folder.trial_dir(t) for t in schedule.trials if t.number in done_trials}
         interrupted = sorted(str(p.relative_to(folder.root)) for p in folder.root.glob("trials/*/bag*")
-                             if p.name == "bag" or ".interrupted" in p.name)
+                             if p.is_dir() and (".interrupted" in p.name
+                                                or (p.name == "bag" and p.parent not in done_dirs)))
         next_up = where_it_picks_up(schedule, done_trials, done_labels)
         ui.say(f"Resuming: {len(done_trials)} of {len(schedule.trials)} trials and {len(done_labels)} "
                f"questionnaire(s) done; picking up at {next_up}.")
