@@ -86,6 +86,8 @@ def test_one_participant_end_to_end(tmp_path: Path, capfd) -> None:
     # The screen names the grasp button (config/gripper_button.yaml) and the README's words.
     assert "joystick button 0 (the trigger) closes the gripper" in out and "green bin" in out
     assert "green box" not in out
+    assert "mode switching | trial 1/2 (training) | 00:00 left | mode: XY translation" in out
+    assert "interface A | trial 1/2 (training) | 00:00 left | resets 0" in out  # no mode for a map
     assert out.count("time's up") == 4 and out.count("outcome: ") == 4
     assert "[WARN]" not in out + err and "[ERROR]" not in out + err  # ROS logs go to ros.log
     assert (folder / "ros.log").exists()
