@@ -12,6 +12,7 @@ from actionmap_teleop.study.stats import (
     min_wilcoxon_p,
     min_wilcoxon_p_adjusted,
     participants_needed,
+    wilcoxon_method,
     wilcoxon_pairs,
 )
 
@@ -40,7 +41,8 @@ def _holm(p: list[float]) -> list[float]:
 def test_wilcoxon_holm_equals_direct_computation() -> None:
     scores, m = _scores()
     pairs = wilcoxon_pairs(scores, INTERFACES)
-    direct = [sps.wilcoxon(m[:, i], m[:, j]) for i, j in combinations(range(4), 2)]
+    direct = [sps.wilcoxon(m[:, i], m[:, j], method=wilcoxon_method(m[:, i] - m[:, j]))
+              for i, j in combinations(range(4), 2)]
     assert [(q.a, q.b) for q in pairs] == list(combinations(INTERFACES, 2))
     assert [q.p for q in pairs] == pytest.approx([d.pvalue for d in direct], rel=1e-12)
     assert [q.w for q in pairs] == pytest.approx([d.statistic for d in direct])

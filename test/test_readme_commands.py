@@ -31,19 +31,82 @@ def not_runnable(reason: str) -> tuple[str, str]:
     return ("not runnable", reason)
 
 
-HOW: dict[str, tuple[str, str]] = {}
+CLI = "test_ros2_cli_drives_the_arm.py::"
+ROS_PATH = covered(CLI + "test_ros2_run_topic_pub_service_call_and_params")  # the same steps, in a temp dir
+HOW: dict[str, tuple[str, str]] = {
+    # Quick start
+    "make demo": covered("test_teleop_main_job.py::test_the_main_job_does_the_task"),
+    "make test": not_runnable("it runs this suite (.ci/run runs it on a fresh clone)"),
+    ".venv/bin/teleop --map scn --user sim":
+        covered("test_teleop_main_job.py::test_the_simulated_user_drives_live"),
+    ".venv/bin/teleop --map mode_switching --user sim --seed 3 --duration 60":
+        covered("test_teleop_main_job.py::test_the_simulated_user_drives_live"),
+    # Watching a run
+    ".venv/bin/teleop --map scn --video out/teleop_scn.mp4":
+        covered("test_teleop_video.py::test_teleop_video_records_and_renders"),
+    ".venv/bin/render out/teleop_scn_bag -o out/again.mp4 --fps 30 --size 1280x720":
+        covered("test_render_video.py::test_a_bag_renders_to_an_mp4_and_a_strip"),
+    ".venv/bin/render out/teleop_scn_bag --no-video --strip docs/teleop_scn_strip.png --strip-frames 6":
+        covered("test_render_video.py::test_a_bag_renders_to_an_mp4_and_a_strip"),
+    ".venv/bin/study_sim --trials 1 --interfaces scn --out out/sim --video":
+        covered("test_study_sim_video.py::test_each_trial_gets_its_video"),
+    ".venv/bin/teleop --map scn --viewer":
+        covered("test_viewer_xvfb.py::test_the_viewer_shows_the_arm_under_xvfb"),
+    # The ROS-native path, ROS from the wheels
+    "make .venv/.installed": not_runnable("the set-up step; .ci/run's `make test` runs it before this suite"),
+    "export AMENT_PREFIX_PATH=$PWD/.venv PATH=$PWD/.venv/bin:$PATH": ROS_PATH,
+    "mkdir -p ~/ws/src && git clone . ~/ws/src/actionmap_teleop && cd ~/ws": ROS_PATH,
+    "colcon build --packages-select actionmap_teleop": ROS_PATH,
+    "source install/setup.bash": ROS_PATH,
+    "ros2 run actionmap_teleop sim_robot": ROS_PATH,
+    "ros2 run actionmap_teleop joy_input": ROS_PATH,
+    "ros2 run actionmap_teleop mapper": ROS_PATH,
+    "ros2 run actionmap_teleop joy_player": not_runnable(
+        "the same `ros2 run` as the three above (tested there); the player itself: test_joy_processes.py"),
+    # ... and from /opt/ros/jazzy
+    "source /opt/ros/jazzy/setup.bash": not_runnable("no /opt/ros/jazzy here: ROS comes from the wheels"),
+    "python3 -m venv --system-site-packages ~/ws/venv": not_runnable("the /opt/ros path (no ROS here)"),
+    "~/ws/venv/bin/pip install torch==2.13.0 mujoco pin example-robot-data rosbags numpy pyyaml matplotlib "
+    "scipy tqdm colcon-common-extensions": not_runnable("the /opt/ros path (no ROS install here)"),
+    "mkdir -p ~/ws/src && cd ~/ws/src && git clone <this repository> actionmap_teleop && cd ~/ws":
+        not_runnable("the /opt/ros path; `<this repository>` is the reader's URL"),
+    "~/ws/venv/bin/colcon build --packages-select actionmap_teleop": not_runnable("the /opt/ros path"),
+    # Training a map
+    ".venv/bin/train --data robotasks9:../shared/datasets/robotasks9/pouring --map scn --epochs 3 "
+    "--out my_scn.pt": (RUN, "the training block, in order"),
+    "sha256sum my_scn.pt >> my_maps.txt": (RUN, "the training block, in order"),
+    ".venv/bin/teleop --map scn --model my_scn.pt --allow-list my_maps.txt --duration 5":
+        (RUN, "the training block, in order"),
+    # User study
+    ".venv/bin/study --participant 1 --study-dir study --joy sim_user --trial-seconds 20 --training-trials 1 "
+    "--testing-trials 1": covered("test_study_pty_session.py::test_two_participants_on_a_terminal"),
+    ".venv/bin/analyze --demo-data demo_study": (RUN, "the analysis block, in order"),
+    ".venv/bin/analyze demo_study --out demo_study/report": (RUN, "the analysis block, in order"),
+    ".venv/bin/study_sim --trials 3 --interfaces mode_switching,scn,scn_loss,scl,ae,ae_loss "
+    "--out out/study_sim --seed 0":
+        covered("test_study_sim_outputs.py::test_study_sim_writes_bags_table_and_chart"),
+    # Experiments
+    ".venv/bin/evaluate all --quick --out out/eval_quick":
+        covered("test_eval_all_quick_shared.py::test_evaluate_all_quick_on_robotasks9"),
+}
 
 
-def readme_commands() -> list[str]:
-    """The command lines of the README's ```bash blocks: comments stripped, continuations joined."""
+def readme_blocks() -> list[list[str]]:
+    """The command lines of each of the README's ```bash blocks: comments stripped, continuations joined."""
     text = (ROOT / "README.md").read_text()
-    commands = []
+    blocks = []
     for block in re.findall(r"```bash\n(.*?)```", text, re.S):
+        commands = []
         for line in block.replace("\\\n", " ").splitlines():
             command = re.sub(r"\s+#.*$", "", line).strip()
             if command and not command.startswith("#"):
                 commands.append(re.sub(r"\s+", " ", command))
-    return commands
+        blocks.append(commands)
+    return blocks
+
+
+def readme_commands() -> list[str]:
+    return [command for block in readme_blocks() for command in block]
 
 
 def test_every_readme_command_is_accounted_for() -> None:
@@ -62,24 +125,29 @@ def test_every_readme_command_is_accounted_for() -> None:
             assert how in (RUN, "not runnable") and detail, command
 
 
-def run_verbatim(command: str, tmp_path: Path, timeout: float) -> subprocess.CompletedProcess:
-    """`command` in bash, from tmp_path/work with tmp_path/shared -> ../shared, the venv on PATH."""
+def scratch(tmp_path: Path) -> Path:
+    """A folder to run README commands from as from the repository root: .venv and ../shared resolve."""
     work = tmp_path / "work"
     work.mkdir()
+    (work / ".venv").symlink_to(VENV_BIN.parent)
     shared = ROOT.parent / "shared"
     if shared.is_dir():
         (tmp_path / "shared").symlink_to(shared)
-    env = dict(os.environ, PATH=f"{VENV_BIN}:{os.environ.get('PATH', '')}")
-    return subprocess.run(["bash", "-c", command], cwd=work, env=env, capture_output=True, text=True,
-                          timeout=timeout)
+    return work
 
 
-RUN_COMMANDS = [c for c, (how, _) in HOW.items() if how == RUN]
+def runnable_blocks() -> list[list[str]]:
+    return [[c for c in block if HOW.get(c, ("",))[0] == RUN] for block in readme_blocks()
+            if any(HOW.get(c, ("",))[0] == RUN for c in block)]
 
 
-@pytest.mark.parametrize("command", RUN_COMMANDS)
-def test_readme_command_runs(command: str, tmp_path: Path) -> None:
-    if "../shared/" in command and shared_robotasks9() is None:
+@pytest.mark.parametrize("block", runnable_blocks(), ids=lambda block: block[0].split()[0].rsplit("/")[-1])
+def test_readme_block_runs_verbatim(block: list[str], tmp_path: Path) -> None:
+    if any("../shared/" in c for c in block) and shared_robotasks9() is None:
         pytest.skip("needs ../shared/datasets/robotasks9, which this checkout does not have beside it")
-    done = run_verbatim(command, tmp_path, timeout=600)
-    assert done.returncode == 0, f"$ {command}\n{done.stdout[-3000:]}\n{done.stderr[-3000:]}"
+    work = scratch(tmp_path)
+    env = dict(os.environ, PATH=f"{VENV_BIN}:{os.environ.get('PATH', '')}")
+    for command in block:  # in the README's order, in one folder: each may use what the last wrote
+        done = subprocess.run(["bash", "-c", command], cwd=work, env=env, capture_output=True, text=True,
+                              timeout=600)
+        assert done.returncode == 0, f"$ {command}\n{done.stdout[-3000:]}\n{done.stderr[-3000:]}"

@@ -234,6 +234,14 @@ class WilcoxonPair:
     significant: bool
 
 
+def wilcoxon_method(d: np.ndarray) -> str:
+    """scipy's exact null distribution without ties or zero differences, else the normal
+    approximation with the tie correction. (scipy's default with ties is a permutation test
+    over all 2^n sign flips: 2 s a pair at n = 12, minutes for a report.)"""
+    nonzero = np.abs(d[d != 0])
+    return "exact" if len(nonzero) == len(d) and len(np.unique(nonzero)) == len(nonzero) else "asymptotic"
+
+
 def wilcoxon_pairs(
     scores: Mapping[str, Mapping[int, float]],
     interfaces: Sequence[str],
@@ -253,7 +261,7 @@ def wilcoxon_pairs(
         if nonzero == 0:  # no participant told them apart: no evidence of a difference
             w, p = math.nan, 1.0
         else:
-            r = sps.wilcoxon(col[a], col[b])
+            r = sps.wilcoxon(col[a], col[b], method=wilcoxon_method(d))
             w, p = float(r.statistic), float(r.pvalue)
         rows.append((a, b, nonzero, float(np.median(d)), w, p))
     p_adj = adjust_pvalues([r[-1] for r in rows], adjust)
