@@ -36,6 +36,9 @@ f64 = st.one_of(st.floats(), st.sampled_from([math.nan, math.inf, -1e300, 0.0]))
 # Offsets of the stamp from now (s): fresh ones well inside the timeout, late, future, other clocks.
 OFFSETS = [0.0, 0.05, -0.05, -0.1, 0.1, -0.3, 0.3, -1.0, 1.0, -5.0, 5.0, -3600.0, 3600.0, "zero", "extreme"]
 FRESH = {0.0, 0.05, -0.05, -0.1, 0.1}
+# An unstamped Joy or action (stamp 0, `ros2 topic pub` without `stamp: now`) is taken with the
+# time it was received (one WARN), so it is fresh; an unstamped joint state stays stale.
+JOY_FRESH = FRESH | {"zero"}
 GOOD_STATES = {"good", "reordered", "extra"}
 MOVED: list[StatusCode] = []  # codes of the cases that had to move (filled by the property test)
 
@@ -141,9 +144,9 @@ def test_callbacks_never_raise_and_never_move_on_bad_input(graph, inputs) -> Non
         mapper._tick()
         mode._on_tick()
         # The mapper's verdict follows from its latest inputs.
-        if last_joy is not None and last_joy[1] not in FRESH:
+        if last_joy is not None and last_joy[1] not in JOY_FRESH:
             assert mapper.status.code == StatusCode.STALE_INPUT, (mapper.status.code, mapper.status.reason)
-        if last_joy is not None and last_joy[1] in FRESH:
+        if last_joy is not None and last_joy[1] in JOY_FRESH:
             a, buttons = np.array(last_joy[0].axes), list(last_joy[0].buttons)
             valid = a.shape == (2,) and np.all(np.isfinite(a)) and (not buttons or buttons[0] != 0)
             if not valid:
