@@ -1,13 +1,15 @@
 """`train`: fit an action map on demonstrations and export it as a model file.
 
     ros2 run actionmap_teleop train --data <source> --map scn|scl|ae [--odd-loss]
-        [--lipschitz λ] [--epochs N] [--seed S] [--threads T | --processes P] [--precision fp32|bf16]
-        [--native] --out <file.pt>
+        [--lipschitz λ] [--epochs N] [--seed S] [--threads T | --processes auto|P]
+        [--precision auto|fp32|bf16] [--native | --no-native] --out <file.pt>
 
 Not a ROS node: it reads data, trains (train.pipeline.train_to_file, the fast loop of
 train.loop, with the arguments as one train.settings.TrainSettings, checked there) and
 writes <file.pt>, <stem>.report.json and <stem>.loss.png. Bad data are refused before
-training (exit 2). Ctrl-C finishes the current epoch and exports the best model so far
+training (exit 2). Processes, the native step and the GEMM precision are chosen for this
+CPU unless given (train.autotune: its features and a short, cached calibration; one log
+line says what and why). Ctrl-C finishes the current epoch and exports the best model so far
 (exit 130); a second Ctrl-C stops at once, still exporting the best finished epoch.
 """
 
@@ -20,6 +22,7 @@ import sys
 import threading
 from pathlib import Path
 
+AUTO = "auto"  # train.autotune.AUTO (not imported here: --help stays light)
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130
 
@@ -51,20 +54,50 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--batch-size", type=int, default=256, help="mini-batch size (default 256)")
     parser.add_argument("--lr", type=float, default=1e-3, help="Adam learning rate (default 1e-3)")
     parser.add_argument("--threads", type=int, default=None,
-                        help="torch CPU threads (default: torch's); results repeat for a fixed count")
-    parser.add_argument("--processes", type=int, default=1,
-                        help="split every mini-batch over this many processes, one thread each "
-                        "(e.g. 2 on a 2-core machine, usually faster than --threads 2: see "
-                        "bench/bench_training.py); results repeat for a fixed count (default 1)")
-    parser.add_argument("--native", action="store_true",
-                        help="SCN, fp32: run the training step and Adam in C++ (the same maths, "
-                        "faster; built on first use with g++ and ninja, about 30 s)")
-    parser.add_argument("--precision", choices=PRECISIONS, default="fp32",
-                        help="GEMM operand precision of the fast loop: bf16 is faster on CPUs with bf16 "
-                        "matrix units; weights, gradients and Adam stay fp32 (default fp32)")
+                        help="torch CPU threads (default: torch's); pins one process of T threads unless "
+                        "--processes is given; results repeat for a fixed count")
+    parser.add_argument("--processes", type=_processes, default=AUTO,
+                        help="split every mini-batch over this many processes, one thread each; "
+                        "results repeat for a fixed count (default auto: 1 or the cores, "
+                        "whichever calibrates faster here)")
+    native = parser.add_mutually_exclusive_group()
+    native.add_argument("--native", action="store_const", const=True, default=None,
+                        help="SCN, fp32: run the training step and Adam in C++ (the same maths; built "
+                        "on first use with g++ and ninja, about 30 s) (default: where it calibrates faster)")
+    native.add_argument("--no-native", dest="native", action="store_const", const=False,
+                        help="never the C++ step")
+    parser.add_argument("--precision", choices=(AUTO, *PRECISIONS), default=AUTO,
+                        help="GEMM operand precision of the fast loop: bf16 only pays on CPUs with bf16 "
+                        "matrix units; weights, gradients and Adam stay fp32 (default auto: bf16 only "
+                        "with amx_bf16/avx512_bf16 and when it calibrates faster)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--out", required=True, type=Path, help="model file to write (e.g. my_scn.pt)")
     return parser
+
+
+def _processes(text: str) -> str | int:
+    if text == AUTO:
+        return AUTO
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected 'auto' or a process count, got {text!r}") from None
+
+
+def _pinned(ns: argparse.Namespace) -> dict:
+    """The path fields given on the command line (train.autotune chooses the others)."""
+    pinned = {}
+    if ns.processes != AUTO:
+        pinned["processes"] = ns.processes
+    elif ns.threads is not None:
+        pinned["processes"] = 1  # a thread count is a one-process path
+    if ns.native is not None:
+        pinned["native"] = ns.native
+    if ns.precision != AUTO:
+        pinned["precision"] = ns.precision
+    if ns.threads is not None:
+        pinned["threads"] = ns.threads
+    return pinned
 
 
 def main(args: list[str] | None = None) -> int:
@@ -72,6 +105,7 @@ def main(args: list[str] | None = None) -> int:
     ns = build_parser().parse_args(argv)
     import torch
 
+    from ..train.autotune import auto_settings
     from ..train.native import NativeUnavailableError
     from ..train.pipeline import prepare_data, train_to_file
     from ..train.settings import TrainSettings
@@ -81,17 +115,18 @@ def main(args: list[str] | None = None) -> int:
         if ns.threads < 1:
             print("train: error: --threads must be at least 1", file=sys.stderr)
             return EXIT_BAD_INPUT
-        if ns.processes > 1 and ns.threads != 1:
+        if ns.processes != AUTO and ns.processes > 1 and ns.threads != 1:
             print("train: error: --processes runs one thread per process; leave out --threads",
                   file=sys.stderr)
             return EXIT_BAD_INPUT
         torch.set_num_threads(ns.threads)
-    try:
+    pinned = _pinned(ns)
+    try:  # the auto fields at their defaults until train.autotune chooses them (after the data)
         settings = TrainSettings(
             data=ns.data, kind=ns.map, out=ns.out, odd_loss=ns.odd_loss, lipschitz=ns.lipschitz,
-            epochs=ns.epochs, seed=ns.seed, batch_size=ns.batch_size, lr=ns.lr, precision=ns.precision,
-            processes=ns.processes, native=ns.native,
-            command=shlex.join(["train", *argv]),
+            epochs=ns.epochs, seed=ns.seed, batch_size=ns.batch_size, lr=ns.lr,
+            precision=pinned.get("precision", "fp32"), processes=pinned.get("processes", 1),
+            native=pinned.get("native", False), command=shlex.join(["train", *argv]),
         )
     except ValueError as err:
         print(f"train: error: {err}", file=sys.stderr)
@@ -112,7 +147,12 @@ def main(args: list[str] | None = None) -> int:
         if stop.is_set():
             print("train: interrupted before training; nothing written", file=sys.stderr)
             return EXIT_INTERRUPTED
-        parallel = _parallelism(ns.processes, torch.get_num_threads())
+        settings, choice = auto_settings(settings, pinned, n_train=len(split.train),
+                                         state_dim=split.train.x.shape[1])
+        if settings.processes == 1:
+            torch.set_num_threads(choice.path.threads)
+        print(f"train: {choice.log_line}", file=sys.stderr, flush=True)
+        parallel = _parallelism(settings.processes, torch.get_num_threads())
         print(f"train: {split.source}: {len(split.train)}/{len(split.val)}/{len(split.test)} tuples "
               f"(train/val/test), {parallel}", file=sys.stderr, flush=True)
         report = train_to_file(settings, split=split, progress=not ns.no_progress, stop=stop.is_set)

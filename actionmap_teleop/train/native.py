@@ -52,6 +52,18 @@ def _cpu_flags() -> bytes:
     return platform.machine().encode() + b"\n" + flags
 
 
+def build_dir() -> Path:
+    """Where this source, these flags and this CPU's build lives (one per torch version)."""
+    code = SOURCE.read_bytes()
+    tag = hashlib.sha256(b"\0".join([code, " ".join(CFLAGS).encode(), _cpu_flags()])).hexdigest()[:12]
+    return Path.home() / ".cache" / "actionmap_teleop" / "native" / f"torch-{torch.__version__}-{tag}"
+
+
+def is_built() -> bool:
+    """Whether load() finds a finished build (and so costs no compile), or has loaded it."""
+    return _module is not None or any(build_dir().glob("actionmap_native_scn*.so"))
+
+
 def load() -> ModuleType:
     """The compiled extension (built once per source, CPU and torch version)."""
     global _module
@@ -59,8 +71,7 @@ def load() -> ModuleType:
         from torch.utils.cpp_extension import load as build
 
         code = SOURCE.read_bytes()
-        tag = hashlib.sha256(b"\0".join([code, " ".join(CFLAGS).encode(), _cpu_flags()])).hexdigest()[:12]
-        where = Path.home() / ".cache" / "actionmap_teleop" / "native" / f"torch-{torch.__version__}-{tag}"
+        where = build_dir()
         try:
             where.mkdir(parents=True, exist_ok=True)
             # Built from a copy in the cache, so that every checkout of the same source

@@ -188,6 +188,7 @@ def train_to_file(
             "native": settings.native,
             "loop": settings.loop,
             "matmul_precision": settings.precision,
+            "path_choice": settings.path_choice,  # why this path, when train.autotune chose it
         },
         "metrics": metrics,
         "history": {

@@ -52,6 +52,9 @@ class TrainSettings:
     # M for SCN's tensor-layer projection; None: √n, the most the encoder's tanh output can reach.
     projection_action_norm: float | None = None
     min_state_std: float = MIN_STATE_STD  # a joint that barely moves in the data is not blown up
+    # Why processes/native/precision are what they are when train.autotune chose them (the report's
+    # training.path_choice); "" when the caller set them. Not read by the loop.
+    path_choice: str = ""
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:

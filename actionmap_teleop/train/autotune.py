@@ -1,0 +1,416 @@
+"""Training picks its fastest path for the CPU it runs on (`train`, `evaluate`: "auto").
+
+The fast loop has several ways to run a step (train.loop's docstring): the Python fused
+step or the C++ one (`native`), fp32 or bf16 GEMM operands (`precision`), on one process
+of T threads or split over P processes of one thread (`processes`). Which is fastest
+depends on the CPU: bf16 pays only with bf16 matrix hardware (AMX, AVX512-BF16; on an
+AVX2-only CPU it runs ~3x slower than fp32), and the C++ step lost to the Python one on one
+process of an AVX2 EPYC while it won on AVX-512 machines. So nothing is assumed:
+
+* `read_cpu()`: the CPU's model and feature flags (/proc/cpuinfo, torch's
+  get_cpu_capability()) and the cores this process may use; tests pass fake ones.
+* `candidates()`: the paths that may run here: bf16 only with `amx_bf16` or
+  `avx512_bf16`, native only for what it covers (SCN, fp32) and when it is built or the
+  run is long enough to pay the ~30 s build, processes > 1 only on x86-64 and on as many
+  cores. The baseline, the fast fp32 loop on one process of T threads, is always one.
+* `calibrate()`: a short timing of each candidate's step on the run's batch shape,
+  interleaved rounds, the fastest round of each (other tenants of a shared machine only
+  ever add time); about a second in all. A P-process path is not spawned (that alone
+  takes seconds): what one of its processes does per step, the gradient of B/P rows on
+  one thread and Adam on 1/P of the parameters, is timed, times DP_OVERHEAD for the
+  hand-over (a worker that waits, the gradient sum), which assumes P free cores. The
+  timings are cached per CPU model, flags, torch version, map and batch shape in
+  ~/.cache/actionmap_teleop/autotune.json, so repeated runs do not calibrate again.
+* `choose_path()`: the fastest candidate, but the baseline unless another is at least
+  MARGIN faster: never a path slower than the fast fp32 loop on one process (as far as
+  the calibration can tell), and a reason naming the CPU's features and the timings.
+* `auto_settings()`: all of the above for a TrainSettings: the fields the caller pinned
+  (explicit flags) are kept, the others chosen. The chosen settings are ordinary
+  settings, so a run repeats exactly for the path it chose (recorded in the report:
+  training.processes, native, matmul_precision, torch_threads, path_choice).
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+import math
+import os
+import platform
+import time
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import torch
+
+from ..maps.models import MapConfig, build_map
+from . import native as native_step
+from .data_parallel import parameter_parts
+from .fused import FusedStep
+from .settings import TrainSettings
+
+AUTO = "auto"
+PINNABLE = ("processes", "native", "precision", "threads")  # what auto chooses unless pinned
+MARGIN = 0.05  # another path must be this much faster than the baseline to be chosen
+DP_OVERHEAD = 1.15  # a P-process step vs the time of one process's share (see calibrate)
+MAX_AUTO_PROCESSES = 4
+MIN_ROWS_PER_PROCESS = 32
+NATIVE_BUILD_MIN_STEPS = 20_000  # a run this long pays for building the native step (~30 s)
+CALIBRATION_S = 1.0  # timing budget of a calibration (plus warm-up and setup)
+CALIBRATION_VERSION = 1  # part of the cache key: bump when calibrate() changes what it measures
+BF16_FLAGS = ("amx_bf16", "avx512_bf16")
+
+
+@dataclass(frozen=True)
+class CpuInfo:
+    """What the choice depends on: the CPU's model and flags, and the cores we may use."""
+
+    model: str
+    flags: frozenset[str]
+    cores: int
+    machine: str = "x86_64"
+    capability: str = ""  # torch.backends.cpu.get_cpu_capability(): the ATen kernels it runs
+
+    @property
+    def bf16(self) -> bool:
+        """bf16 matrix hardware: AMX-BF16 tiles or AVX512-BF16 dot products."""
+        return any(f in self.flags for f in BF16_FLAGS)
+
+    @property
+    def x86_64(self) -> bool:
+        return self.machine.lower() in ("x86_64", "amd64")
+
+    def features(self) -> str:
+        """The features that matter here, present and absent: 'avx2 fma; no avx512f amx_bf16 avx512_bf16'."""
+        names = ("avx2", "fma", "avx512f", "amx_tile", "amx_bf16", "avx512_bf16")
+        have = [f for f in names if f in self.flags]
+        lack = [f for f in names if f not in self.flags]
+        text = " ".join(have) or "no SIMD flags read"
+        return text + (f"; no {' '.join(lack)}" if lack and have else "")
+
+    def describe(self) -> str:
+        cap = f", torch kernels {self.capability}" if self.capability else ""
+        return f"{self.model} ({self.features()}{cap}), {self.cores} core{'s' * (self.cores != 1)}"
+
+    def key(self) -> str:
+        return f"{self.machine}|{self.model}|{' '.join(sorted(self.flags))}"
+
+
+def read_cpu(cpuinfo: str | None = None, cores: int | None = None) -> CpuInfo:
+    """This machine's CpuInfo (or the one /proc/cpuinfo text `cpuinfo` describes)."""
+    if cpuinfo is None:
+        try:
+            cpuinfo = Path("/proc/cpuinfo").read_text(errors="replace")
+        except OSError:
+            cpuinfo = ""
+    model, flags = "", frozenset()
+    for line in cpuinfo.splitlines():
+        key, _, value = line.partition(":")
+        key = key.strip()
+        if key in ("model name", "Model") and not model:
+            model = value.strip()
+        elif key in ("flags", "Features") and not flags:
+            flags = frozenset(value.split())
+    model = model or platform.processor() or platform.machine()
+    if cores is None:
+        try:
+            cores = len(os.sched_getaffinity(0))
+        except (AttributeError, OSError):
+            cores = os.cpu_count() or 1
+    try:
+        capability = torch.backends.cpu.get_cpu_capability()
+    except Exception:  # older torch
+        capability = ""
+    return CpuInfo(model or "unknown CPU", flags, max(1, cores), platform.machine(), capability)
+
+
+@dataclass(frozen=True)
+class TrainPath:
+    """One way to run the fast loop: TrainSettings' processes/native/precision, torch threads."""
+
+    processes: int = 1
+    native: bool = False
+    precision: str = "fp32"
+    threads: int = 1  # torch threads of a one-process path; a P-process path runs 1 per process
+
+    @property
+    def name(self) -> str:
+        step = "native" if self.native else "fast"
+        where = (f"{self.processes} processes" if self.processes > 1
+                 else f"1 process, {self.threads} thread{'s' * (self.threads != 1)}")
+        return f"{step} {self.precision}, {where}"
+
+    def fields(self) -> dict:
+        return {"processes": self.processes, "native": self.native, "precision": self.precision}
+
+
+@dataclass(frozen=True)
+class Choice:
+    path: TrainPath
+    reason: str  # one line: what was chosen and why, naming the CPU's features
+    timings: dict[str, float] = field(default_factory=dict)  # path name -> seconds per step
+    excluded: tuple[str, ...] = ()  # why other paths were not candidates
+    calibrated: str = ""  # "now", "cached" or "" (not timed)
+
+    @property
+    def log_line(self) -> str:
+        return f"path: {self.path.name}: {self.reason}"
+
+
+def baseline(threads: int) -> TrainPath:
+    """The fast fp32 loop on one process: what auto is never slower than."""
+    return TrainPath(1, False, "fp32", max(1, threads))
+
+
+def candidates(kind: str, odd_loss: bool, cpu: CpuInfo, threads: int,
+               pinned: Mapping[str, object] | None = None, native_ok: str | None = None,
+               ) -> tuple[list[TrainPath], list[str]]:
+    """The paths that may run here, baseline first, and why the others may not.
+
+    threads: the cores this run may use (a one-process path's torch threads, a P-process
+    path's P). native_ok: None when the native step can be used, else why not (see
+    native_status). pinned: fields fixed by the caller (PINNABLE), kept as given.
+    """
+    pinned = dict(pinned or {})
+    threads = max(1, int(pinned.get("threads", threads)))
+    why: list[str] = []
+    precisions = ["fp32"]
+    if cpu.bf16:
+        precisions.append("bf16")
+    else:
+        why.append("bf16 off: no amx_bf16 or avx512_bf16")
+    natives = [False]
+    if native_ok is None and native_step.covers(kind, odd_loss, "fp32"):
+        natives.append(True)
+    elif not native_step.covers(kind, odd_loss, "fp32"):
+        why.append("native off: it covers SCN maps only")
+    else:
+        why.append(f"native off: {native_ok}")
+    procs = [1]
+    p = min(threads, cpu.cores, MAX_AUTO_PROCESSES)
+    if p > 1 and cpu.x86_64:
+        procs.append(p)
+    elif p > 1:
+        why.append(f"processes off: the shared-memory handshake needs x86-64, this is {cpu.machine}")
+    out = []
+    for prec in precisions:
+        for nat in natives:
+            if nat and prec != "fp32":
+                continue
+            for n in procs:
+                out.append(TrainPath(n, nat, prec, threads if n == 1 else 1))
+    for key in ("processes", "native", "precision"):
+        if key in pinned:
+            out = [c for c in out if getattr(c, key) == pinned[key]]
+    if not out:  # a pinned value auto would not choose (e.g. --precision bf16 without bf16 hardware)
+        n = int(pinned.get("processes", 1))
+        out = [TrainPath(n, bool(pinned.get("native", False)), str(pinned.get("precision", "fp32")),
+                         threads if n == 1 else 1)]
+    base = baseline(threads)
+    out.sort(key=lambda c: c != base)  # the baseline first (when allowed)
+    return out, why
+
+
+def choose_path(kind: str, odd_loss: bool, cpu: CpuInfo, threads: int,
+                timings: Mapping[str, float] | None = None, pinned: Mapping[str, object] | None = None,
+                native_ok: str | None = None, calibrated: str = "") -> Choice:
+    """The path to train on: the fastest candidate per `timings` (seconds per step by path
+    name), the baseline unless another is at least MARGIN faster; without timings the
+    baseline (or the one candidate the pinned fields leave)."""
+    cands, why = candidates(kind, odd_loss, cpu, threads, pinned, native_ok)
+    timings = dict(timings or {})
+    base = cands[0]
+    timed = [c for c in cands if c.name in timings and math.isfinite(timings[c.name])]
+    if len(cands) == 1 or not timed:
+        chosen = base
+        how = "the only path the pinned settings leave" if len(cands) == 1 else "not calibrated"
+        summary = ""
+    else:
+        ref = base if base in timed else timed[0]
+        t_ref = timings[ref.name]
+        chosen = min(timed, key=lambda c: timings[c.name])
+        if chosen != ref and timings[chosen.name] > t_ref / (1 + MARGIN):
+            chosen = ref  # within the margin: keep the simpler path
+        gain = t_ref / timings[chosen.name]
+        how = (f"{1e3 * timings[chosen.name]:.2f} ms/step, {gain:.2f}x {ref.name}" if chosen != ref else
+               f"{1e3 * t_ref:.2f} ms/step, no other path {100 * MARGIN:.0f} % faster")
+        summary = "; timed " + ", ".join(f"{c.name} {1e3 * timings[c.name]:.2f}"
+                                         for c in sorted(timed, key=lambda c: timings[c.name]))
+        if calibrated:
+            summary += f" ms ({calibrated})"
+    reason = f"{cpu.describe()}: {how}{summary}" + "".join(f"; {w}" for w in why)
+    return Choice(chosen, reason, {c.name: timings[c.name] for c in timed}, tuple(why), calibrated)
+
+
+# ---------------------------------------------------------------------------- native availability
+
+
+def native_status(kind: str, odd_loss: bool, total_steps: int, build: bool | None = None) -> str | None:
+    """None when the native step can run here now, else why not. It is built (~30 s) only
+    when `build` is True, or None and the run has at least NATIVE_BUILD_MIN_STEPS steps."""
+    if not native_step.covers(kind, odd_loss, "fp32"):
+        return "it covers SCN maps only"
+    short = build is False or (build is None and total_steps < NATIVE_BUILD_MIN_STEPS)
+    if short and not native_step.is_built():
+        return (f"not built yet, and building it (~30 s) would not pay off in {total_steps} steps "
+                "(train --native builds it)")
+    try:
+        native_step.load()
+    except native_step.NativeUnavailableError as err:
+        return str(err)
+    return None
+
+
+# ---------------------------------------------------------------------------- calibration
+
+
+def _runner(path: TrainPath, enc, dec, odd: bool, u: torch.Tensor, lr: float) -> Callable[[], None]:
+    step = FusedStep(copy.deepcopy(enc), copy.deepcopy(dec), lr, odd, matmul_precision=path.precision,
+                     native=path.native)
+    B, d = u.shape[0], u.shape[1] // 2
+    if path.processes == 1:
+        x, xd = u[:, :d], u[:, d:]
+        return lambda: step.step(u, x, xd)
+    rows = u[: -(-B // path.processes)]
+    part = parameter_parts(step.flat.param.numel(), path.processes)[0]
+    theirs = [torch.zeros_like(step.flat.param.grad) for _ in range(path.processes - 1)]
+    x, xd = rows[:, :d], rows[:, d:]
+
+    def one_share() -> None:  # what each of P processes does per step (train.data_parallel)
+        step.flat.cast_lowp()
+        step.gradients(rows, x, xd, B)
+        step.adam.step(part, theirs)
+
+    return one_share
+
+
+def calibrate(kind: str, odd_loss: bool, paths: Iterable[TrainPath], *, state_dim: int = 7,
+              batch_size: int = 256, map_config: MapConfig | None = None, lr: float = 1e-3,
+              budget_s: float = CALIBRATION_S) -> dict[str, float]:
+    """Seconds per training step of each path on a batch_size-row batch (module docstring)."""
+    paths = list(paths)
+    threads0 = torch.get_num_threads()
+    rng_state = torch.get_rng_state()
+    try:
+        torch.manual_seed(12345)
+        enc, dec = build_map(kind, map_config or MapConfig(state_dim=state_dim))
+        g = torch.Generator().manual_seed(0)
+        u = torch.cat([torch.randn(batch_size, state_dim, generator=g),
+                       0.3 * torch.randn(batch_size, state_dim, generator=g)], dim=1).contiguous()
+        runs = {p.name: (p, _runner(p, enc, dec, odd_loss, u, lr)) for p in paths}
+        best = {name: math.inf for name in runs}
+        t0 = time.perf_counter()
+        for p, run in runs.values():  # warm-up (buffers, first calls), and how long a step takes
+            torch.set_num_threads(p.threads)
+            for _ in range(3):
+                run()
+        per_step = (time.perf_counter() - t0) / (3 * len(runs))
+        # Steps per path and round: about 1/30 of the budget, at least 1; at least 2 rounds.
+        reps = max(1, int(budget_s / 30 / max(per_step, 1e-6)))
+        names = list(runs)
+        deadline = time.perf_counter() + budget_s
+        r = 0
+        while r < 2 or (time.perf_counter() < deadline and r < 40):
+            for name in names[r % len(names):] + names[: r % len(names)]:
+                p, run = runs[name]
+                torch.set_num_threads(p.threads)
+                t0 = time.perf_counter()
+                for _ in range(reps):
+                    run()
+                best[name] = min(best[name], (time.perf_counter() - t0) / reps)
+            r += 1
+        return {name: t * (DP_OVERHEAD if runs[name][0].processes > 1 else 1.0) for name, t in best.items()}
+    finally:
+        torch.set_num_threads(threads0)
+        torch.set_rng_state(rng_state)
+
+
+def cache_file() -> Path:
+    """The calibration cache ($ACTIONMAP_TELEOP_AUTOTUNE_CACHE overrides; "" turns it off)."""
+    env = os.environ.get("ACTIONMAP_TELEOP_AUTOTUNE_CACHE")
+    if env is not None:
+        return Path(env) if env else Path()
+    return Path.home() / ".cache" / "actionmap_teleop" / "autotune.json"
+
+
+def _cache_key(cpu: CpuInfo, kind: str, odd: bool, paths: list[TrainPath], state_dim: int, batch: int,
+               map_config: MapConfig | None) -> str:
+    text = json.dumps([CALIBRATION_VERSION, cpu.key(), cpu.cores, torch.__version__, kind, odd, state_dim,
+                       batch, repr(map_config or MapConfig(state_dim=state_dim)), [p.name for p in paths]])
+    return hashlib.sha256(text.encode()).hexdigest()[:24]
+
+
+def _read_cache(path: Path) -> dict:
+    try:
+        data = json.loads(path.read_text())
+        return data if isinstance(data, dict) else {}
+    except (OSError, ValueError):
+        return {}
+
+
+def cached_calibration(cpu: CpuInfo, kind: str, odd: bool, paths: list[TrainPath], *, state_dim: int,
+                       batch_size: int, map_config: MapConfig | None = None, lr: float = 1e-3,
+                       ) -> tuple[dict[str, float], str]:
+    """calibrate()'s timings, from the cache when this CPU, torch and shape were timed before;
+    (timings, "cached" or "calibrated now")."""
+    path = cache_file()
+    key = _cache_key(cpu, kind, odd, paths, state_dim, batch_size, map_config)
+    if path != Path():
+        entry = _read_cache(path).get(key)
+        if isinstance(entry, dict) and isinstance(entry.get("timings"), dict):
+            timings = {k: float(v) for k, v in entry["timings"].items()}
+            if all(p.name in timings for p in paths):
+                return timings, "cached"
+    timings = calibrate(kind, odd, paths, state_dim=state_dim, batch_size=batch_size,
+                        map_config=map_config, lr=lr)
+    if path != Path():
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            data = _read_cache(path)
+            data[key] = {"cpu": cpu.model, "flags": cpu.features(), "torch": torch.__version__,
+                         "kind": kind, "odd_loss": odd, "batch_size": batch_size, "timings": timings,
+                         "when": time.strftime("%Y-%m-%d %H:%M:%S")}
+            tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+            tmp.write_text(json.dumps(data, indent=1) + "\n")
+            os.replace(tmp, path)
+        except OSError:
+            pass  # a cache we cannot write only costs the next run a calibration
+    return timings, "calibrated now"
+
+
+# ---------------------------------------------------------------------------- for TrainSettings
+
+
+def auto_settings(settings: TrainSettings, pinned: Mapping[str, object] | None = None, *,
+                  threads: int | None = None, n_train: int, state_dim: int = 7,
+                  map_config: MapConfig | None = None, cpu: CpuInfo | None = None,
+                  calibrate_paths: bool = True, build_native: bool | None = None,
+                  ) -> tuple[TrainSettings, Choice]:
+    """`settings` with processes, native and precision chosen for this CPU (those not in
+    `pinned`, which keeps the caller's), and the Choice (its path.threads: the torch
+    threads to train with). threads: the cores this run may use (default: torch's)."""
+    pinned = dict(pinned or {})
+    threads = int(pinned.get("threads", threads or torch.get_num_threads()))
+    cpu = cpu or read_cpu()
+    if settings.loop != "fast":
+        path = TrainPath(1, False, "fp32", threads)
+        return settings, Choice(path, f"{cpu.describe()}: the {settings.loop} loop was asked for")
+    steps = settings.epochs * -(-n_train // settings.batch_size)
+    native_ok = None
+    if pinned.get("native") is not True:  # pinned on: the caller's, and TrainSettings checks it
+        native_ok = native_status(settings.kind, settings.odd_loss, steps, build_native)
+    cands, _ = candidates(settings.kind, settings.odd_loss, cpu, threads, pinned, native_ok)
+    timings, how = {}, ""
+    if calibrate_paths and len(cands) > 1:
+        timings, how = cached_calibration(cpu, settings.kind, settings.odd_loss, cands, state_dim=state_dim,
+                                          batch_size=settings.batch_size, map_config=map_config,
+                                          lr=settings.lr)
+    choice = choose_path(settings.kind, settings.odd_loss, cpu, threads, timings, pinned, native_ok, how)
+    chosen = replace(settings, **choice.path.fields(), path_choice=choice.log_line)
+    return chosen, choice
+
+
+__all__ = ["AUTO", "Choice", "CpuInfo", "TrainPath", "auto_settings", "baseline", "cached_calibration",
+           "calibrate", "candidates", "choose_path", "native_status", "read_cpu"]
