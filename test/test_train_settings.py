@@ -43,7 +43,7 @@ def test_one_spelling_of_the_choices_and_the_report_fields():
     assert PRECISIONS is fused.PRECISIONS
     assert PRECISIONS == ("fp32", "bf16") and LOOPS == ("fast", "reference")
     precision = next(a for a in build_parser()._actions if a.dest == "precision")
-    assert tuple(precision.choices) == PRECISIONS
+    assert tuple(precision.choices) == ("auto", *PRECISIONS)  # auto: train.autotune chooses
     s = TrainSettings("ae", data="scripted-cup", out=Path("m.pt"), precision="bf16", command="train ...")
     request = s.request()
     assert tuple(request) == REQUEST_FIELDS and request["out"] == "m.pt" and request["precision"] == "bf16"

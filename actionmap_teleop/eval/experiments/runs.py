@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,6 +23,7 @@ from torch import nn
 
 from ...data.preprocess import Normalisation
 from ...maps.models import MapConfig, build_map
+from ...train.autotune import auto_settings
 from ...train.loop import EpochStats, TrainResult, train_map
 from ...train.settings import TrainSettings
 from .datasets import Dataset
@@ -168,6 +170,17 @@ def _load(spec: RunSpec, data: Dataset, out: Path) -> TrainedRun | None:
     return TrainedRun(spec, result, rec["seconds"], True)
 
 
+_LOGGED: set[tuple[str, str]] = set()
+
+
+def _log_choice(spec: RunSpec, choice) -> None:
+    """The training path, once per map variant and path in a process (stderr)."""
+    key = (spec.variant, choice.path.name)
+    if key not in _LOGGED:
+        _LOGGED.add(key)
+        print(f"evaluate: {VARIANTS[spec.variant].label}: {choice.log_line}", file=sys.stderr, flush=True)
+
+
 def train_or_load(spec: RunSpec, data: Dataset, out: Path, on_epoch=None) -> TrainedRun:
     """The cached run when it matches, else train it (train.loop.train_map) and cache it."""
     cached = _load(spec, data, out)
@@ -178,10 +191,19 @@ def train_or_load(spec: RunSpec, data: Dataset, out: Path, on_epoch=None) -> Tra
     settings = TrainSettings(kind=v.kind, epochs=spec.epochs, seed=spec.seed, odd_loss=v.odd_loss,
                              lipschitz=spec.lipschitz)
     map_config = MapConfig(state_dim=data.dim)
+    # The fastest path for this CPU on the cores one run may use (evaluate --threads; --jobs
+    # runs get --threads each), calibrated once per CPU and cached (train.autotune).
+    threads = torch.get_num_threads()
+    settings, choice = auto_settings(settings, threads=threads, n_train=len(x), state_dim=data.dim,
+                                     map_config=map_config)
+    _log_choice(spec, choice)
+    if settings.processes == 1:
+        torch.set_num_threads(choice.path.threads)
     start = time.monotonic()
     result = train_map(settings, x, xdot, data.split.val.x, data.split.val.xdot, map_config=map_config,
                        on_epoch=on_epoch)
     seconds = time.monotonic() - start
+    torch.set_num_threads(threads)
     if getattr(result, "interrupted", False):  # Ctrl-C: not a finished run, never cached
         raise KeyboardInterrupt(f"training of {spec.dataset} {spec.name} interrupted; rerun to resume")
     result.encoder.eval()
