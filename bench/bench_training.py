@@ -9,7 +9,8 @@ RoboTasks9 task in pose space: the reference (autograd + torch.optim.Adam, fp32)
 loop in fp32 and the fast loop with precision="bf16", all on T torch threads, and for
 T > 1 both fast loops again with each mini-batch split over T processes of one thread each
 ("fast fp32 Tp": TrainSettings.processes, train --processes), and for SCN the native step
-(the step and Adam in C++, train --native) on one process and on T, in interleaved rounds of
+(the step and Adam in C++, train --native) on one process and on T, and "auto", the path
+`train` chooses by default (train.autotune), in interleaved rounds of
 `--epochs` epochs (the order rotates) so all see the same machine load (other processes
 share these cores: the load average is printed). Prints, per loop and thread count, the
 median (min–max) seconds per 1000 epochs, samples/s, achieved GFLOP/s (the same FLOP
@@ -39,6 +40,7 @@ from torch.utils.flop_counter import FlopCounterMode
 from actionmap_teleop.data.preprocess import Normalisation
 from actionmap_teleop.maps.losses import map_loss
 from actionmap_teleop.maps.models import KINDS, build_map
+from actionmap_teleop.train.autotune import auto_settings
 from actionmap_teleop.train.loop import _FastLoop, _ReferenceLoop
 from actionmap_teleop.train.native import NativeUnavailableError
 from actionmap_teleop.train.native import covers as covers_native
@@ -115,6 +117,9 @@ def main() -> int:
             variants += [("native fp32", _FastLoop, "fp32", 1, True)]
             if threads > 1:
                 variants += [(f"native fp32 {threads}p", _FastLoop, "fp32", threads, True)]
+        auto, choice = auto_settings(cfg, threads=threads, n_train=n, state_dim=x.shape[1])  # train's default
+        print(f"auto on {threads} thread(s): {choice.log_line}")
+        variants += [("auto", _FastLoop, auto.precision, auto.processes, auto.native)]
         for name, cls, precision, processes, nat in variants:
             e, d = copy.deepcopy(enc), copy.deepcopy(dec)
             loops[name] = cls(e, d, x, xdot, replace(cfg, precision=precision, processes=processes,

@@ -40,7 +40,9 @@ last bits differ from one process); settings.precision="bf16" runs the fast loop
 GEMMs with bf16 operands (fp32 master weights, gradients, Adam state and loss): faster on
 CPUs with bf16 matrix units (AE/SCL most, SCN only in its encoder), the same losses up to
 bf16 rounding. Both loops draw the same permutations, so for a seed they visit the same
-mini-batches.
+mini-batches. TrainSettings' own defaults are the fused step in fp32 on one process; the
+`train` and `evaluate` commands choose processes, native and precision for the CPU they run
+on (train.autotune), and the report records the choice.
 
 Data come in physical units (rad, and rad per stride for ẋ), e.g. the parts of a
 data.preprocess.split_tuples TupleSplit. The networks see x_n = (x − mean)/std and
