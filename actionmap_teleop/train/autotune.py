@@ -15,12 +15,13 @@ process of an AVX2 EPYC while it won on AVX-512 machines. So nothing is assumed:
   cores. The baseline, the fast fp32 loop on one process of T threads, is always one.
 * `calibrate()`: a short timing of each candidate's step on the run's batch shape,
   interleaved rounds, the fastest round of each (other tenants of a shared machine only
-  ever add time); about a second in all. A P-process path is not spawned (that alone
-  takes seconds): what one of its processes does per step, the gradient of B/P rows on
-  one thread and Adam on 1/P of the parameters, is timed, times DP_OVERHEAD for the
-  hand-over (a worker that waits, the gradient sum), which assumes P free cores. The
-  timings are cached per CPU model, flags, torch version, map and batch shape in
-  ~/.cache/actionmap_teleop/autotune.json, so repeated runs do not calibrate again.
+  ever add time): about a second for the one-process paths and one process's share of
+  the P-process ones, then the best P-process path for real (its workers spawned once:
+  a few seconds) against the one-process paths, because on a loaded machine the
+  processes' spin handshake can cost several times what the share predicts (measured:
+  a 3.9 ms share, a 20 ms real step). The timings are cached per CPU model, flags, torch
+  version, map and batch shape in ~/.cache/actionmap_teleop/autotune.json, so repeated
+  runs do not calibrate again.
 * `choose_path()`: the fastest candidate, but the baseline unless another is at least
   MARGIN faster: never a path slower than the fast fp32 loop on one process (as far as
   the calibration can tell), and a reason naming the CPU's features and the timings.
@@ -47,19 +48,19 @@ import torch
 
 from ..maps.models import MapConfig, build_map
 from . import native as native_step
-from .data_parallel import parameter_parts
+from .data_parallel import DataParallelStep, parameter_parts
 from .fused import FusedStep
 from .settings import TrainSettings
 
 AUTO = "auto"
 PINNABLE = ("processes", "native", "precision", "threads")  # what auto chooses unless pinned
 MARGIN = 0.05  # another path must be this much faster than the baseline to be chosen
-DP_OVERHEAD = 1.15  # a P-process step vs the time of one process's share (see calibrate)
+DP_OVERHEAD = 1.15  # a P-process step vs one process's share, on free cores (calibrate(spawn=False))
 MAX_AUTO_PROCESSES = 4
 MIN_ROWS_PER_PROCESS = 32
 NATIVE_BUILD_MIN_STEPS = 20_000  # a run this long pays for building the native step (~30 s)
 CALIBRATION_S = 1.0  # timing budget of a calibration (plus warm-up and setup)
-CALIBRATION_VERSION = 1  # part of the cache key: bump when calibrate() changes what it measures
+CALIBRATION_VERSION = 2  # part of the cache key: bump when calibrate() changes what it measures
 BF16_FLAGS = ("amx_bf16", "avx512_bf16")
 
 
@@ -286,13 +287,50 @@ def _runner(path: TrainPath, enc, dec, odd: bool, u: torch.Tensor, lr: float) ->
     return one_share
 
 
+def _interleaved(runs: dict[str, tuple[TrainPath, Callable[[], None]]], budget_s: float) -> dict[str, float]:
+    """The fastest round's seconds per call of each run: rounds in rotating order, each path's
+    round after one untimed call (a new thread count, workers that went to sleep)."""
+    best = {name: math.inf for name in runs}
+    t0 = time.perf_counter()
+    for p, run in runs.values():  # warm-up (buffers, first calls), and how long a call takes
+        torch.set_num_threads(p.threads)
+        for _ in range(3):
+            run()
+    per_call = (time.perf_counter() - t0) / (3 * len(runs))
+    reps = max(2, int(budget_s / 30 / max(per_call, 1e-6)))  # ~1/30 of the budget per path and round
+    names = list(runs)
+    deadline = time.perf_counter() + budget_s
+    r = 0
+    while r < 2 or (time.perf_counter() < deadline and r < 40):
+        for name in names[r % len(names):] + names[: r % len(names)]:
+            p, run = runs[name]
+            torch.set_num_threads(p.threads)
+            run()
+            t0 = time.perf_counter()
+            for _ in range(reps):
+                run()
+            best[name] = min(best[name], (time.perf_counter() - t0) / reps)
+        r += 1
+    return best
+
+
 def calibrate(kind: str, odd_loss: bool, paths: Iterable[TrainPath], *, state_dim: int = 7,
               batch_size: int = 256, map_config: MapConfig | None = None, lr: float = 1e-3,
-              budget_s: float = CALIBRATION_S) -> dict[str, float]:
-    """Seconds per training step of each path on a batch_size-row batch (module docstring)."""
+              budget_s: float = CALIBRATION_S, spawn: bool = True) -> dict[str, float]:
+    """Seconds per training step of each path on a batch_size-row batch.
+
+    First every one-process path, and one process's share of every P-process path (the
+    gradient of B/P rows and Adam on 1/P of the parameters, one thread), interleaved. Then,
+    per process count, the path with the fastest share runs for real (spawn=True: a
+    train.data_parallel.DataParallelStep, its workers started once, a few seconds) against
+    the fastest one-process path: on a loaded machine the processes' spin handshake can
+    cost several times what the share predicts. The other paths of that count get its
+    time scaled by their share. spawn=False: share × DP_OVERHEAD (P free cores assumed).
+    """
     paths = list(paths)
     threads0 = torch.get_num_threads()
     rng_state = torch.get_rng_state()
+    closers: list[Callable[[], None]] = []
     try:
         torch.manual_seed(12345)
         enc, dec = build_map(kind, map_config or MapConfig(state_dim=state_dim))
@@ -300,29 +338,34 @@ def calibrate(kind: str, odd_loss: bool, paths: Iterable[TrainPath], *, state_di
         u = torch.cat([torch.randn(batch_size, state_dim, generator=g),
                        0.3 * torch.randn(batch_size, state_dim, generator=g)], dim=1).contiguous()
         runs = {p.name: (p, _runner(p, enc, dec, odd_loss, u, lr)) for p in paths}
-        best = {name: math.inf for name in runs}
-        t0 = time.perf_counter()
-        for p, run in runs.values():  # warm-up (buffers, first calls), and how long a step takes
-            torch.set_num_threads(p.threads)
-            for _ in range(3):
-                run()
-        per_step = (time.perf_counter() - t0) / (3 * len(runs))
-        # Steps per path and round: about 1/30 of the budget, at least 1; at least 2 rounds.
-        reps = max(1, int(budget_s / 30 / max(per_step, 1e-6)))
-        names = list(runs)
-        deadline = time.perf_counter() + budget_s
-        r = 0
-        while r < 2 or (time.perf_counter() < deadline and r < 40):
-            for name in names[r % len(names):] + names[: r % len(names)]:
-                p, run = runs[name]
-                torch.set_num_threads(p.threads)
-                t0 = time.perf_counter()
-                for _ in range(reps):
-                    run()
-                best[name] = min(best[name], (time.perf_counter() - t0) / reps)
-            r += 1
-        return {name: t * (DP_OVERHEAD if runs[name][0].processes > 1 else 1.0) for name, t in best.items()}
+        share = _interleaved(runs, budget_s)
+        out = {p.name: share[p.name] for p in paths if p.processes == 1}
+        for n in sorted({p.processes for p in paths if p.processes > 1}):
+            group = [p for p in paths if p.processes == n]
+            lead = min(group, key=lambda p: share[p.name])
+            real = lead.name
+            if spawn:
+                rows = u.clone()
+                enc_p, dec_p = copy.deepcopy(enc), copy.deepcopy(dec)
+                step = FusedStep(enc_p, dec_p, lr, odd_loss, matmul_precision=lead.precision,
+                                 native=lead.native)
+                dp = DataParallelStep(step, enc_p, dec_p, rows, n)
+                closers.append(dp.close)
+                one = [p for p in paths if p.processes == 1]
+                versus = {p.name: runs[p.name] for p in one}
+                versus[real] = (lead, lambda dp=dp: dp.step_rows(0, batch_size))
+                timed = _interleaved(versus, budget_s / 2)
+                t_real = timed[real]
+                for p in one:  # both rounds' best, the same machine state in each
+                    out[p.name] = min(out[p.name], timed[p.name])
+            else:
+                t_real = share[real] * DP_OVERHEAD
+            for p in group:
+                out[p.name] = t_real * share[p.name] / share[real]
+        return out
     finally:
+        for close in closers:
+            close()
         torch.set_num_threads(threads0)
         torch.set_rng_state(rng_state)
 
