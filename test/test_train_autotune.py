@@ -184,3 +184,34 @@ def test_explicit_flags_override_the_choice(tmp_path, capsys):
     with pytest.raises(SystemExit):
         main([*common, "--processes", "many", "--out", str(tmp_path / "x.pt")])
     assert "expected 'auto' or a process count" in capsys.readouterr().err
+
+
+def test_a_short_run_without_cached_timings_takes_the_baseline(tmp_path, monkeypatch):
+    monkeypatch.setenv("ACTIONMAP_TELEOP_AUTOTUNE_CACHE", str(tmp_path / "at.json"))
+    monkeypatch.setattr(autotune, "calibrate", lambda *a, **k: pytest.fail("calibrated a short run"))
+    monkeypatch.setattr(autotune, "native_status", lambda *a, **k: None)
+    _, choice = autotune.auto_settings(TrainSettings("scn", epochs=2), threads=2, n_train=1000, cpu=AVX2)
+    assert choice.path == baseline(2) and "too short a run" in choice.reason
+
+
+def test_train_runs_and_records_the_path_the_calibration_picks(tmp_path, monkeypatch, capsys):
+    """The CLI end to end with injected timings (a 2-process path fastest) and CPU."""
+    monkeypatch.setenv("ACTIONMAP_TELEOP_AUTOTUNE_CACHE", str(tmp_path / "at.json"))
+    monkeypatch.setattr(autotune, "MIN_CALIBRATE_STEPS", 0)
+    monkeypatch.setattr(autotune, "read_cpu", lambda: AVX2)
+    monkeypatch.setattr(autotune, "native_status", lambda *a, **k: "not built yet")
+    fake = {TrainPath(1, False, "fp32", 2).name: 3e-3, TrainPath(2, False, "fp32", 1).name: 1e-3}
+    monkeypatch.setattr(autotune, "calibrate", lambda *a, **k: dict(fake))
+    data = write_npz(tmp_path / "demos.npz", smooth_demos(n_demos=4, samples=200))
+    torch.set_num_threads(2)
+    try:
+        assert main(["--data", data, "--map", "scn", "--epochs", "2", "--no-progress",
+                     "--out", str(tmp_path / "dp.pt")]) == 0
+    finally:
+        torch.set_num_threads(1)
+    err = capsys.readouterr().err
+    assert "train: path: fast fp32, 2 processes: AMD EPYC 7B13 (avx2 fma; no avx512f" in err
+    assert "3.00x fast fp32, 1 process, 2 threads" in err and "(calibrated now)" in err
+    t = json.loads((tmp_path / "dp.report.json").read_text())["training"]
+    assert (t["processes"], t["native"], t["matmul_precision"]) == (2, False, "fp32")
+    assert t["path_choice"].startswith("path: fast fp32, 2 processes")

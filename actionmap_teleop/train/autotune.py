@@ -26,7 +26,8 @@ process of an AVX2 EPYC while it won on AVX-512 machines. So nothing is assumed:
   MARGIN faster: never a path slower than the fast fp32 loop on one process (as far as
   the calibration can tell), and a reason naming the CPU's features and the timings.
 * `auto_settings()`: all of the above for a TrainSettings: the fields the caller pinned
-  (explicit flags) are kept, the others chosen. The chosen settings are ordinary
+  (explicit flags) are kept, the others chosen; a run shorter than MIN_CALIBRATE_STEPS
+  uses cached timings or else the baseline. The chosen settings are ordinary
   settings, so a run repeats exactly for the path it chose (recorded in the report:
   training.processes, native, matmul_precision, torch_threads, path_choice).
 """
@@ -58,6 +59,7 @@ MARGIN = 0.05  # another path must be this much faster than the baseline to be c
 DP_OVERHEAD = 1.15  # a P-process step vs one process's share, on free cores (calibrate(spawn=False))
 MAX_AUTO_PROCESSES = 4
 MIN_ROWS_PER_PROCESS = 32
+MIN_CALIBRATE_STEPS = 2_000  # a shorter run uses cached timings or the baseline (calibrating costs seconds)
 NATIVE_BUILD_MIN_STEPS = 20_000  # a run this long pays for building the native step (~30 s)
 CALIBRATION_S = 1.0  # timing budget of a calibration (plus warm-up and setup)
 CALIBRATION_VERSION = 2  # part of the cache key: bump when calibrate() changes what it measures
@@ -226,7 +228,8 @@ def choose_path(kind: str, odd_loss: bool, cpu: CpuInfo, threads: int,
     timed = [c for c in cands if c.name in timings and math.isfinite(timings[c.name])]
     if len(cands) == 1 or not timed:
         chosen = base
-        how = "the only path the pinned settings leave" if len(cands) == 1 else "not calibrated"
+        how = ("the only path the pinned settings leave" if len(cands) == 1 else
+               calibrated or "not calibrated")
         summary = ""
     else:
         ref = base if base in timed else timed[0]
@@ -395,9 +398,9 @@ def _read_cache(path: Path) -> dict:
 
 def cached_calibration(cpu: CpuInfo, kind: str, odd: bool, paths: list[TrainPath], *, state_dim: int,
                        batch_size: int, map_config: MapConfig | None = None, lr: float = 1e-3,
-                       ) -> tuple[dict[str, float], str]:
+                       run: bool = True) -> tuple[dict[str, float], str]:
     """calibrate()'s timings, from the cache when this CPU, torch and shape were timed before;
-    (timings, "cached" or "calibrated now")."""
+    (timings, "cached" or "calibrated now"); ({}, "") when not cached and not `run`."""
     path = cache_file()
     key = _cache_key(cpu, kind, odd, paths, state_dim, batch_size, map_config)
     if path != Path():
@@ -406,6 +409,8 @@ def cached_calibration(cpu: CpuInfo, kind: str, odd: bool, paths: list[TrainPath
             timings = {k: float(v) for k, v in entry["timings"].items()}
             if all(p.name in timings for p in paths):
                 return timings, "cached"
+    if not run:
+        return {}, ""
     timings = calibrate(kind, odd, paths, state_dim=state_dim, batch_size=batch_size,
                         map_config=map_config, lr=lr)
     if path != Path():
@@ -449,7 +454,10 @@ def auto_settings(settings: TrainSettings, pinned: Mapping[str, object] | None =
     if calibrate_paths and len(cands) > 1:
         timings, how = cached_calibration(cpu, settings.kind, settings.odd_loss, cands, state_dim=state_dim,
                                           batch_size=settings.batch_size, map_config=map_config,
-                                          lr=settings.lr)
+                                          lr=settings.lr, run=steps >= MIN_CALIBRATE_STEPS)
+        if not timings:
+            how = (f"not calibrated: {steps} steps is too short a run to pay for timing the paths "
+                   "(no timings cached for this CPU and map)")
     choice = choose_path(settings.kind, settings.odd_loss, cpu, threads, timings, pinned, native_ok, how)
     chosen = replace(settings, **choice.path.fields(), path_choice=choice.log_line)
     return chosen, choice
