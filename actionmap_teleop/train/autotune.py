@@ -14,14 +14,14 @@ process of an AVX2 EPYC while it won on AVX-512 machines. So nothing is assumed:
   run is long enough to pay the ~30 s build, processes > 1 only on x86-64 and on as many
   cores. The baseline, the fast fp32 loop on one process of T threads, is always one.
 * `calibrate()`: a short timing of each candidate's step on the run's batch shape,
-  interleaved rounds, the fastest round of each (other tenants of a shared machine only
-  ever add time): about a second for the one-process paths and one process's share of
-  the P-process ones, then the best P-process path for real (its workers spawned once:
-  a few seconds) against the one-process paths, because on a loaded machine the
-  processes' spin handshake can cost several times what the share predicts (measured:
-  a 3.9 ms share, a 20 ms real step). The timings are cached per CPU model, flags, torch
-  version, map and batch shape in ~/.cache/actionmap_teleop/autotune.json, so repeated
-  runs do not calibrate again.
+  interleaved rounds, the median round of each (a shared machine's other tenants make
+  multi-threaded steps swing by 10x from round to round): about a second for the
+  one-process paths and one process's share of the P-process ones, then the best
+  P-process path for real (its workers spawned once: a few seconds) against the
+  one-process paths, because on a loaded machine the processes' spin handshake can cost
+  several times what the share predicts (measured: a 3.9 ms share, a 20 ms real step).
+  The timings are cached per CPU model, flags, torch version, map and batch shape in
+  ~/.cache/actionmap_teleop/autotune.json, so repeated runs do not calibrate again.
 * `choose_path()`: the fastest candidate, but the baseline unless another is at least
   MARGIN faster: never a path slower than the fast fp32 loop on one process (as far as
   the calibration can tell), and a reason naming the CPU's features and the timings.
@@ -40,6 +40,7 @@ import json
 import math
 import os
 import platform
+import statistics
 import time
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field, replace
@@ -62,7 +63,7 @@ MIN_ROWS_PER_PROCESS = 32
 MIN_CALIBRATE_STEPS = 2_000  # a shorter run uses cached timings or the baseline (calibrating costs seconds)
 NATIVE_BUILD_MIN_STEPS = 20_000  # a run this long pays for building the native step (~30 s)
 CALIBRATION_S = 1.0  # timing budget of a calibration (plus warm-up and setup)
-CALIBRATION_VERSION = 2  # part of the cache key: bump when calibrate() changes what it measures
+CALIBRATION_VERSION = 3  # part of the cache key: bump when calibrate() changes what it measures
 BF16_FLAGS = ("amx_bf16", "avx512_bf16")
 
 
@@ -291,9 +292,12 @@ def _runner(path: TrainPath, enc, dec, odd: bool, u: torch.Tensor, lr: float) ->
 
 
 def _interleaved(runs: dict[str, tuple[TrainPath, Callable[[], None]]], budget_s: float) -> dict[str, float]:
-    """The fastest round's seconds per call of each run: rounds in rotating order, each path's
-    round after one untimed call (a new thread count, workers that went to sleep)."""
-    best = {name: math.inf for name in runs}
+    """The median round's seconds per call of each run: rounds in rotating order, each path's
+    round after one untimed call (a new thread count, workers that went to sleep). The
+    median, not the fastest round: on a shared machine a multi-threaded step swings with
+    the other tenants (measured here: 9 ms in one round, 100+ in others), and a training
+    run lives through the typical rounds, not the lucky one."""
+    times: dict[str, list[float]] = {name: [] for name in runs}
     t0 = time.perf_counter()
     for p, run in runs.values():  # warm-up (buffers, first calls), and how long a call takes
         torch.set_num_threads(p.threads)
@@ -304,7 +308,7 @@ def _interleaved(runs: dict[str, tuple[TrainPath, Callable[[], None]]], budget_s
     names = list(runs)
     deadline = time.perf_counter() + budget_s
     r = 0
-    while r < 2 or (time.perf_counter() < deadline and r < 40):
+    while r < 3 or (time.perf_counter() < deadline and r < 40):
         for name in names[r % len(names):] + names[: r % len(names)]:
             p, run = runs[name]
             torch.set_num_threads(p.threads)
@@ -312,9 +316,9 @@ def _interleaved(runs: dict[str, tuple[TrainPath, Callable[[], None]]], budget_s
             t0 = time.perf_counter()
             for _ in range(reps):
                 run()
-            best[name] = min(best[name], (time.perf_counter() - t0) / reps)
+            times[name].append((time.perf_counter() - t0) / reps)
         r += 1
-    return best
+    return {name: statistics.median(ts) for name, ts in times.items()}
 
 
 def calibrate(kind: str, odd_loss: bool, paths: Iterable[TrainPath], *, state_dim: int = 7,
@@ -359,8 +363,8 @@ def calibrate(kind: str, odd_loss: bool, paths: Iterable[TrainPath], *, state_di
                 versus[real] = (lead, lambda dp=dp: dp.step_rows(0, batch_size))
                 timed = _interleaved(versus, budget_s / 2)
                 t_real = timed[real]
-                for p in one:  # both rounds' best, the same machine state in each
-                    out[p.name] = min(out[p.name], timed[p.name])
+                for p in one:  # as timed beside it: the same machine state
+                    out[p.name] = timed[p.name]
             else:
                 t_real = share[real] * DP_OVERHEAD
             for p in group:
