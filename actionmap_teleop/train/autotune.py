@@ -450,8 +450,10 @@ def auto_settings(settings: TrainSettings, pinned: Mapping[str, object] | None =
         path = TrainPath(1, False, "fp32", threads)
         return settings, Choice(path, f"{cpu.describe()}: the {settings.loop} loop was asked for")
     steps = settings.epochs * -(-n_train // settings.batch_size)
-    native_ok = None
-    if pinned.get("native") is not True:  # pinned on: the caller's, and TrainSettings checks it
+    native_ok = None  # pinned on: the caller's (TrainSettings checks it, loading builds it)
+    if pinned.get("native") is False:
+        native_ok = "not asked for (--no-native)"
+    elif "native" not in pinned:
         native_ok = native_status(settings.kind, settings.odd_loss, steps, build_native)
     cands, _ = candidates(settings.kind, settings.odd_loss, cpu, threads, pinned, native_ok)
     timings, how = {}, ""
