@@ -157,9 +157,10 @@ def test_train_with_the_defaults_logs_and_records_its_choice(tmp_path, capsys):
     out = tmp_path / "auto.pt"
     assert main(["--data", data, "--map", "scn", "--epochs", "2", "--no-progress", "--out", str(out)]) == 0
     err = capsys.readouterr().err
-    line = next(x for x in err.splitlines() if x.startswith("train: path: "))
+    line = next(x for x in err.splitlines() if "tuples (train/val/test)" in x)  # one line: data, path, why
     t = json.loads((tmp_path / "auto.report.json").read_text())["training"]
-    assert line == f"train: {t['path_choice']}"
+    assert line.endswith(f"; {t['path_choice']}")
+    line = "train: " + t["path_choice"]
     assert any(f in line for f in ("avx2", "avx512f", "no SIMD flags read"))  # the CPU's features named
     step = "native" if t["native"] else "fast"
     where = f"{t['processes']} processes" if t["processes"] > 1 else f"1 process, {t['torch_threads']} thread"
@@ -210,7 +211,7 @@ def test_train_runs_and_records_the_path_the_calibration_picks(tmp_path, monkeyp
     finally:
         torch.set_num_threads(1)
     err = capsys.readouterr().err
-    assert "train: path: fast fp32, 2 processes: AMD EPYC 7B13 (avx2 fma; no avx512f" in err
+    assert "2 processes of 1 thread; path: fast fp32, 2 processes: AMD EPYC 7B13 (avx2 fma; no avx512f" in err
     assert "3.00x fast fp32, 1 process, 2 threads" in err and "(calibrated now)" in err
     t = json.loads((tmp_path / "dp.report.json").read_text())["training"]
     assert (t["processes"], t["native"], t["matmul_precision"]) == (2, False, "fp32")

@@ -117,5 +117,5 @@ def test_train_map_and_cli_pass_the_precision_through():
     assert runs["bf16"].settings.precision == "bf16"
     assert runs["bf16"].best_val_loss == pytest.approx(runs["fp32"].best_val_loss, rel=0.02)
     argv = ["--data", "d", "--map", "scn", "--out", "m.pt"]
-    assert build_parser().parse_args(argv).precision == "fp32"
+    assert build_parser().parse_args(argv).precision == "auto"  # train.autotune: fp32 without bf16 hardware
     assert build_parser().parse_args([*argv, "--precision", "bf16"]).precision == "bf16"

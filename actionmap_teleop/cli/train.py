@@ -151,10 +151,9 @@ def main(args: list[str] | None = None) -> int:
                                          state_dim=split.train.x.shape[1])
         if settings.processes == 1:
             torch.set_num_threads(choice.path.threads)
-        print(f"train: {choice.log_line}", file=sys.stderr, flush=True)
         parallel = _parallelism(settings.processes, torch.get_num_threads())
         print(f"train: {split.source}: {len(split.train)}/{len(split.val)}/{len(split.test)} tuples "
-              f"(train/val/test), {parallel}", file=sys.stderr, flush=True)
+              f"(train/val/test), {parallel}; {choice.log_line}", file=sys.stderr, flush=True)
         report = train_to_file(settings, split=split, progress=not ns.no_progress, stop=stop.is_set)
     except (DataError, NativeUnavailableError) as err:
         print(f"train: error: {err}", file=sys.stderr)
