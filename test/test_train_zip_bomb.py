@@ -20,7 +20,7 @@ from fault_support import rss_bytes
 from actionmap_teleop.train.sources import MAX_NPZ_BYTES
 
 RSS_LIMIT = 1 << 30  # the test kills the child beyond this (the old loader went to 14 GB)
-PEAK_RSS_OK = 700 << 20  # python + torch + numpy, and no data
+PEAK_RSS_OK = 900 << 20  # python + torch + numpy, and no data (421 MiB alone; 741 once in a full run)
 
 
 def write_zip_bomb(path: Path, nbytes: int = MAX_NPZ_BYTES + (64 << 20)) -> Path:
