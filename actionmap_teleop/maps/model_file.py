@@ -455,3 +455,20 @@ def load_trusted_map(
     digest, source = check_model_bytes(model, manifest, allow_list) if verify else (model.sha256, "")
     amap = load_map_bytes(model.data, model.real_path, joint_names=joint_names)
     return TrustedMap(amap, digest, source, model.real_path)
+
+
+def load_node_map(path: str, params: dict, logger, joint_names: Sequence[str] = ARM_JOINTS) -> ActionMap:
+    """How a node loads its map: `load_trusted_map` with the node's `verify_model`,
+    `model_manifest` and `model_allow_list` parameters, logging what was trusted (the real
+    path, the digest, the list) or, loudly, that nothing was checked."""
+    verify = params["verify_model"]
+    if not verify:
+        logger.error(f"MODEL CHECK OFF (verify_model: false): loading {path} without checking its SHA-256. "
+                     "A model file is code; do this only for development.")
+    trusted = load_trusted_map(path, joint_names, verify=verify, manifest=params["model_manifest"] or None,
+                               allow_list=params["model_allow_list"] or None)
+    if verify:
+        given = f" (given as {path})" if str(trusted.real_path) != path else ""
+        logger.info(f"model {trusted.real_path} sha256 {trusted.sha256[:16]}... trusted by "
+                    f"{trusted.trusted_by}{given}")
+    return trusted.map

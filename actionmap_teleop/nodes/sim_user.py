@@ -44,7 +44,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState, Joy
 from std_msgs.msg import String
 
-from actionmap_teleop.maps.model_file import ActionMap, load_trusted_map
+from actionmap_teleop.maps.model_file import ActionMap, load_node_map
 from actionmap_teleop.resources import model_file
 from actionmap_teleop.robot.panda import ARM_JOINTS, FINGER_JOINTS
 from actionmap_teleop.ros import topics
@@ -172,18 +172,7 @@ class SimUserNode(Node):
 
     def _load_model(self, path: str) -> ActionMap:
         """Read the model file once; check the digest of those bytes and load the map from them."""
-        p = self.params
-        if not p["verify_model"]:
-            self.get_logger().error(f"MODEL CHECK OFF (verify_model: false): loading {path} unchecked")
-        trusted = load_trusted_map(path, ARM_JOINTS, verify=p["verify_model"],
-                                   manifest=p["model_manifest"] or None,
-                                   allow_list=p["model_allow_list"] or None)
-        if p["verify_model"]:
-            self.get_logger().info(
-                f"model {trusted.real_path} sha256 {trusted.sha256[:16]}... trusted by {trusted.trusted_by}"
-                + (f" (given as {path})" if str(trusted.real_path) != path else "")
-            )
-        return trusted.map
+        return load_node_map(path, self.params, self.get_logger())
 
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
