@@ -30,6 +30,7 @@ def test_axis_index_beyond_the_joystick_warns_once(record_property):
             pub.publish(Joy(axes=[0.5, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]))
             g.spin_for(0.02)
         assert g.spin_until(lambda: len(got) >= 20, 5.0)
+        g.spin_until(lambda: log.warnings("joy_input", "beyond"), 5.0)  # /rosout may trail (once, in CI)
         g.spin_for(0.3)
         beyond = log.warnings("joy_input", "beyond")
         assert len(beyond) == 1, beyond

@@ -107,7 +107,8 @@ class PlanConfig:
     stall_s: float = 3.0  # no progress for this long ...
     stall_factor: float = 2.0  # ... within this many tolerances: close enough, go on; else back off
     max_back_offs: int = 2  # to a target's back_to, per target and attempt
-    empty_fraction: float = 0.1  # at the pour, wait until at most this much is left in the cup
+    empty_fraction: float = 0.05  # at the pour, wait until at most this much is left in the cup (one of
+    # the 20 spheres: at 0.1 the container got exactly the 75 % the monitor asks for, and a CI run 70 %)
     pour_wait: float = 4.0  # s at the pour at most, then go on
     gripper_wait: float = 1.5  # s for the cup to be held / let go after a press
     still_speed: float = 0.01  # m/s: the hand counts as still (before pressing the gripper button)
