@@ -76,6 +76,16 @@ class StatusLog:
         return next((r for _, c, r in reversed(self.entries) if c == code), None)
 
 
+def stamp_s(msg) -> float:
+    """A message's header stamp in seconds."""
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+def arm_moving(states: list) -> bool:
+    """Whether the latest recorded JointState has a non-zero arm velocity."""
+    return bool(states) and bool(np.any(np.array(states[-1].velocity[:7]) != 0.0))
+
+
 class CommandLog:
     """(monotonic time, values) of every joint velocity command."""
 

@@ -6,9 +6,10 @@ from __future__ import annotations
 
 import os
 import signal
+from functools import partial
 
 import numpy as np
-from fault_support import RECORD_QOS, scn_loop, spawn
+from fault_support import RECORD_QOS, arm_moving, scn_loop, spawn, stamp_s
 from ros_graph import RosGraph, next_domain_id, stop_process
 from sensor_msgs.msg import JointState, Joy
 
@@ -20,10 +21,6 @@ FREEZE_S = 1.5
 STARTUP_S = 60.0
 
 
-def stamp_s(msg) -> float:
-    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-
-
 def test_frozen_joy_source_halts_and_resumes_only_on_fresh_input(tmp_path, capsys, record_property) -> None:
     domain = next_domain_id()
     with RosGraph(scn_loop(tmp_path), domain_id=domain) as g:
@@ -33,8 +30,7 @@ def test_frozen_joy_source_halts_and_resumes_only_on_fresh_input(tmp_path, capsy
         node.create_subscription(JointState, topics.JOINT_STATES, states.append, RECORD_QOS)
         node.create_subscription(Joy, topics.ACTION, actions.append, RECORD_QOS)
 
-        def moving() -> bool:
-            return bool(states) and bool(np.any(np.array(states[-1].velocity[:7]) != 0.0))
+        moving = partial(arm_moving, states)
 
         source = spawn(["joy", "--rate", "50"], domain, tmp_path / "joy.log")
         try:

@@ -6,9 +6,10 @@ from __future__ import annotations
 
 import os
 import signal
+from functools import partial
 
 import numpy as np
-from fault_support import RECORD_QOS, scn_loop, spawn
+from fault_support import RECORD_QOS, arm_moving, scn_loop, spawn, stamp_s
 from ros_graph import RosGraph, next_domain_id, stop_process
 from sensor_msgs.msg import JointState, Joy
 
@@ -17,10 +18,6 @@ from actionmap_teleop.ros import topics
 INPUT_TIMEOUT, PERIOD = 0.2, 0.01  # config/mapper.yaml; the mapper's and the sim's period
 SLACK = 0.15  # DDS + executor latency on a loaded 2-core machine (the sim tick, the mapper tick)
 STARTUP_S = 60.0
-
-
-def stamp_s(msg) -> float:
-    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
 
 
 def test_killed_joy_source_halts_and_never_resumes_from_old_input(tmp_path, capsys, record_property) -> None:
@@ -32,8 +29,7 @@ def test_killed_joy_source_halts_and_never_resumes_from_old_input(tmp_path, caps
         node.create_subscription(JointState, topics.JOINT_STATES, states.append, RECORD_QOS)
         node.create_subscription(Joy, topics.ACTION, actions.append, RECORD_QOS)
 
-        def moving() -> bool:
-            return bool(states) and bool(np.any(np.array(states[-1].velocity[:7]) != 0.0))
+        moving = partial(arm_moving, states)
 
         source = spawn(["joy", "--rate", "50"], domain, tmp_path / "joy1.log")
         try:

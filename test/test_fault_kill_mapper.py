@@ -5,9 +5,10 @@ from __future__ import annotations
 
 import os
 import signal
+from functools import partial
 
 import numpy as np
-from fault_support import RECORD_QOS, CommandLog, StatusLog, scn_loop, spawn
+from fault_support import RECORD_QOS, CommandLog, StatusLog, arm_moving, scn_loop, spawn, stamp_s
 from mode_switch_support import Joystick
 from ros_graph import RosGraph, next_domain_id, stop_process
 from sensor_msgs.msg import JointState
@@ -19,10 +20,6 @@ from actionmap_teleop.ros.status import StatusCode
 COMMAND_TIMEOUT, PERIOD = 0.2, 0.01  # config/sim_robot.yaml
 SLACK = 0.15
 STARTUP_S = 90.0  # torch + the model on a busy 2-core machine
-
-
-def stamp_s(msg) -> float:
-    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
 
 
 def test_sim_halts_when_the_mapper_dies_and_resumes_with_a_new_one(tmp_path, capsys, record_property) -> None:
@@ -45,8 +42,7 @@ def test_sim_halts_when_the_mapper_dies_and_resumes_with_a_new_one(tmp_path, cap
         sim_status = StatusLog(node, "/sim_robot/status")
         mapper_status = StatusLog(node, "/mapper/status")
 
-        def moving() -> bool:
-            return bool(states) and bool(np.any(np.array(states[-1].velocity[:7]) != 0.0))
+        moving = partial(arm_moving, states)
 
         mapper = spawn(mapper_cmd, domain, tmp_path / "mapper1.log")
         try:
