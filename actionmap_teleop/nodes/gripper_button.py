@@ -14,7 +14,6 @@ toggles its own last command. Bad Joy input (a missing button) counts as release
 
 from __future__ import annotations
 
-from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState, Joy
 from std_msgs.msg import Bool
@@ -23,6 +22,7 @@ from actionmap_teleop.joy.mapping import button_held
 from actionmap_teleop.joy.msgs import JOY_QOS
 from actionmap_teleop.robot.panda import FINGER_JOINTS
 from actionmap_teleop.ros import topics
+from actionmap_teleop.ros.node import PackageNode
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.runner import run_node
 
@@ -43,7 +43,7 @@ PARAMS = [
 ]
 
 
-class GripperButtonNode(Node):
+class GripperButtonNode(PackageNode):
     def __init__(self, *, context=None, overrides: dict | None = None) -> None:
         super().__init__(NODE_NAME, context=context)
         self.params = p = declare_parameters(self, PARAMS, f"{NODE_NAME}.yaml", overrides)

@@ -6,16 +6,16 @@
 from __future__ import annotations
 
 from geometry_msgs.msg import PoseStamped
-from rclpy.node import Node
 from std_msgs.msg import String
 
 from actionmap_teleop.eval.hand_path import HandPath
 from actionmap_teleop.ros import topics
+from actionmap_teleop.ros.node import PackageNode
 
 NODE_NAME = "hand_path_recorder"
 
 
-class HandPathRecorderNode(Node):
+class HandPathRecorderNode(PackageNode):
     def __init__(self, *, context=None, overrides: dict | None = None) -> None:
         super().__init__(NODE_NAME, context=context)
         self.path = HandPath()

@@ -30,13 +30,13 @@ gets one WARN when the first Joy with that many axes arrives.
 
 from __future__ import annotations
 
-from rclpy.node import Node
 from sensor_msgs.msg import Joy
 
 from actionmap_teleop.joy.mapping import JoyInputError, JoyMapping, button_held
 from actionmap_teleop.joy.msgs import JOY_QOS
 from actionmap_teleop.ros import topics
 from actionmap_teleop.ros.messages import ReceiptStamp
+from actionmap_teleop.ros.node import PackageNode
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.realtime import REALTIME_PRIORITY, request_realtime
 from actionmap_teleop.ros.runner import run_node
@@ -64,7 +64,7 @@ PARAMS = [
 ]
 
 
-class JoyInputNode(Node):
+class JoyInputNode(PackageNode):
     def __init__(self, *, context=None, overrides: dict | None = None) -> None:
         super().__init__(NODE_NAME, context=context)
         self.throttled = ThrottledLogger(self.get_logger())

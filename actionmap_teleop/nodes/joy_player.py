@@ -35,8 +35,8 @@ from sensor_msgs.msg import JointState, Joy
 
 from actionmap_teleop.joy.bag import read_joy_bag
 from actionmap_teleop.joy.msgs import JOY_QOS, make_joy
-from actionmap_teleop.joy.source import FiniteJoySource
 from actionmap_teleop.resources import package_dir
+from actionmap_teleop.ros.finite_joy_source import FiniteJoySource
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.runner import run_node
 

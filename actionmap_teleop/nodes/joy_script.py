@@ -20,7 +20,7 @@ from sensor_msgs.msg import Joy
 
 from actionmap_teleop.joy.msgs import JOY_QOS, make_joy
 from actionmap_teleop.joy.script import ScriptedJoy, load_script_file, parse_script
-from actionmap_teleop.joy.source import FiniteJoySource
+from actionmap_teleop.ros.finite_joy_source import FiniteJoySource
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.runner import run_node
 

@@ -27,11 +27,11 @@ import select
 import threading
 import time
 
-from rclpy.node import Node
 from sensor_msgs.msg import Joy
 
 from actionmap_teleop.joy.linux_js import JoyState, JsDevice, find_device_by_name
 from actionmap_teleop.joy.msgs import JOY_QOS, make_joy, zero_joy
+from actionmap_teleop.ros.node import PackageNode
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.runner import run_node
 from actionmap_teleop.ros.throttled_log import ThrottledLogger
@@ -64,7 +64,7 @@ _RETRY_S = 1.0
 _EOF_WAIT_S = 0.01  # a regular file at its end is always "readable": do not spin on it
 
 
-class JoystickNode(Node):
+class JoystickNode(PackageNode):
     def __init__(self, *, context=None, overrides: dict | None = None) -> None:
         super().__init__(NODE_NAME, context=context)
         self.throttled = ThrottledLogger(self.get_logger())

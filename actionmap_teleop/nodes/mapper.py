@@ -26,7 +26,6 @@ from __future__ import annotations
 import numpy as np
 import torch
 from diagnostic_msgs.msg import DiagnosticStatus
-from rclpy.node import Node
 from rclpy.time import Time
 from sensor_msgs.msg import JointState, Joy
 from std_msgs.msg import Float64MultiArray
@@ -36,6 +35,7 @@ from actionmap_teleop.maps.model_file import ActionMap, load_node_map
 from actionmap_teleop.resources import model_file
 from actionmap_teleop.ros import topics
 from actionmap_teleop.ros.messages import ReceiptStamp, joint_problem, stamp_problem, velocity_command
+from actionmap_teleop.ros.node import PackageNode
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.realtime import REALTIME_PRIORITY, CycleMonitor, request_realtime
 from actionmap_teleop.ros.runner import run_node
@@ -71,7 +71,7 @@ PARAMS = [
 Halt = tuple[StatusCode, str]
 
 
-class MapperNode(Node):
+class MapperNode(PackageNode):
     def __init__(self, *, context=None, overrides: dict | None = None) -> None:
         super().__init__("mapper", context=context)
         self.throttled = ThrottledLogger(self.get_logger())

@@ -36,7 +36,6 @@ import sys
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
-from rclpy.node import Node
 from sensor_msgs.msg import JointState, Joy
 from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
@@ -53,6 +52,7 @@ from actionmap_teleop.joy.mapping import JoyInputError, apply_deadzone, button_h
 from actionmap_teleop.robot.panda import ARM_JOINTS, PandaKinematics
 from actionmap_teleop.ros import topics
 from actionmap_teleop.ros.messages import ReceiptStamp, joint_problem, stamp_problem, velocity_command
+from actionmap_teleop.ros.node import PackageNode
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.realtime import REALTIME_PRIORITY, CycleMonitor, request_realtime
 from actionmap_teleop.ros.runner import run_node
@@ -113,7 +113,7 @@ PARAMS = [
 ]
 
 
-class ModeSwitchNode(Node):
+class ModeSwitchNode(PackageNode):
     def __init__(self, *, context=None, overrides: dict | None = None) -> None:
         super().__init__(NODE_NAME, context=context)
         self.throttled = ThrottledLogger(self.get_logger())

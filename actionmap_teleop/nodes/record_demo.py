@@ -49,7 +49,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState, Joy
 from std_srvs.srv import Trigger
@@ -57,6 +56,7 @@ from std_srvs.srv import Trigger
 from actionmap_teleop.data.joint_bags import MotionDetector, demo_name, next_demo_index
 from actionmap_teleop.joy.bag import JOINT_STATE_TYPE, BagStream, stamp_ns
 from actionmap_teleop.joy.msgs import JOY_QOS
+from actionmap_teleop.ros.node import PackageNode
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.runner import run_node
 from actionmap_teleop.ros.throttled_log import ThrottledLogger
@@ -121,7 +121,7 @@ def _rejection(msg: JointState, names: tuple[str, ...]) -> str | None:
     return None
 
 
-class RecordDemoNode(Node):
+class RecordDemoNode(PackageNode):
     def __init__(self, *, context=None, overrides: dict | None = None) -> None:
         super().__init__(NODE_NAME, context=context)
         self.throttled = ThrottledLogger(self.get_logger())

@@ -14,7 +14,6 @@ from pathlib import Path
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticStatus
-from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState, Joy
 from std_msgs.msg import Bool, String
@@ -22,6 +21,7 @@ from std_msgs.msg import Bool, String
 from actionmap_teleop.joy.bag import write_messages
 from actionmap_teleop.joy.msgs import JOY_QOS
 from actionmap_teleop.ros import topics
+from actionmap_teleop.ros.node import PackageNode
 from actionmap_teleop.sim import run_log
 
 NODE_NAME = "run_recorder"
@@ -44,7 +44,7 @@ RECORDED: tuple[tuple[type, str, str, QoSProfile], ...] = (
 )
 
 
-class RunRecorderNode(Node):
+class RunRecorderNode(PackageNode):
     def __init__(self, *, context=None, overrides: dict | None = None) -> None:
         super().__init__(NODE_NAME, context=context)
         self.info: dict[str, Any] = {"source": "teleop", **(overrides or {})}

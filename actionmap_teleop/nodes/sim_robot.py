@@ -50,7 +50,6 @@ import time
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64MultiArray, String
 from std_srvs.srv import Trigger
@@ -59,6 +58,7 @@ from visualization_msgs.msg import MarkerArray
 from actionmap_teleop.robot.panda import missing_meshes, robot_description
 from actionmap_teleop.ros import topics
 from actionmap_teleop.ros.markers import marker_array, shape_markers
+from actionmap_teleop.ros.node import PackageNode
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.realtime import REALTIME_PRIORITY, CycleMonitor, request_realtime
 from actionmap_teleop.ros.runner import run_node
@@ -98,7 +98,7 @@ PARAMS = [
     Param("robot_description_topic", str, "the simulated URDF out (std_msgs/String, latched)", None, True),
     Param("scene_markers_topic", str, "the scene out (visualization_msgs/MarkerArray, latched)", None, True),
 ]
-class SimRobotNode(Node):
+class SimRobotNode(PackageNode):
     def __init__(self, *, context=None, overrides: dict | None = None) -> None:
         super().__init__("sim_robot", context=context)
         self.throttled = ThrottledLogger(self.get_logger())

@@ -39,7 +39,6 @@ import json
 import math
 
 import numpy as np
-from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState, Joy
 from std_msgs.msg import String
@@ -49,6 +48,7 @@ from actionmap_teleop.resources import model_file
 from actionmap_teleop.robot.panda import ARM_JOINTS, FINGER_JOINTS
 from actionmap_teleop.ros import topics
 from actionmap_teleop.ros.messages import joint_problem
+from actionmap_teleop.ros.node import PackageNode
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.runner import run_node
 from actionmap_teleop.ros.throttled_log import ThrottledLogger
@@ -116,7 +116,7 @@ PARAMS = [
 ]
 
 
-class SimUserNode(Node):
+class SimUserNode(PackageNode):
     def __init__(self, *, context=None, overrides: dict | None = None) -> None:
         super().__init__(NODE_NAME, context=context)
         self.throttled = ThrottledLogger(self.get_logger())

@@ -20,7 +20,6 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
-from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState, Joy
 from std_msgs.msg import Bool, Float64MultiArray, String
@@ -30,6 +29,7 @@ from actionmap_teleop.joy.bag import BagStreamThread
 from actionmap_teleop.joy.msgs import JOY_QOS
 from actionmap_teleop.ros import topics
 from actionmap_teleop.ros.messages import parse_json_message
+from actionmap_teleop.ros.node import PackageNode
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.throttled_log import ThrottledLogger
 from actionmap_teleop.sim.run_log import run_info_message
@@ -89,7 +89,7 @@ RECORD_QOS = QoSProfile(
 )
 
 
-class StudyNode(Node):
+class StudyNode(PackageNode):
     """Recorder and task-monitor client of one trial."""
 
     def __init__(self, *, context=None, overrides: dict | None = None) -> None:

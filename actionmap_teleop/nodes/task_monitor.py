@@ -30,12 +30,12 @@ resets); a bad or stale snapshot stream gets a throttled warning and is never sc
 
 from __future__ import annotations
 
-from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from actionmap_teleop.ros import topics
+from actionmap_teleop.ros.node import PackageNode
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.runner import run_node
 from actionmap_teleop.ros.throttled_log import ThrottledLogger
@@ -108,7 +108,7 @@ PARAMS = [
 ]
 
 
-class TaskMonitorNode(Node):
+class TaskMonitorNode(PackageNode):
     def __init__(self, *, context=None, overrides: dict | None = None) -> None:
         super().__init__(NODE_NAME, context=context)
         self.throttled = ThrottledLogger(self.get_logger())

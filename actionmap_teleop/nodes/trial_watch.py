@@ -13,13 +13,13 @@ from __future__ import annotations
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.node import Node
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from actionmap_teleop.nodes.task_monitor import EVENTS_QOS, OUTCOME_QOS
 from actionmap_teleop.ros import topics
 from actionmap_teleop.ros.messages import parse_json_message
+from actionmap_teleop.ros.node import PackageNode
 from actionmap_teleop.ros.status import StatusTally, read_status
 
 NODE_NAME = "trial_watch"
@@ -29,7 +29,7 @@ EVENTS_TOPIC = "/task/events"
 OUTCOME_TOPIC = "/task/outcome"
 
 
-class TrialWatchNode(Node):
+class TrialWatchNode(PackageNode):
     def __init__(self, *, context=None, overrides: dict | None = None) -> None:
         super().__init__(NODE_NAME, context=context)
         self.outcome: dict[str, Any] | None = None

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-from rclpy.node import Node
 from rclpy.task import Future
 
 from actionmap_teleop.joy.msgs import zero_joy
+from actionmap_teleop.ros.node import PackageNode
 
 
-class FiniteJoySource(Node):
+class FiniteJoySource(PackageNode):
     """A node that publishes a finite Joy sequence on `self.pub` from `self._timer`.
 
     When it ends, `finish` publishes one all-zero message (so nothing keeps moving), stops

@@ -1,0 +1,44 @@
+"""The base of every node in this package: a constructor that fails leaves no node behind."""
+
+from __future__ import annotations
+
+import functools
+
+from rclpy.node import Node
+
+
+class PackageNode(Node):
+    """An rclpy Node that destroys itself when its (subclass) constructor raises.
+
+    rcl keeps one /rosout publisher per node name in the process. A node whose __init__
+    raised (a bad model file, a bad parameter) is still registered under its name, kept
+    alive by the traceback, and when it is collected later it unregisters that name: a
+    healthy node of the same name built meanwhile (the study runner's next mapper, the next
+    test) then logs to the console only, and /rosout, rqt_console and rosbag lose its lines.
+    Measured: a failed `mapper` collected after a new `mapper` started silenced the new
+    one on /rosout; destroying the failed one at once does not.
+    """
+
+    def __init_subclass__(cls, **kwargs) -> None:
+        super().__init_subclass__(**kwargs)
+        init = cls.__dict__.get("__init__")
+        if init is not None:
+            cls.__init__ = _destroyed_on_failure(init)
+
+    def destroy_node(self) -> None:
+        if not getattr(self, "_destroyed", False):
+            self._destroyed = True
+            super().destroy_node()
+
+
+def _destroyed_on_failure(init):
+    @functools.wraps(init)
+    def guarded(self: PackageNode, *args, **kwargs) -> None:
+        try:
+            init(self, *args, **kwargs)
+        except BaseException:
+            if hasattr(self, "_Node__node"):  # rclpy's Node.__init__ got as far as the rcl node
+                self.destroy_node()
+            raise
+
+    return guarded
