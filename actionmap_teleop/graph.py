@@ -22,7 +22,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import IO, Any
 
 LEARNED_MAPS = ("scn", "scn_loss", "scl", "ae", "ae_loss")
@@ -169,6 +169,7 @@ def live_loop(
     run_recorder: dict[str, Any] | None = None,
     trial_watch: bool = False,
     sim: dict[str, Any] | None = None,
+    lockstep: bool = False,
 ) -> list[NodeSpec]:
     """The teleop loop: sim robot, interface, the optional nodes, and the joystick source last.
 
@@ -177,9 +178,18 @@ def live_loop(
     run_recorder: the RunRecorderNode (a run to render: `teleop --video`) with this run info.
     trial_watch: the TrialWatchNode (`teleop`: starts and ends the monitor's trial, keeps
     its outcome, tallies the status codes on /diagnostics).
+    lockstep: the sim steps once per command, the mapper commands once per action and the
+    source (a bag or the simulated user) sends one Joy per joint state: one causal chain,
+    the same run however slow the machine (actionmap_teleop.ros.lockstep). A learned map only
+    (mode_switch commands on its own timer).
     The joystick source comes last so that it is created once its subscribers exist.
     """
-    specs = [NodeSpec("sim_robot", dict(sim or {})), *interface.nodes()]
+    sim = dict(sim or {})
+    if lockstep:
+        sim["lockstep"] = True
+    specs = [NodeSpec("sim_robot", sim), *interface.nodes()]
+    if lockstep:
+        specs, joy = _in_lockstep(specs, interface, joy, sim)
     if gripper:
         specs.append(NodeSpec("gripper_button"))
     if task_monitor:
@@ -193,6 +203,23 @@ def live_loop(
     if trial_watch:
         specs.append(NodeSpec("trial_watch"))
     return specs + joy.nodes()
+
+
+def _in_lockstep(specs: list[NodeSpec], interface: Interface, joy: JoySource,
+                 sim: dict[str, Any]) -> tuple[list[NodeSpec], JoySource]:
+    """The mapper and the source of a lockstep loop (the sim's settings from its YAML + `sim`)."""
+    from actionmap_teleop.resources import config_file
+    from actionmap_teleop.ros.params import load_yaml_parameters
+
+    if not interface.learned or joy.kind not in ("bag", "sim_user"):
+        raise ValueError(f"lockstep needs a learned map and a bag or the simulated user, not "
+                         f"{interface.name} with {joy.kind}")
+    settings = {**load_yaml_parameters(config_file("sim_robot.yaml"), "sim_robot"), **sim}
+    source = ({"lockstep": True, "pace_topic": settings["joint_state_topic"]} if joy.kind == "bag"
+              else {"lockstep": True, "tick_period": 1.0 / float(settings["rate_hz"]),
+                    "joint_state_topic": settings["joint_state_topic"]})
+    return with_overrides(specs, {"mapper": {"lockstep": True}}), replace(joy, overrides={**joy.overrides,
+                                                                                         **source})
 
 
 def with_overrides(specs: Iterable[NodeSpec], overrides: dict[str, dict[str, Any]]) -> list[NodeSpec]:

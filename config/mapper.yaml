@@ -8,6 +8,7 @@ mapper:
     model_allow_list: ""      # a file of extra trusted digests (manifest JSON or sha256sum lines)
     rate_hz: 100.0
     realtime_priority: 0      # SCHED_FIFO priority (1-99) of the process; 0 = normal scheduling
+    lockstep: false           # true: one command per action, no timer (with sim_robot lockstep)
     step_on_input: true       # step at once on a fresh action (latency), and every period anyway
     input_timeout: 0.2        # s, by header stamp, on the node's clock
     zero_repeats: 3           # zeros sent on each transition to halted (one per period), then nothing

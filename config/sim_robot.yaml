@@ -3,6 +3,7 @@
 sim_robot:
   ros__parameters:
     rate_hz: 100.0            # integration step dt = 1 / rate_hz
+    lockstep: false           # true: one step per command received, no timer (deterministic replays)
     status_rate_hz: 20.0      # ~/status heartbeat; a new code is published at once
     realtime_priority: 0      # SCHED_FIFO priority (1-99) of the process; 0 = normal scheduling
     command_timeout: 0.2      # s without a valid command -> zero velocity

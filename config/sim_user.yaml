@@ -15,6 +15,8 @@ sim_user:
     scene_file: ""            # = sim_robot's scene_file
     home_pose: [0.0, -0.785398, 0.0, -2.35619, 0.0, 1.5707, 0.785398]  # = sim_robot's home_pose
 
+    lockstep: false           # true: one Joy per joint state, the user's clock in sim ticks
+    tick_period: 0.01         # lockstep: s per tick, the sim's 1 / rate_hz (config/sim_robot.yaml)
     rate_hz: 50.0             # Joy rate (the joy driver's autorepeat is 20 Hz; the interfaces time out at 0.2 s)
     decision_hz: 25.0         # the user decides 25 times a second and holds the stick in between
     reaction_delay: 0.1       # s from seeing to acting (a queue of observations); the graph adds ~0.05 s

@@ -12,34 +12,21 @@ sim_user's default settings of config/sim_user.yaml). Its /joy is what the user 
 the Logitech layout's 6 axes and 12 buttons, the stick on axes 0/1 and the gripper button
 (button 0: the grasp, then the release) pressed inside it, at the user's 50 Hz.
 
-Each message is stamped in the sim's time, not the wall clock's: the sim integrates a
-fixed 1/rate_hz per control tick, and on a loaded machine ticks come late and are lost
-(the greedy user drove a sim ticking at 50-60 Hz of its nominal 100 here), so a recording
-in wall time replayed open loop would move the arm further or less far than it moved
-while recording. A /joy message received between the sim's joint states k and k+1 (the
-sim publishes one per tick) gets the time (k + fraction) * dt. `teleop` replays it with
-joy_player paced by /joint_states (one dt per tick), the same input at the same sim time.
+The trial runs in lockstep (actionmap_teleop.graph.live_loop): the sim steps once per
+command, the mapper commands once per action and the user publishes one Joy per joint state,
+its clock the sim's ticks. So the k-th /joy of the trial is the input of tick k whatever the
+machine's speed, and the bag stores it at k * dt. `teleop` replays it in lockstep too (joy_player
+`lockstep`: message k answers the k-th joint state), the same chain: the replay is the run.
 
 Checks, and exit status 1 if one fails: the trial is a full success with no joint-limit
 status (mapper or sim, from /diagnostics) and no refused collision; then `--replays`
-replays of the new bag through `teleop`'s graph (open loop) each end in a full success
-without either. The trial runs in real time, so a re-run with the same seed gives a similar
-but not the same recording (the machine's timing enters the closed loop).
-
-Status (issue 17 item 4, not done): on the loaded 2-core machine no recording made so far
-replays to a full success. Replays diverge from the recording, and from each other, within
-about a second (0.1-0.3 rad in joint space after 100 ticks), even paced by the sim's ticks:
-the executor's order of sim tick vs joy -> joy_input -> mapper -> command is not fixed under
-load, and the greedy user changes its action every few ticks. The script therefore exits 1
-and leaves bags/demo_joy (the 26 s scripted session of scripts/make_demo_joy_bag.py) as it
-is. Closed-loop trials of the same seed also differ from run to run (full successes in
-18-22 s at load ~4, partial ones in 60 s at load ~8).
+replays of the new bag through `teleop` (the command `make demo` runs) each end in a full
+success without either, at the same sim ticks as the trial.
 """
 
 from __future__ import annotations
 
 import argparse
-import bisect
 import shutil
 import sys
 import tempfile
@@ -57,34 +44,16 @@ INTERFACE = "scn"
 TIME_LIMIT_S = 60.0  # of user time: a trial that needs longer is not a demo
 START_NS = 1_767_225_600 * 1_000_000_000  # 2026-01-01T00:00:00Z: the bag's time origin
 SAFETY = ("JOINT_LIMIT", "COLLISION_REFUSED")
-# The recorded user holds each decision longer and without stick noise: an open-loop replay
-# whose input changes are 1 tick early or late here and there (the executor's order under
-# load) then drifts far less than one of a user changing the stick at every message.
-USER = {"decision_hz": 5.0, "stick_noise": 0.0}
+USER: dict = {}  # the sim_user's settings of config/sim_user.yaml
 
 
-def sim_time_joy(trial_bag: Path, dt: float) -> list[tuple[int, list[float], list[int]]]:
-    """The trial's /joy as (t_ns, axes, buttons), t the sim's time (ticks x dt) from START_NS."""
-    ticks: list[int] = []
-    joys = []
-    for m in iter_messages(trial_bag, ["/joint_states", "/joy"]):
-        if m.topic == "/joint_states":
-            ticks.append(m.t_ns)
-        else:
-            joys.append((m.t_ns, [float(a) for a in m.msg.axes], [int(b) for b in m.msg.buttons]))
-    if len(ticks) < 2 or not joys:
-        raise RuntimeError(f"{trial_bag} has no joint states or no /joy")
-    out = []
-    for t, axes, buttons in joys:
-        k = min(max(bisect.bisect_right(ticks, t) - 1, 0), len(ticks) - 2)
-        frac = min(max((t - ticks[k]) / max(ticks[k + 1] - ticks[k], 1), 0.0), 1.0)
-        out.append((k + frac, axes, buttons))
-    k0 = out[0][0]
-    samples = [(START_NS + int(round((k - k0) * dt * 1e9)), axes, buttons) for k, axes, buttons in out]
-    for i in range(1, len(samples)):  # strictly increasing (two messages inside one tick stay ordered)
-        if samples[i][0] <= samples[i - 1][0]:
-            samples[i] = (samples[i - 1][0] + 1000, *samples[i][1:])
-    return samples
+def lockstep_joy(trial_bag: Path, dt: float) -> list[tuple[int, list[float], list[int]]]:
+    """The trial's /joy as (t_ns, axes, buttons): message k (tick k of the lockstep run) at k * dt."""
+    joys = [m.msg for m in iter_messages(trial_bag, ["/joy"])]
+    if not joys:
+        raise RuntimeError(f"{trial_bag} has no /joy")
+    return [(START_NS + int(round(k * dt * 1e9)), [float(a) for a in j.axes], [int(b) for b in j.buttons])
+            for k, j in enumerate(joys)]
 
 
 def problems(outcome: dict | None, safety: dict[str, tuple[float, int]]) -> list[str]:
@@ -115,7 +84,7 @@ def attempt(seed: int, out: Path, replays: int, domain_id: int | None, dt: float
 
     with tempfile.TemporaryDirectory() as tmp:
         spec = TrialSpec(INTERFACE, seed, time_limit=TIME_LIMIT_S, user_overrides=dict(USER),
-                         domain_id=domain_id)
+                         domain_id=domain_id, lockstep=True)
         record = run_trial(spec, Path(tmp) / "trial")
         found = problems(record.outcome, _safety_of(record.status))
         print(f"trial: {INTERFACE}, seed {seed}: {_describe(record.outcome)}, {record.elapsed_s:.1f} s "
@@ -123,7 +92,7 @@ def attempt(seed: int, out: Path, replays: int, domain_id: int | None, dt: float
         if found:
             print("  no demo: " + "; ".join(found), flush=True)
             return False
-        samples = sim_time_joy(Path(record.bag), dt)
+        samples = lockstep_joy(Path(record.bag), dt)
     count = write_joy_bag(out, samples, "/joy", overwrite=True)
     back = read_joy_bag(out)
     assert len(back) == count
@@ -135,7 +104,7 @@ def attempt(seed: int, out: Path, replays: int, domain_id: int | None, dt: float
           f"{ {b: int(n) for b, n in enumerate(presses) if n} }", flush=True)
     ok = True
     for i in range(replays):
-        replay = teleop.parse_args(["--map", INTERFACE, "--bag", str(out), "--duration", "90"])
+        replay = teleop.parse_args(["--map", INTERFACE, "--bag", str(out), "--duration", "300"])
         summary = teleop.run(replay)
         found = problems(summary["outcome"], summary["safety"])
         print(f"replay {i + 1}: {_describe(summary['outcome'])}, {summary['wall_s']:.1f} s of wall time"

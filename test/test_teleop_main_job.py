@@ -1,10 +1,10 @@
 """The one-process `teleop` graph (the README's main job): the bundled recording does the cup task.
 
-`make demo` is `teleop --map scn --plot ...`: the bundled recording replayed open loop, paced
-by the sim's ticks, through the graph with the gripper button and the task monitor. It
-should pick, pour and drop the cup in the bin, without a joint-limit stall or a table
-contact on the way (the motion nodes' status codes on /diagnostics, and their logs): not
-yet (xfail, see scripts/record_demo_joy_bag.py).
+`make demo` is `teleop --map scn --plot ...`: the bundled recording (a lockstep run of the
+simulated user, scripts/record_demo_joy_bag.py) replayed open loop in lockstep through the
+graph with the gripper button and the task monitor. It picks, pours and drops the cup in the
+bin, without a joint-limit stall or a table contact on the way (the motion nodes' status
+codes on /diagnostics, and their logs), on this machine however loaded.
 """
 
 from __future__ import annotations
@@ -16,9 +16,6 @@ import pytest
 from actionmap_teleop.cli.teleop import format_summary, main, parse_args, run
 
 
-@pytest.mark.xfail(reason="issue 17 item 4 is open: bags/demo_joy is still the scripted session, and no "
-                   "recorded sim_user run replays to a full success yet (scripts/record_demo_joy_bag.py)",
-                   strict=False)
 def test_the_main_job_does_the_task(tmp_path: Path, capfd) -> None:
     plot = tmp_path / "path.png"
     summary = run(parse_args(["--map", "scn", "--plot", str(plot)]))
@@ -36,7 +33,9 @@ def test_the_main_job_does_the_task(tmp_path: Path, capfd) -> None:
     assert summary["distance_m"] > 0.5
     assert plot.stat().st_size > 10_000
     text = format_summary(summary)
-    assert "task: full success" in text and "picked: yes at" in text and "in bin: yes at" in text
+    assert "task: full success (" in text and "s of sim time" in text
+    assert "picked: yes at" in text and "in bin: yes at" in text
+    assert 5.0 < summary["sim_times"]["picked"] < summary["sim_times"]["in_bin"] <= summary["sim_s"] < 60.0
     assert "joint limit: 0.0 s (0x); collisions refused: 0.0 s (0x)" in text
     assert "hand travelled" in text and "final hand position" in text
 

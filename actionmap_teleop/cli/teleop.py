@@ -9,8 +9,11 @@ Starts the sim robot, the chosen interface (joy_input + mapper for a learned map
 mode_switch), the gripper button, the task monitor and a joystick source on one executor,
 starts the monitor's trial (the cup task: pick, pour, bin) and lets the source drive:
 - `--user bag` (default): a Joy bag, by default the bundled recording bags/demo_joy,
-  replayed open loop, paced by the sim's ticks (joy_player's pace_topic: the same input at
-  the same simulated time however late the ticks come; `--wall-clock`: by the clock);
+  replayed open loop. With a learned map the loop runs in lockstep (graph.live_loop: one
+  Joy per sim tick, one step per command), so the bundled recording, a lockstep run of the
+  simulated user (scripts/record_demo_joy_bag.py), replays to the very run it came from on
+  any machine however loaded; mode switching (its own timer) is paced by the sim's ticks
+  (joy_player's pace_topic). `--wall-clock`: the sim on its clock, the bag by the clock;
 - `--user sim`: the simulated user (sim_user) drives the interface live, closed loop,
   with the strategy and map file study_sim gives it (`--seed`).
 Headless, it runs until the source is done and the cup has settled (or the task monitor
@@ -31,6 +34,7 @@ bundled models/MANIFEST.json or in `--allow-list` (`--no-model-check`: developme
 from __future__ import annotations
 
 import argparse
+import bisect
 import re
 import subprocess
 import sys
@@ -39,7 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
-from actionmap_teleop.graph import INTERFACES, Interface, JoySource, LiveGraph, live_loop
+from actionmap_teleop.graph import INTERFACES, LEARNED_MAPS, Interface, JoySource, LiveGraph, live_loop
 from actionmap_teleop.resources import config_file
 from actionmap_teleop.ros.params import load_yaml_parameters
 from actionmap_teleop.status_codes import StatusCode
@@ -49,6 +53,7 @@ SETTLE_S = 2.0  # after the source is done: a released cup falls, the monitor se
 START_S = 5.0  # wait this long for the task monitor's services
 USERS = ("bag", "sim")
 SAFETY_CODES = (StatusCode.JOINT_LIMIT, StatusCode.COLLISION_REFUSED)
+DT = 1.0 / float(load_yaml_parameters(config_file("sim_robot.yaml"), "sim_robot")["rate_hz"])  # one tick
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
@@ -63,7 +68,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--seed", type=int, default=0, help="--user sim: the simulated user's seed (0)")
     parser.add_argument("--bag", help="Joy bag to play (default: the bundled recording)")
     parser.add_argument("--wall-clock", action="store_true",
-                        help="replay the bag by the clock, not paced by the sim's ticks")
+                        help="run the sim on its clock and the bag by the clock (not in lockstep)")
     parser.add_argument("--duration", type=float, default=120.0, help="stop after this many seconds")
     parser.add_argument("--plot", type=Path, help="write the hand path to this PNG")
     parser.add_argument("--viewer", action="store_true", help="open MuJoCo's passive viewer")
@@ -81,6 +86,11 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     return args
 
 
+def lockstep(args: argparse.Namespace) -> bool:
+    """A bag through a learned map replays in lockstep unless --wall-clock."""
+    return args.user == "bag" and args.map in LEARNED_MAPS and not args.wall_clock
+
+
 def joy_source(args: argparse.Namespace) -> JoySource:
     """The bag player (paced by the sim's joint states unless --wall-clock) or the simulated user."""
     if args.user == "sim":
@@ -90,10 +100,21 @@ def joy_source(args: argparse.Namespace) -> JoySource:
             user["verify_model"] = False
         return JoySource("sim_user", overrides=user)
     pace = {}
-    if not args.wall_clock:
+    if not args.wall_clock and not lockstep(args):  # lockstep sets its own pace (live_loop)
         sim = load_yaml_parameters(config_file("sim_robot.yaml"), "sim_robot")
         pace = {"pace_topic": sim["joint_state_topic"], "pace_period": 1.0 / float(sim["rate_hz"])}
     return JoySource("bag", args.bag, overrides=pace)
+
+
+def sim_times(stamps: list[float], outcome: dict, dt: float) -> dict:
+    """A lockstep run's times in the sim's: ticks (hand poses, one per tick, stamped in wall
+    time) between the trial's start and each event, times dt."""
+    def ticks_until(t: float) -> int:
+        return bisect.bisect_right(stamps, t) - bisect.bisect_right(stamps, outcome["t_start"])
+
+    times = {k: None if v is None else ticks_until(outcome["t_start"] + v) * dt
+             for k, v in outcome.get("times", {}).items()}
+    return {"sim_s": ticks_until(outcome["t_end"]) * dt, "sim_times": times}
 
 
 def render_command(bag: Path, video: Path, fps: float, size: str, python: str = sys.executable) -> list[str]:
@@ -117,7 +138,8 @@ def run(args: argparse.Namespace) -> dict:
     joy = joy_source(args)
     source = [spec.name for spec in joy.nodes()]
     specs = live_loop(interface, joy, gripper=True, task_monitor=True, hand_path=True,
-                      run_recorder=recording, trial_watch=True, sim={"viewer": args.viewer})
+                      run_recorder=recording, trial_watch=True, sim={"viewer": args.viewer},
+                      lockstep=lockstep(args))
     with LiveGraph(specs, hold=source) as graph:
         recorder, watch = graph["hand_path_recorder"], graph["trial_watch"]
         freeze_startup_objects()
@@ -133,7 +155,8 @@ def run(args: argparse.Namespace) -> dict:
             graph.spin_once(0.01)
             if done_at is None and _source_done(graph, args):
                 done_at = time.monotonic()
-            if done_at is not None and time.monotonic() - done_at > SETTLE_S:
+            # In lockstep the sim stops with the source: the recording holds its own settling.
+            if done_at is not None and time.monotonic() - done_at > (0.0 if lockstep(args) else SETTLE_S):
                 break
         if watch.outcome is None and watch.request_end():
             graph.spin_until(lambda: watch.outcome is not None, 3.0)
@@ -145,6 +168,8 @@ def run(args: argparse.Namespace) -> dict:
                        safety={code.name: watch.tally.total(code) for code in SAFETY_CODES})
         if args.user == "sim":
             summary["seed"] = args.seed
+        if lockstep(args) and watch.outcome is not None:
+            summary.update(sim_times(recorder.path.times, watch.outcome, DT))
         if args.plot:
             recorder.path.plot(args.plot, title=f"hand path, {args.map}")
             summary["plot"] = str(args.plot)
@@ -160,14 +185,18 @@ def run(args: argparse.Namespace) -> dict:
     return summary
 
 
-def format_outcome(outcome: dict | None) -> list[str]:
-    """The task monitor's outcome: the grade, then each sub-task with its time from the start."""
+def format_outcome(outcome: dict | None, sim: dict | None = None) -> list[str]:
+    """The task monitor's outcome: the grade, then each sub-task with its time from the start
+    (the sim's time for a lockstep run, `sim`: sim_times)."""
     if outcome is None:
         return ["task: no outcome (is the task monitor running?)"]
     grade = {"full": "full success", "partial": "partial success", "failure": "failure"}
+    took = (f"{sim['sim_s']:.1f} s of sim time in {outcome['duration']:.1f} s" if sim
+            else f"{outcome['duration']:.1f} s")
     lines = [f"task: {grade.get(outcome['outcome'], outcome['outcome'])} "
-             f"({outcome['duration']:.1f} s, ended by {outcome['reason']})"]
-    subtasks, times = outcome.get("subtasks", {}), outcome.get("times", {})
+             f"({took}, ended by {outcome['reason']})"]
+    subtasks = outcome.get("subtasks", {})
+    times = sim["sim_times"] if sim else outcome.get("times", {})
     labels = {"picked": "picked", "poured": "poured", "in_bin": "in bin"}
     for key, label in labels.items():
         t = times.get(key)
@@ -202,14 +231,14 @@ def format_summary(s: dict) -> str:
     who = "the bag" if s.get("user", "bag") == "bag" else f"the simulated user (seed {s.get('seed', 0)})"
     lines = [
         f"interface: {s['interface']}, driven by {who}",
-        f"duration: {s['duration_s']:.1f} s, {s['samples']} hand poses",
+        f"duration: {s['duration_s']:.1f} s of wall time, {s['samples']} hand poses",
         f"hand travelled: {s['distance_m']:.3f} m",
         f"modes used: {', '.join(s['modes']) if s['modes'] else '-'}",
         f"final hand position: x={p[0]:.3f} y={p[1]:.3f} z={p[2]:.3f} m",
         f"final hand rpy: {rpy[0]:.1f} {rpy[1]:.1f} {rpy[2]:.1f} deg",
     ]
     if "outcome" in s:
-        lines += format_outcome(s["outcome"])
+        lines += format_outcome(s["outcome"], s if "sim_s" in s else None)
     if "safety" in s:
         lines += format_status(s)
     if "plot" in s:

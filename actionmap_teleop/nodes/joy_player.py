@@ -23,6 +23,12 @@ each one. A recording of a run through the sim, timed in the sim's ticks, then r
 open loop with the same input at the same simulated time however late the sim's ticks
 come on a loaded machine (in real time a late tick is a lost one: a slower sim would
 move the arm less than it did while recording, a faster one more).
+
+Lockstep playback (`lockstep`, with `pace_topic`; actionmap_teleop.ros.lockstep): message 0
+goes out at the start and message k in answer to the k-th message on `pace_topic` stamped
+after it, whatever the timestamps: one Joy per sim tick. With the sim and the mapper in
+lockstep, a recording made that way (scripts/record_demo_joy_bag.py) replays to the very run
+it was recorded from.
 """
 
 from __future__ import annotations
@@ -30,18 +36,18 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState, Joy
 
 from actionmap_teleop.joy.bag import read_joy_bag
 from actionmap_teleop.joy.msgs import JOY_QOS, make_joy
 from actionmap_teleop.resources import package_dir
 from actionmap_teleop.ros.finite_joy_source import FiniteJoySource
+from actionmap_teleop.ros.lockstep import TICK_QOS, LockstepTicks
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.runner import run_node
 
 NODE_NAME = "joy_player"
-DEFAULT_BAG = "demo_joy"  # bags/demo_joy, written by scripts/make_demo_joy_bag.py
+DEFAULT_BAG = "demo_joy"  # bags/demo_joy, written by scripts/record_demo_joy_bag.py
 
 PARAMS = [
     Param("bag_path", str, "rosbag2 bag directory; empty = the bundled bags/demo_joy", read_only=True),
@@ -58,14 +64,13 @@ PARAMS = [
     Param("frame_id", str, "header frame_id of the published messages", read_only=True),
     Param("pace_topic", str, "sensor_msgs/JointState ticks that advance playback; empty: the node clock",
           read_only=True),
+    Param("lockstep", bool, "with pace_topic: message k answers the k-th pace message (one per tick)",
+          read_only=True),
     Param("pace_period", float, "s of playback per message on pace_topic (the sim's 1 / rate_hz)",
           (1e-4, 10.0), read_only=True),
 ]
 
 _POLL_S = 0.01  # while waiting for subscribers
-# Every tick counts: a deep queue, so ticks that come while the executor is busy are not lost.
-PACE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE)
 
 
 class JoyPlayerNode(FiniteJoySource):
@@ -94,14 +99,20 @@ class JoyPlayerNode(FiniteJoySource):
         self._pace_ns = int(round(p["pace_period"] * 1e9))
         self._paced_ns = 0  # the paced clock: pace messages since start x pace_period
         self._pace_from_ns = 0  # pace messages stamped before this (the start) are not counted
-        if self.paced:
-            self.create_subscription(JointState, p["pace_topic"], self._on_pace, PACE_QOS)
+        self.lockstep: LockstepTicks | None = None
+        if p["lockstep"]:
+            if not self.paced:
+                raise ValueError("lockstep needs pace_topic (the sim's joint states)")
+            self.lockstep = LockstepTicks(self, p["pace_topic"], self._play_tick, self._resend)
+        elif self.paced:
+            self.create_subscription(JointState, p["pace_topic"], self._on_pace, TICK_QOS)
         self._timer = self.create_timer(_POLL_S, self._tick)
         duration = (self.samples[-1].t_ns - t0) * 1e-9
         self.get_logger().info(
             f"playing {len(self.samples)} Joy messages ({duration:.1f} s) from {self.bag_path} on "
             f"{p['topic']} at rate {p['rate']:g}{', looping' if self.loop else ''}"
-            + (f", paced by {p['pace_topic']} ({p['pace_period']:g} s a message)" if self.paced else "")
+            + (f", one per message on {p['pace_topic']} (lockstep)" if self.lockstep
+               else f", paced by {p['pace_topic']} ({p['pace_period']:g} s a message)" if self.paced else "")
         )
 
     def _tick(self) -> None:
@@ -115,6 +126,12 @@ class JoyPlayerNode(FiniteJoySource):
                         f"waiting for {self.wait_for} subscriber(s) on {self.pub.topic_name}"
                     )
                     self._waiting_logged = True
+                return
+            if self.lockstep is not None:  # message 0 now, then one per tick
+                self._start_ns = 0
+                self._timer.cancel()
+                self.lockstep.start()
+                self._play_tick(0)
                 return
             if self.paced:  # from now on the pace messages drive playback
                 self._start_ns = self._paced_ns = 0
@@ -137,12 +154,29 @@ class JoyPlayerNode(FiniteJoySource):
         self._paced_ns += self._pace_ns
         self._play(self._paced_ns)
 
+    def _play_tick(self, k: int) -> None:
+        """Lockstep: message k (k = 0 at the start), then the end after the last."""
+        if self.finished:
+            return
+        if k >= len(self.samples):
+            self.lockstep.stop()
+            self._finish()
+            return
+        self._i = k
+        self._publish_sample(k)
+
+    def _resend(self) -> None:
+        self._publish_sample(self._i)
+
+    def _publish_sample(self, i: int) -> None:
+        s = self.samples[i]
+        self.pub.publish(make_joy(self.get_clock().now().to_msg(), s.axes, s.buttons, self.frame_id))
+        self.published += 1
+
     def _play(self, now: int) -> bool:
         """Publish what is due by `now` (the player's clock); True when playback has finished."""
         while self._i < len(self.samples) and self._start_ns + self._offsets[self._i] <= now:
-            s = self.samples[self._i]
-            self.pub.publish(make_joy(self.get_clock().now().to_msg(), s.axes, s.buttons, self.frame_id))
-            self.published += 1
+            self._publish_sample(self._i)
             self._i += 1
         if self._i == len(self.samples):
             self.passes += 1

@@ -14,6 +14,10 @@ input is non-finite or malformed, or when the model returns a non-finite value. 
 several inputs only the latest to arrive is used. Near a position limit the whole
 command is scaled so no joint moves towards its bound (actionmap_teleop.safety.limits).
 
+Lockstep (`lockstep: true`, for a sim_robot in lockstep): no timer; every action received
+is answered with exactly one command (a halt with one zero), so each Joy moves the sim one
+step (actionmap_teleop.graph.live_loop).
+
 The model file is loaded only after its SHA-256 is found in the bundled
 models/MANIFEST.json or in `model_allow_list` (actionmap_teleop.safety.model_check);
 `verify_model: false` skips that, with an error-level log line, for development only.
@@ -52,6 +56,7 @@ PARAMS = [
     Param("model_allow_list", str, "extra trusted digests (manifest JSON or sha256sum lines); empty = none"),
     Param("rate_hz", float, "control rate of the published joint velocities", (1.0, 1000.0)),
     REALTIME_PRIORITY,
+    Param("lockstep", bool, "one command per action received, none from a timer (a sim_robot in lockstep)"),
     Param("step_on_input", bool, "also step as soon as a valid action arrives (lower latency)",
           live=True),
     Param("input_timeout", float, "halt when the action or joint state is older than this (s)", (0.01, 5.0),
@@ -101,12 +106,14 @@ class MapperNode(PackageNode):
         self.action_received: Time | None = None
         topics.subscribe(self, DiagnosticStatus, p["robot_status_topic"], self._on_robot_status,
                          topics.STATUS_QOS)
-        self.timer = self.create_timer(1.0 / p["rate_hz"], self._tick)
+        self.lockstep = p["lockstep"]
+        self.timer = None if self.lockstep else self.create_timer(1.0 / p["rate_hz"], self._tick)
         meta = self.map.metadata
         self.get_logger().info(
             f"loaded {meta.kind.upper()} map {self.map.path} ({self.map.parameter_count} parameters, "
             f"Lipschitz bound {meta.lipschitz_bound:.3g}); {action.topic_name} + "
-            f"{state.topic_name} -> {self.pub.topic_name} at {p['rate_hz']:g} Hz"
+            f"{state.topic_name} -> {self.pub.topic_name} "
+            + ("in lockstep (one command per action)" if self.lockstep else f"at {p['rate_hz']:g} Hz")
         )
 
     def _apply_parameters(self, changes: dict) -> None:
@@ -136,7 +143,9 @@ class MapperNode(PackageNode):
         self.action_received = self.get_clock().now()
         self.unstamped.apply(msg.header, self.action_received)
         self.action = msg
-        if self.params["step_on_input"] and not self.latch.halted:
+        if self.lockstep:
+            self._step()
+        elif self.params["step_on_input"] and not self.latch.halted:
             # Answer the stick now instead of at the next tick, and restart the period so
             # the rate stays what it was. Halting stays with the timer: one zero a period.
             self._tick()
@@ -179,6 +188,9 @@ class MapperNode(PackageNode):
 
     def _tick(self) -> None:
         self.cycles.tick()
+        self._step()
+
+    def _step(self) -> None:
         now = self.get_clock().now()  # ~7 µs each: one per step
         inputs = self._inputs(now)
         if isinstance(inputs[0], StatusCode):
@@ -201,9 +213,10 @@ class MapperNode(PackageNode):
         self.status.publish(status.code, status.reason, **status.values)
 
     def _halt(self, code: StatusCode, reason: str) -> None:
-        """Publish zero `zero_repeats` times on the transition to halted, then nothing."""
+        """Publish zero `zero_repeats` times on the transition to halted, then nothing (in
+        lockstep once per action: the sim steps only when answered)."""
         was_halted = self.latch.halted
-        if self.latch.halt():
+        if self.latch.halt() or self.lockstep:
             self.pub.publish(velocity_command(np.zeros(len(self.joints))))
         if not was_halted:
             self.get_logger().warn(f"halted: {reason}")

@@ -7,6 +7,13 @@ dt = 1 / rate_hz with `PandaSim` (velocity and position limits, collision refusa
 publishes sensor_msgs/JointState (arm + finger joints) and the hand pose
 (geometry_msgs/PoseStamped in panda_link0), both stamped with the node clock.
 
+Lockstep (`lockstep: true`): no timer; every command received is one step of dt (a valid,
+fresh one at its velocity, any other at zero) followed by the tick's messages. The arm then
+moves only when commanded and exactly as far per command, however slow or loaded the
+machine: with the mapper's lockstep and a lockstep Joy source (one Joy per joint state:
+joy_player, sim_user) the loop is one causal chain, and a Joy recording replays to the same
+run (`teleop`'s default for a learned map; actionmap_teleop.graph.live_loop).
+
 Safety: no command within `command_timeout` -> zero velocity; a NaN/Inf or
 wrong-length command -> rejected (throttled warning) and zero velocity; the `reset`
 service (std_srvs/Trigger) returns to the home pose and discards the held command and
@@ -77,6 +84,7 @@ VIEWER_CLOSE_S = 5.0  # wait this long for the viewer's window to close at shutd
 
 PARAMS = [
     Param("rate_hz", float, "integration and publishing rate; dt = 1 / rate_hz", (1.0, 1000.0), True),
+    Param("lockstep", bool, "step once per command received (dt each) instead of at rate_hz", None, True),
     REALTIME_PRIORITY,
     Param("status_rate_hz", float, "~/status at this rate, and at once when its code changes", (0.1, 1000.0),
           True),
@@ -130,37 +138,46 @@ class SimRobotNode(PackageNode):
             self.cup_pose_pub = topics.advertise(self, PoseStamped, p["cup_pose_topic"], topics.CONTROL_QOS)
         self._advertise_viewer_topics(p)
         self.viewer = self._open_viewer() if p["viewer"] else None
-        self.timer = self.create_timer(self.dt, self._tick)
+        self.lockstep = p["lockstep"]
+        self.timer = None if self.lockstep else self.create_timer(self.dt, self._tick)
         self._commanders: tuple[str, ...] = ()  # the nodes publishing on command_topic, as last checked
         self.commanders_timer = self.create_timer(1.0 / COMMANDERS_CHECK_HZ, self._check_commanders)
         self._publish(self.sim.state())
+        rate = p["rate_hz"]
+        pace = f"in lockstep (one step of 1/{rate:g} s per command)" if self.lockstep else f"at {rate:g} Hz"
         self.get_logger().info(
-            f"Panda sim at {p['rate_hz']:g} Hz: {command.topic_name} -> {self.state_pub.topic_name}, "
+            f"Panda sim {pace}: {command.topic_name} -> {self.state_pub.topic_name}, "
             f"{self.pose_pub.topic_name}; gripper {gripper.topic_name}; reset {reset.srv_name}; "
             f"scene {p['scene_file'] or 'config/scene.yaml'}"
         )
 
     # --- inputs ----------------------------------------------------------------------------------
     def _on_command(self, msg: Float64MultiArray, info: dict) -> None:
+        if self._take_command(msg, info) and self.lockstep:
+            self._tick()  # the held command if it was taken valid and fresh, else zero
+
+    def _take_command(self, msg: Float64MultiArray, info: dict) -> bool:
+        """Hold a valid, fresh command (or drop the held one); False: sent before a reset."""
         qdot, invalid = self.sim.validate(msg.data)
         now = self.get_clock().now().nanoseconds
         with self._lock:
             sent = info.get("source_timestamp") or info.get("received_timestamp") or 0
             if sent and sent < self._reset_wall_ns:
-                return  # sent before a reset that has already been done
+                return False  # sent before a reset that has already been done
             age = (time.time_ns() - sent) * 1e-9 if sent else 0.0
             if age > self.timeout_ns * 1e-9:
                 self._command = None  # a late command is never executed, nor the one before it
                 self.throttled.warn("late-command",
                     f"dropped a velocity command {age:.3f} s old (its DDS source timestamp; "
                     f"timeout {self.params['command_timeout']:g} s)")
-                return
+                return True
             if invalid:
                 self._command, self._invalid = None, invalid  # halt now rather than keep the previous one
                 self.throttled.warn("invalid-command", f"rejected velocity command: {invalid.reason}")
-                return
+                return True
             self._command, self._command_ns, self._command_src_ns = qdot, now, sent
             self._invalid = None
+            return True
 
     def _on_gripper(self, msg: Bool) -> None:
         with self._lock:
@@ -186,7 +203,8 @@ class SimRobotNode(PackageNode):
         return not self._command_src_ns or time.time_ns() - self._command_src_ns <= self.timeout_ns
 
     def _tick(self) -> None:
-        self.cycles.tick()
+        if not self.lockstep:  # lockstep steps come when commands do: no period to keep
+            self.cycles.tick()
         now = self.get_clock().now().nanoseconds
         with self._lock:
             fresh = self._fresh(now)

@@ -23,6 +23,10 @@ and the release. Strategies (`strategy`):
   presses mode_switch's next/previous buttons (read from `mode_switch_config`) one at a
   time, waiting until the mode topic shows the new mode, and deflects the stick along the
   error's projection on the mode's axes.
+Lockstep (`lockstep`, for a sim in lockstep; actionmap_teleop.ros.lockstep): no timer; the
+first Joy goes out once /joy has a subscriber, then one in answer to each joint state, and
+the user's clock is the sim's: `tick_period` s per joint state. The run then does not depend
+on the machine's speed, and its /joy is a recording that joy_player replays to the same run.
 Actions and deflections are bounded by `action_norm`. After `time_limit` s from its first
 decision, or when the plan is done, the user lets go of the stick (zero axes, still published).
 
@@ -47,6 +51,7 @@ from actionmap_teleop.maps.model_file import ActionMap, load_node_map
 from actionmap_teleop.resources import model_file
 from actionmap_teleop.robot.panda import ARM_JOINTS, FINGER_JOINTS
 from actionmap_teleop.ros import topics
+from actionmap_teleop.ros.lockstep import LockstepTicks
 from actionmap_teleop.ros.messages import joint_problem
 from actionmap_teleop.ros.node import PackageNode
 from actionmap_teleop.ros.params import Param, declare_parameters
@@ -81,6 +86,10 @@ PARAMS = [
           read_only=True),
     Param("home_pose", list, "the robot's home pose (rad): where the plan starts", read_only=True),
     Param("rate_hz", float, "Joy publishing rate", (1.0, 1000.0), read_only=True),
+    Param("lockstep", bool, "one Joy per joint state, the clock in ticks (a sim in lockstep)",
+          read_only=True),
+    Param("tick_period", float, "lockstep: s of the user's time per joint state (the sim's dt)", (1e-4, 1.0),
+          read_only=True),
     Param("decision_hz", float, "how often the user decides (the stick is held in between)", (0.5, 200.0),
           read_only=True),
     Param("reaction_delay", float, "s between an observation and acting on it", (0.0, 2.0), read_only=True),
@@ -163,7 +172,14 @@ class SimUserNode(PackageNode):
         topics.subscribe(self, JointState, p["joint_state_topic"], self._on_joints, topics.SENSOR_QOS)
         topics.subscribe(self, String, p["cup_state_topic"], self._on_cup, topics.STATUS_QOS)
         topics.subscribe(self, String, p["mode_topic"], self._on_mode, topics.MODE_QOS)
-        self.create_timer(1.0 / p["rate_hz"], self._tick)
+        self._last_joy: Joy | None = None
+        self.lockstep: LockstepTicks | None = None
+        if p["lockstep"]:
+            self.lockstep = LockstepTicks(self, p["joint_state_topic"], lambda _k: self._tick(),
+                                          self._resend)
+            self._kick = self.create_timer(0.01, self._start_lockstep)
+        else:
+            self.create_timer(1.0 / p["rate_hz"], self._tick)
         self.get_logger().info(
             f"simulated user ({p['strategy']}, {what}): delay {p['reaction_delay']:g} s, noise "
             f"{p['stick_noise']:g}, action norm {p['action_norm']:g}, time limit {p['time_limit']:g} s, "
@@ -174,8 +190,22 @@ class SimUserNode(PackageNode):
         """Read the model file once; check the digest of those bytes and load the map from them."""
         return load_node_map(path, self.params, self.get_logger())
 
-    def _now(self) -> float:
+    def now(self) -> float:
+        if self.lockstep is not None:
+            return self.lockstep.ticks * self.params["tick_period"]
         return self.get_clock().now().nanoseconds * 1e-9
+
+    def _start_lockstep(self) -> None:
+        """The first Joy, once someone listens; then the joint states drive (LockstepTicks)."""
+        if self.joy_pub.get_subscription_count() < 1:
+            return
+        self._kick.cancel()
+        self.lockstep.start()
+        self._tick()
+
+    def _resend(self) -> None:
+        if self._last_joy is not None:
+            self.joy_pub.publish(self._last_joy)
 
     # --- what the user sees ----------------------------------------------------------------------
     def _on_joints(self, msg: JointState) -> None:
@@ -184,7 +214,7 @@ class SimUserNode(PackageNode):
             self.throttled.warn("bad-joint-state", f"ignored a joint state: {problem.reason}")
             return
         fingers, _ = joint_problem(msg, FINGER_JOINTS)  # None: the gripper is not seen
-        self.user.observe_joints(self._now(), q, fingers)
+        self.user.observe_joints(self.now(), q, fingers)
 
     def _on_cup(self, msg: String) -> None:
         try:
@@ -192,19 +222,20 @@ class SimUserNode(PackageNode):
         except ValueError as err:
             self.throttled.warn("bad-cup-state", f"ignored a bad cup state: {err}")
             return
-        self.user.observe_cup(self._now(), snap)
+        self.user.observe_cup(self.now(), snap)
 
     def _on_mode(self, msg: String) -> None:
-        self.user.observe_mode(self._now(), msg.data)
+        self.user.observe_mode(self.now(), msg.data)
 
     # --- what the user does ----------------------------------------------------------------------
     def _tick(self) -> None:
-        axes, buttons = self.user.joy(self._now())
+        axes, buttons = self.user.joy(self.now())
         msg = Joy()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.axes = [float(a) if math.isfinite(a) else 0.0 for a in axes]
         msg.buttons = [int(b) for b in buttons]
         self.joy_pub.publish(msg)
+        self._last_joy = msg
         self._publish_progress()
 
     def progress(self) -> dict:

@@ -50,6 +50,7 @@ class TrialSpec:
     allow_list: str | None = None  # trusted digests for `model`
     user_overrides: dict[str, Any] = field(default_factory=dict)  # sim_user parameters
     domain_id: int | None = None
+    lockstep: bool = False  # a learned map in lockstep (graph.live_loop): times are the sim's
 
 
 @dataclass
@@ -99,7 +100,7 @@ def trial_graph(spec: TrialSpec) -> list[NodeSpec]:
     status tally) and the simulated user."""
     interface = Interface(spec.interface, spec.model, spec.allow_list)
     return live_loop(interface, JoySource("sim_user", overrides=user_overrides(spec)),
-                     gripper=True, task_monitor=True, recorder={}, trial_watch=True)
+                     gripper=True, task_monitor=True, recorder={}, trial_watch=True, lockstep=spec.lockstep)
 
 
 def _string(text: str):
@@ -108,8 +109,12 @@ def _string(text: str):
     return String(data=text)
 
 
+LOCKSTEP_WALL_FACTOR = 10.0  # a lockstep trial may take this many times its user time in wall time
+
+
 def run_trial(spec: TrialSpec, bag: Path | str | None = None, quiet: bool = True) -> TrialRecord:
-    """Run one trial in real time; write its bag to `bag` (a new folder) unless None."""
+    """Run one trial (in real time, or in lockstep on the sim's clock); write its bag to `bag`
+    (a new folder) unless None."""
     from actionmap_teleop.joy.bag import write_messages
     from actionmap_teleop.sim.run_log import run_info_message
 
@@ -123,15 +128,17 @@ def run_trial(spec: TrialSpec, bag: Path | str | None = None, quiet: bool = True
         graph.spin_for(0.1)
         graph.start("sim_user")  # the user's clock (time_limit) starts with the trial
         start = time.monotonic()
-        ended_by, done_at = "time", None
-        while time.monotonic() - start < spec.time_limit + SETTLE_S:
+        clock = user.now if spec.lockstep else time.monotonic  # the user's (the sim's) or the wall's
+        wall_limit = (spec.time_limit + SETTLE_S) * (LOCKSTEP_WALL_FACTOR if spec.lockstep else 1.0)
+        ended_by, done_at, t0 = "time", None, clock()
+        while clock() - t0 < spec.time_limit + SETTLE_S and time.monotonic() - start < wall_limit:
             graph.spin_once(0.01)
             if study.outcome is not None:
                 ended_by = "task"
                 break
             if user.user.finished and done_at is None:
-                done_at = time.monotonic()
-            if done_at is not None and time.monotonic() - done_at > SETTLE_S:
+                done_at = clock()
+            if done_at is not None and clock() - done_at > SETTLE_S:
                 ended_by = "user_done" if user.user.why_finished == "plan done" else "time"
                 break
         elapsed = time.monotonic() - start

@@ -3,15 +3,15 @@ rosbag2_bagfile_information:
   compression_mode: ''
   custom_data: null
   duration:
-    nanoseconds: 26000000000
+    nanoseconds: 18300000000
   files:
   - duration:
-      nanoseconds: 26000000000
-    message_count: 1301
+      nanoseconds: 18300000000
+    message_count: 1831
     path: demo_joy.db3
     starting_time:
       nanoseconds_since_epoch: 1767225600000000000
-  message_count: 1301
+  message_count: 1831
   relative_file_paths:
   - demo_joy.db3
   ros_distro: rosbags
@@ -19,7 +19,7 @@ rosbag2_bagfile_information:
     nanoseconds_since_epoch: 1767225600000000000
   storage_identifier: sqlite3
   topics_with_message_count:
-  - message_count: 1301
+  - message_count: 1831
     topic_metadata:
       name: /joy
       offered_qos_profiles: []
