@@ -205,19 +205,28 @@ def live_loop(
     return specs + joy.nodes()
 
 
-def _in_lockstep(specs: list[NodeSpec], interface: Interface, joy: JoySource,
-                 sim: dict[str, Any]) -> tuple[list[NodeSpec], JoySource]:
-    """The mapper and the source of a lockstep loop (the sim's settings from its YAML + `sim`)."""
+def sim_settings(sim: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The sim robot's parameters: config/sim_robot.yaml with `sim`'s overrides."""
     from actionmap_teleop.resources import config_file
     from actionmap_teleop.ros.params import load_yaml_parameters
 
+    return {**load_yaml_parameters(config_file("sim_robot.yaml"), "sim_robot"), **(sim or {})}
+
+
+def sim_tick_s(sim: dict[str, Any] | None = None) -> float:
+    """One sim step, dt = 1 / rate_hz: a lockstep run's time per joint state."""
+    return 1.0 / float(sim_settings(sim)["rate_hz"])
+
+
+def _in_lockstep(specs: list[NodeSpec], interface: Interface, joy: JoySource,
+                 sim: dict[str, Any]) -> tuple[list[NodeSpec], JoySource]:
+    """The mapper and the source of a lockstep loop (the sim's settings from its YAML + `sim`)."""
     if not interface.learned or joy.kind not in ("bag", "sim_user"):
         raise ValueError(f"lockstep needs a learned map and a bag or the simulated user, not "
                          f"{interface.name} with {joy.kind}")
-    settings = {**load_yaml_parameters(config_file("sim_robot.yaml"), "sim_robot"), **sim}
-    source = ({"lockstep": True, "pace_topic": settings["joint_state_topic"]} if joy.kind == "bag"
-              else {"lockstep": True, "tick_period": 1.0 / float(settings["rate_hz"]),
-                    "joint_state_topic": settings["joint_state_topic"]})
+    states = sim_settings(sim)["joint_state_topic"]
+    source = ({"lockstep": True, "pace_topic": states} if joy.kind == "bag"
+              else {"lockstep": True, "tick_period": sim_tick_s(sim), "joint_state_topic": states})
     return with_overrides(specs, {"mapper": {"lockstep": True}}), replace(joy, overrides={**joy.overrides,
                                                                                          **source})
 

@@ -125,10 +125,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.out.exists() and not args.force:
         parser.error(f"{args.out} exists (--force replaces it)")
 
-    from actionmap_teleop.resources import config_file
-    from actionmap_teleop.ros.params import load_yaml_parameters
+    from actionmap_teleop.graph import sim_tick_s
 
-    dt = 1.0 / float(load_yaml_parameters(config_file("sim_robot.yaml"), "sim_robot")["rate_hz"])
+    dt = sim_tick_s()
     with tempfile.TemporaryDirectory() as tmp:
         candidate = Path(tmp) / "demo_joy"
         for seed in (int(s) for s in args.seeds.split(",")):

@@ -80,6 +80,8 @@ HOW: dict[str, tuple[str, str]] = {
     # User study
     ".venv/bin/study --participant 1 --study-dir study --joy sim_user --trial-seconds 20 --training-trials 1 "
     "--testing-trials 1": covered("test_study_pty_session.py::test_two_participants_on_a_terminal"),
+    ".venv/bin/study --participant 1 --study-dir study --clips":
+        covered("test_study_clips.py::test_clips_show_each_map_under_its_blind_label"),
     ".venv/bin/analyze --demo-data demo_study": (RUN, "the analysis block, in order"),
     ".venv/bin/analyze demo_study --out demo_study/report": (RUN, "the analysis block, in order"),
     ".venv/bin/study_sim --trials 3 --interfaces mode_switching,scn,scn_loss,scl,ae,ae_loss "

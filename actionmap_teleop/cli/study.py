@@ -2,6 +2,7 @@
 
     study --participant N [--study-dir study] [--seed S] [--joy joystick|bag|script|sim_user]
           [--participant-input FILE] [--trial-seconds S] [--resume] [--show-schedule]
+          [--clips [--clip-size WxH] [--clip-fps FPS]]
 
 Mode switching first, then the data-driven maps in the participant's balanced, randomised,
 single-blind order (shown only as "interface A/B/C"); per interface two training and two
@@ -12,6 +13,12 @@ joystick is live. Results go to STUDY_DIR/participant_<N>/ (see actionmap_teleop
 the nodes' ROS logs to its ros.log). The session itself is actionmap_teleop.study.session;
 each trial's graph comes from actionmap_teleop.graph. `--joy sim_user` lets the simulated
 participant (actionmap_teleop.sim_user) drive every trial: a dry run that does the task.
+
+`--clips` prepares the session instead of running it: for each data-driven map of the
+participant's schedule a short clip, STUDY_DIR/participant_<N>/clips/<label>.mp4, of what the
+stick does with it (the stick pushed right, left, up and down in turn from the home pose, run
+through the real graph in lockstep and rendered with the blind label only in the overlay);
+the session then names the clip to show before that interface's first trial.
 
 Exit status: 0 done (or the --show-schedule listing printed); 1 bad arguments, files or
 a scripted trial that could not start; 2 usage; 3 stopped at a prompt (Ctrl-D, or q while
@@ -78,7 +85,62 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
         help="print the schedule with the true interfaces (experimenter only) and exit",
     )
     parser.add_argument("--domain-id", type=int, help="ROS domain id of the trial graphs")
+    parser.add_argument("--clips", action="store_true",
+                        help="render a clip per data-driven map (what the stick does) and exit")
+    parser.add_argument("--clip-size", default="480x360", help="WIDTHxHEIGHT of the clips (480x360)")
+    parser.add_argument("--clip-fps", type=float, default=15.0, help="frames per second of the clips (15)")
     return parser.parse_args(argv)
+
+
+CLIP_PUSH_S, CLIP_REST_S, CLIP_DEFLECTION = 1.5, 0.5, 0.7  # each direction: pushed, then released
+CLIP_DIRECTIONS = ((1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0))  # right, left, up, down
+
+
+def stick_tour(dt: float) -> list[tuple[int, list[float], list[int]]]:
+    """Joy samples, one per sim tick: each direction pushed CLIP_PUSH_S, then released CLIP_REST_S."""
+    samples, k = [], 0
+    for x, y in CLIP_DIRECTIONS:
+        for seconds, scale in ((CLIP_PUSH_S, CLIP_DEFLECTION), (CLIP_REST_S, 0.0)):
+            for _ in range(round(seconds / dt)):
+                samples.append((k * round(dt * 1e9), [scale * x, scale * y], []))
+                k += 1
+    return samples
+
+
+def render_clips(args: argparse.Namespace, protocol) -> list[Path]:
+    """The clip of each data-driven map of the participant's schedule (teleop --bag --video --label)."""
+    import tempfile
+
+    from actionmap_teleop.cli import teleop
+    from actionmap_teleop.graph import LEARNED_MAPS
+    from actionmap_teleop.joy.bag import write_joy_bag
+    from actionmap_teleop.study.layout import participant_dir
+    from actionmap_teleop.study.protocol import make_schedule
+
+    schedule = make_schedule(args.participant, protocol)
+    folder = participant_dir(args.study_dir, args.participant)
+    models = _models(args.model)
+    written = []
+    with tempfile.TemporaryDirectory() as tmp:
+        bag = Path(tmp) / "stick_tour"
+        write_joy_bag(bag, stick_tour(teleop.DT))
+        for block in schedule.blocks():
+            first = block[0]
+            if first.interface not in LEARNED_MAPS:
+                continue
+            clip = folder.clip(first.label)
+            clip.parent.mkdir(parents=True, exist_ok=True)
+            argv = ["--map", first.interface, "--bag", str(bag), "--video", str(clip), "--label",
+                    first.display_name, "--video-size", args.clip_size, "--video-fps", f"{args.clip_fps:g}",
+                    "--record", str(Path(tmp) / f"{first.label}_bag")]
+            if first.interface in models:
+                argv += ["--model", models[first.interface]]
+            if args.allow_list:
+                argv += ["--allow-list", args.allow_list]
+            teleop.run(teleop.parse_args(argv))
+            print(f"study: clip for {first.display_name}: {clip}", flush=True)
+            written.append(clip)
+    return written
 
 
 def _models(pairs: list[str]) -> dict[str, str]:
@@ -121,6 +183,13 @@ def _main(args: argparse.Namespace) -> int:
             training_trials=args.training_trials,
             testing_trials=args.testing_trials,
         )
+        if args.clips:
+            try:
+                render_clips(args, protocol)
+            except RuntimeError as err:
+                print(f"study: {err}", file=sys.stderr)
+                return EXIT_ERROR
+            return EXIT_OK
         if args.show_schedule:
             schedule = make_schedule(args.participant, protocol)
             print(json.dumps(schedule.to_json()["blind"]), " order:", " -> ".join(schedule.order))

@@ -3,7 +3,7 @@
     teleop [--map scn|scn_loss|scl|ae|ae_loss|mode_switching] [--model FILE] [--allow-list FILE]
            [--no-model-check] [--user bag|sim] [--seed N] [--bag DIR] [--wall-clock]
            [--duration S] [--plot PNG] [--viewer] [--video MP4] [--video-fps FPS]
-           [--video-size WxH] [--record DIR]
+           [--video-size WxH] [--record DIR] [--label NAME]
 
 Starts the sim robot, the chosen interface (joy_input + mapper for a learned map, or
 mode_switch), the gripper button, the task monitor and a joystick source on one executor,
@@ -43,9 +43,16 @@ from pathlib import Path
 
 import numpy as np
 
-from actionmap_teleop.graph import INTERFACES, LEARNED_MAPS, Interface, JoySource, LiveGraph, live_loop
-from actionmap_teleop.resources import config_file
-from actionmap_teleop.ros.params import load_yaml_parameters
+from actionmap_teleop.graph import (
+    INTERFACES,
+    LEARNED_MAPS,
+    Interface,
+    JoySource,
+    LiveGraph,
+    live_loop,
+    sim_settings,
+    sim_tick_s,
+)
 from actionmap_teleop.status_codes import StatusCode
 from actionmap_teleop.study.simulated import TrialSpec, user_overrides
 
@@ -53,7 +60,7 @@ SETTLE_S = 2.0  # after the source is done: a released cup falls, the monitor se
 START_S = 5.0  # wait this long for the task monitor's services
 USERS = ("bag", "sim")
 SAFETY_CODES = (StatusCode.JOINT_LIMIT, StatusCode.COLLISION_REFUSED)
-DT = 1.0 / float(load_yaml_parameters(config_file("sim_robot.yaml"), "sim_robot")["rate_hz"])  # one tick
+DT = sim_tick_s()  # one sim step: a lockstep run's time per joint state
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
@@ -76,6 +83,8 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--video-fps", type=float, default=20.0, help="frames per second of --video (20)")
     parser.add_argument("--video-size", default="640x480", help="WIDTHxHEIGHT of --video (640x480)")
     parser.add_argument("--record", type=Path, help="the run's bag (default with --video: <video>_bag)")
+    parser.add_argument("--label", help="the name the recording and video show instead of the interface "
+                        "(a blind label: `study --clips`)")
     args = parser.parse_args(argv)
     if not re.fullmatch(r"\d+x\d+", args.video_size):
         parser.error(f"--video-size must be WIDTHxHEIGHT, e.g. 640x480; got {args.video_size!r}")
@@ -101,8 +110,7 @@ def joy_source(args: argparse.Namespace) -> JoySource:
         return JoySource("sim_user", overrides=user)
     pace = {}
     if not args.wall_clock and not lockstep(args):  # lockstep sets its own pace (live_loop)
-        sim = load_yaml_parameters(config_file("sim_robot.yaml"), "sim_robot")
-        pace = {"pace_topic": sim["joint_state_topic"], "pace_period": 1.0 / float(sim["rate_hz"])}
+        pace = {"pace_topic": sim_settings()["joint_state_topic"], "pace_period": DT}
     return JoySource("bag", args.bag, overrides=pace)
 
 
@@ -134,7 +142,9 @@ def run(args: argparse.Namespace) -> dict:
     from actionmap_teleop.ros.runner import freeze_startup_objects
 
     interface = Interface(args.map, args.model, args.allow_list, verify_model=not args.no_model_check)
-    recording = {"interface": args.map, "source": "teleop"} if args.record else None
+    recording = {"interface": args.label or args.map, "source": "teleop"} if args.record else None
+    if recording is not None and lockstep(args):
+        recording["tick_s"] = DT  # render plays it on the sim's clock (sim.run_log)
     joy = joy_source(args)
     source = [spec.name for spec in joy.nodes()]
     specs = live_loop(interface, joy, gripper=True, task_monitor=True, hand_path=True,
@@ -171,7 +181,7 @@ def run(args: argparse.Namespace) -> dict:
         if lockstep(args) and watch.outcome is not None:
             summary.update(sim_times(recorder.path.times, watch.outcome, DT))
         if args.plot:
-            recorder.path.plot(args.plot, title=f"hand path, {args.map}")
+            recorder.path.plot(args.plot, title=f"hand path, {args.label or args.map}")
             summary["plot"] = str(args.plot)
         if args.record:
             summary["messages"] = graph["run_recorder"].write(args.record)

@@ -12,8 +12,12 @@ sensor_msgs/JointState on /joint_states; the others are used where present:
     /task/outcome       std_msgs/String JSON
     /run_info           std_msgs/String JSON: what recorded the run ({"interface": ..., ...})
 
-Times are the bag's log times in seconds from the first joint state. Each stream holds its
-samples in time order; `at(t)` is the newest sample at or before t (None before the first).
+Times are the bag's log times in seconds from the first joint state. A lockstep run (its
+/run_info has "tick_s": one sim step per joint state, see actionmap_teleop.ros.lockstep) is
+put on the sim's clock instead: joint state i at i * tick_s, and every other message at the
+sim time of its place between two joint states, so a video of it plays at the speed the arm
+moved in the sim, not at the speed the machine computed it. Each stream holds its samples in
+time order; `at(t)` is the newest sample at or before t (None before the first).
 """
 
 from __future__ import annotations
@@ -148,7 +152,21 @@ def load_run(bag: str | Path) -> RecordedRun:
         if value is not None:
             streams.setdefault(m.topic, Stream()).add((m.t_ns - t0) * 1e-9, value)
     info = next((v for v in streams.get(RUN_INFO, Stream()).values if isinstance(v, dict)), {})
-    return RecordedRun(bag, names, (np.array(times) - t0) * 1e-9, positions, streams, dict(info))
+    t = (np.array(times) - t0) * 1e-9
+    tick = info.get("tick_s")
+    if isinstance(tick, (int, float)) and tick > 0 and len(t) > 1:
+        streams = {topic: _on_sim_clock(stream, t, tick) for topic, stream in streams.items()}
+        t = np.arange(len(t)) * float(tick)
+    return RecordedRun(bag, names, t, positions, streams, dict(info))
+
+
+def _on_sim_clock(stream: Stream, wall: np.ndarray, tick: float) -> Stream:
+    """The stream's wall times mapped to the sim's: joint state i (at wall[i]) is i * tick."""
+    out = Stream()
+    sim = np.arange(len(wall)) * tick
+    for when, value in zip(stream.t, stream.values, strict=True):
+        out.add(float(np.interp(when, wall, sim)), value)
+    return out
 
 
 def run_info_message(info: dict[str, Any]) -> tuple[str, str, str]:

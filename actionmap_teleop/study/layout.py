@@ -68,6 +68,10 @@ class ParticipantDir:
     def questionnaire(self) -> Path:
         return self.root / "questionnaire.csv"
 
+    def clip(self, label: str) -> Path:
+        """The clip shown before the interface with this blind label (`study --clips`)."""
+        return self.root / "clips" / f"{label}.mp4"
+
     def trial_dir(self, trial: Trial) -> Path:
         return self.root / "trials" / trial.folder_name
 

@@ -702,6 +702,9 @@ def run_session(
         if all(t.number in done_trials for t in block) and first.label in done_labels:
             continue
         ui.say(f"\n=== {first.display_name}: {len(block)} trials ===")
+        if folder.clip(first.label).exists():
+            ui.say(f"Before the first trial, show the clip of what the stick does with {first.display_name}: "
+                   f"{folder.clip(first.label)}")
         for trial in block:
             if trial.number in done_trials:
                 continue

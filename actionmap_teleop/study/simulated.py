@@ -33,6 +33,7 @@ from actionmap_teleop.graph import (
     LiveGraph,
     NodeSpec,
     live_loop,
+    sim_tick_s,
 )
 from actionmap_teleop.resources import config_file
 from actionmap_teleop.ros.params import load_yaml_parameters
@@ -154,7 +155,10 @@ def run_trial(spec: TrialSpec, bag: Path | str | None = None, quiet: bool = True
     if bag is not None and messages:
         bag = Path(bag)
         bag.parent.mkdir(parents=True, exist_ok=True)
-        info = run_info_message({"interface": spec.interface, "source": "study_sim", "seed": spec.seed})
+        info = {"interface": spec.interface, "source": "study_sim", "seed": spec.seed}
+        if spec.lockstep:  # one joint state per sim tick: render plays it on the sim's clock
+            info["tick_s"] = sim_tick_s()
+        info = run_info_message(info)
         record.messages = write_messages(bag, [(*info[:2], messages[0][2], _string(info[2])), *messages],
                                          overwrite=True)
         record.bag = str(bag)
