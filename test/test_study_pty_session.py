@@ -2,7 +2,7 @@
 Ctrl-D at the prompts and during a trial stop it cleanly (documented exit codes, no traceback),
 `--resume` says where it picks up and carries on, an interrupted trial keeps its partial bag,
 and every trial is scored; the simulated participant (`--joy sim_user`, on AE) grasps with the
-gripper. (Whether a 25 s AE trial is a full success depends on the machine's load: the sure
+gripper. (Whether a 20 s AE trial is a full success depends on the machine's load: the sure
 full success is test_study_gripper_task.py's.)
 `--show-schedule | head` ends quietly too (exit 141)."""
 
@@ -14,6 +14,7 @@ import hashlib
 import os
 import re
 import select
+import signal
 import subprocess
 import sys
 import termios
@@ -34,7 +35,8 @@ class Terminal:
 
     def __init__(self, argv: list[str]) -> None:
         master, slave = os.openpty()
-        env = {**os.environ, "PYTHONPATH": str(REPO), "PYTHONUNBUFFERED": "1"}
+        # PYTHONFAULTHANDLER: a study that hangs is shown with its threads' stacks (wait()).
+        env = {**os.environ, "PYTHONPATH": str(REPO), "PYTHONUNBUFFERED": "1", "PYTHONFAULTHANDLER": "1"}
 
         def controlling_tty() -> None:
             os.setsid()
@@ -78,6 +80,11 @@ class Terminal:
         while self.proc.poll() is None and time.monotonic() < end:
             self._read(0.1)
         self._read(0.2)
+        if self.proc.poll() is None:  # hung: SIGABRT makes the fault handler print every thread's stack
+            os.kill(self.proc.pid, signal.SIGABRT)
+            self.proc.wait(timeout=30.0)
+            self._read(1.0)
+            raise AssertionError(f"study did not exit within {timeout:g} s; screen:\n{self.screen()[-8000:]}")
         code = self.proc.wait(timeout=60.0)
         os.close(self.master)
         assert "Traceback" not in self.screen(), self.screen()
@@ -100,7 +107,7 @@ def test_two_participants_on_a_terminal(tmp_path: Path) -> None:
 
     def argv(participant: int, *more: str) -> list[str]:
         return ["--participant", str(participant), "--study-dir", str(study), "--no-baseline", "--maps", "ae",
-                "--training-trials", "1", "--testing-trials", "1", "--trial-seconds", "25",
+                "--training-trials", "1", "--testing-trials", "1", "--trial-seconds", "20",
                 "--joy", "sim_user", "--allow-list", str(allow), "--domain-id", str(next_domain_id()), *more]
 
     transcript = []

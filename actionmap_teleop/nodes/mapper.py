@@ -16,7 +16,8 @@ command is scaled so no joint moves towards its bound (actionmap_teleop.safety.l
 
 Lockstep (`lockstep: true`, for a sim_robot in lockstep): no timer; every action received
 is answered with exactly one command (a halt with one zero), so each Joy moves the sim one
-step (actionmap_teleop.graph.live_loop).
+step (actionmap_teleop.graph.live_loop), and inputs are not judged by their age on the wall
+clock (the sim waits for the answer; a slow source must not change the run).
 
 The model file is loaded only after its SHA-256 is found in the bundled
 models/MANIFEST.json or in `model_allow_list` (actionmap_teleop.safety.model_check);
@@ -162,16 +163,11 @@ class MapperNode(PackageNode):
         """(q, a) when both inputs are fresh and valid, else (code, reason) to halt."""
         if self.action is None:
             return StatusCode.STALE_INPUT, "no action received yet"
-        problem = stamp_problem(now, self.action.header.stamp, self.timeout, "action")
-        if problem:
-            return problem
-        received = (now - self.action_received).nanoseconds * 1e-9
-        if received > self.timeout:  # a stamp from the future does not buy time
-            return StatusCode.STALE_INPUT, f"no action for {received:.3f} s (timeout {self.timeout:g} s)"
         if self.state is None:
             return StatusCode.STALE_STATE, "no joint state received yet"
-        problem = stamp_problem(now, self.state.header.stamp, self.timeout, "joint state",
-                                StatusCode.STALE_STATE)
+        # In lockstep the sim waits for this answer: the state is its latest however long the
+        # source took to act on it, and age by the wall clock would make the run the machine's.
+        problem = None if self.lockstep else self._stale(now)
         if problem:
             return problem
         if len(self.action.buttons) > 0 and self.action.buttons[0] == 0:
@@ -185,6 +181,17 @@ class MapperNode(PackageNode):
         if q is None:
             return problem
         return q, a
+
+    def _stale(self, now: Time) -> Halt | None:
+        """Why the action or the joint state is too old by its stamp or arrival, if it is."""
+        problem = stamp_problem(now, self.action.header.stamp, self.timeout, "action")
+        if problem:
+            return problem
+        received = (now - self.action_received).nanoseconds * 1e-9
+        if received > self.timeout:  # a stamp from the future does not buy time
+            return StatusCode.STALE_INPUT, f"no action for {received:.3f} s (timeout {self.timeout:g} s)"
+        return stamp_problem(now, self.state.header.stamp, self.timeout, "joint state",
+                             StatusCode.STALE_STATE)
 
     def _tick(self) -> None:
         self.cycles.tick()

@@ -12,7 +12,8 @@ fresh one at its velocity, any other at zero) followed by the tick's messages. T
 moves only when commanded and exactly as far per command, however slow or loaded the
 machine: with the mapper's lockstep and a lockstep Joy source (one Joy per joint state:
 joy_player, sim_user) the loop is one causal chain, and a Joy recording replays to the same
-run (`teleop`'s default for a learned map; actionmap_teleop.graph.live_loop).
+run (`teleop`'s default for a learned map; actionmap_teleop.graph.live_loop). With the
+viewer open, lockstep steps no faster than real time.
 
 Safety: no command within `command_timeout` -> zero velocity; a NaN/Inf or
 wrong-length command -> rejected (throttled warning) and zero velocity; the `reset`
@@ -139,6 +140,7 @@ class SimRobotNode(PackageNode):
         self._advertise_viewer_topics(p)
         self.viewer = self._open_viewer() if p["viewer"] else None
         self.lockstep = p["lockstep"]
+        self._next_step_s = 0.0  # lockstep with the viewer: the monotonic time of the next step
         self.timer = None if self.lockstep else self.create_timer(self.dt, self._tick)
         self._commanders: tuple[str, ...] = ()  # the nodes publishing on command_topic, as last checked
         self.commanders_timer = self.create_timer(1.0 / COMMANDERS_CHECK_HZ, self._check_commanders)
@@ -154,7 +156,16 @@ class SimRobotNode(PackageNode):
     # --- inputs ----------------------------------------------------------------------------------
     def _on_command(self, msg: Float64MultiArray, info: dict) -> None:
         if self._take_command(msg, info) and self.lockstep:
+            if self.viewer is not None:
+                self._hold_to_real_time()
             self._tick()  # the held command if it was taken valid and fresh, else zero
+
+    def _hold_to_real_time(self) -> None:
+        """Lockstep with the viewer: no faster than real time, so a person watches the arm move at
+        its speed (without a viewer the chain runs as fast as the machine allows)."""
+        now = time.monotonic()
+        self._next_step_s = max(now, self._next_step_s + self.dt)
+        time.sleep(self._next_step_s - now)
 
     def _take_command(self, msg: Float64MultiArray, info: dict) -> bool:
         """Hold a valid, fresh command (or drop the held one); False: sent before a reset."""
@@ -165,7 +176,7 @@ class SimRobotNode(PackageNode):
             if sent and sent < self._reset_wall_ns:
                 return False  # sent before a reset that has already been done
             age = (time.time_ns() - sent) * 1e-9 if sent else 0.0
-            if age > self.timeout_ns * 1e-9:
+            if age > self.timeout_ns * 1e-9 and not self.lockstep:  # lockstep: the sim waited for it
                 self._command = None  # a late command is never executed, nor the one before it
                 self.throttled.warn("late-command",
                     f"dropped a velocity command {age:.3f} s old (its DDS source timestamp; "
@@ -197,8 +208,11 @@ class SimRobotNode(PackageNode):
 
     # --- control loop ----------------------------------------------------------------------------
     def _fresh(self, now: int) -> bool:
-        """The held command is younger than the timeout by arrival (node clock) and by source stamp."""
-        if self._command is None or abs(now - self._command_ns) > self.timeout_ns:
+        """The held command is younger than the timeout by arrival (node clock) and by source stamp
+        (in lockstep the command just taken: the step waits for it, however long it took)."""
+        if self.lockstep or self._command is None:
+            return self._command is not None
+        if abs(now - self._command_ns) > self.timeout_ns:
             return False
         return not self._command_src_ns or time.time_ns() - self._command_src_ns <= self.timeout_ns
 
