@@ -10,7 +10,7 @@ cup in the bin) with the bundled SCN map through the real live graph: one study_
 sim_robot, gripper_button, task_monitor; the greedy user, `greedy_map`, seed SEED, the
 sim_user's default settings of config/sim_user.yaml). Its /joy is what the user published:
 the Logitech layout's 6 axes and 12 buttons, the stick on axes 0/1 and the gripper button
-(button 0: the grasp, then the release) pressed inside it, at the user's 50 Hz.
+(button 0: the grasp, then the release) pressed inside it, one message per sim tick.
 
 The trial runs in lockstep (actionmap_teleop.graph.live_loop): the sim steps once per
 command, the mapper commands once per action and the user publishes one Joy per joint state,
@@ -21,7 +21,11 @@ machine's speed, and the bag stores it at k * dt. `teleop` replays it in lockste
 Checks, and exit status 1 if one fails: the trial is a full success with no joint-limit
 status (mapper or sim, from /diagnostics) and no refused collision; then `--replays`
 replays of the new bag through `teleop` (the command `make demo` runs) each end in a full
-success without either, at the same sim ticks as the trial.
+success without either.
+
+Measured on a 2-core AMD EPYC (AVX2): seed 1 is a full success (picked 8.2 s, poured 13.1 s, in
+the bin 18.9 s), 1831 Joy messages = 18.3 s of sim time, only OK statuses; recording it again
+gave the same 1831 messages, every one equal; a replay took 10.3 s of wall time.
 """
 
 from __future__ import annotations
@@ -107,7 +111,9 @@ def attempt(seed: int, out: Path, replays: int, domain_id: int | None, dt: float
         replay = teleop.parse_args(["--map", INTERFACE, "--bag", str(out), "--duration", "300"])
         summary = teleop.run(replay)
         found = problems(summary["outcome"], summary["safety"])
-        print(f"replay {i + 1}: {_describe(summary['outcome'])}, {summary['wall_s']:.1f} s of wall time"
+        sim = "; sim time " + ", ".join(f"{k} {v:.1f} s" for k, v in summary.get("sim_times", {}).items()
+                                        if v is not None)
+        print(f"replay {i + 1}: {_describe(summary['outcome'])}{sim}, {summary['wall_s']:.1f} s of wall time"
               + (": " + "; ".join(found) if found else ""), flush=True)
         ok = ok and not found
     return ok
