@@ -180,8 +180,7 @@ def live_loop(
     its outcome, tallies the status codes on /diagnostics).
     lockstep: the sim steps once per command, the mapper commands once per action and the
     source (a bag or the simulated user) sends one Joy per joint state: one causal chain,
-    the same run however slow the machine (actionmap_teleop.ros.lockstep). A learned map only
-    (mode_switch commands on its own timer).
+    the same run however slow the machine (actionmap_teleop.ros.lockstep).
     The joystick source comes last so that it is created once its subscribers exist.
     """
     sim = dict(sim or {})
@@ -221,14 +220,14 @@ def sim_tick_s(sim: dict[str, Any] | None = None) -> float:
 def _in_lockstep(specs: list[NodeSpec], interface: Interface, joy: JoySource,
                  sim: dict[str, Any]) -> tuple[list[NodeSpec], JoySource]:
     """The mapper and the source of a lockstep loop (the sim's settings from its YAML + `sim`)."""
-    if not interface.learned or joy.kind not in ("bag", "sim_user"):
-        raise ValueError(f"lockstep needs a learned map and a bag or the simulated user, not "
-                         f"{interface.name} with {joy.kind}")
+    if joy.kind not in ("bag", "sim_user"):
+        raise ValueError(f"lockstep needs a bag or the simulated user as the source, not {joy.kind}")
     states = sim_settings(sim)["joint_state_topic"]
     source = ({"lockstep": True, "pace_topic": states} if joy.kind == "bag"
               else {"lockstep": True, "tick_period": sim_tick_s(sim), "joint_state_topic": states})
-    return with_overrides(specs, {"mapper": {"lockstep": True}}), replace(joy, overrides={**joy.overrides,
-                                                                                         **source})
+    interface_node = "mapper" if interface.learned else "mode_switch"
+    return (with_overrides(specs, {interface_node: {"lockstep": True}}),
+            replace(joy, overrides={**joy.overrides, **source}))
 
 
 def with_overrides(specs: Iterable[NodeSpec], overrides: dict[str, dict[str, Any]]) -> list[NodeSpec]:

@@ -37,6 +37,7 @@ mode_switch:
 
     initial_mode: xy
     rate_hz: 100.0
+    lockstep: false
     realtime_priority: 0      # SCHED_FIFO priority (1-99) of the process; 0 = normal scheduling
     input_timeout: 0.2        # s without Joy (joy's autorepeat_rate must be above 1/this)
     joint_state_timeout: 0.2  # s without /joint_states

@@ -8,6 +8,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+import pytest
 from ros_graph import RosGraph
 from sensor_msgs.msg import JointState, Joy
 from std_msgs.msg import Float64MultiArray
@@ -71,13 +72,14 @@ def test_the_sim_moves_once_per_command_and_never_without(tmp_path: Path) -> Non
         np.testing.assert_array_equal(q[5], q[4])
 
 
-def test_the_mapper_answers_every_action_once_halts_included(tmp_path: Path) -> None:
-    with RosGraph([NodeSpec("mapper", {"lockstep": True})]) as g:
+@pytest.mark.parametrize("node, topic", [("mapper", topics.ACTION), ("mode_switch", topics.JOY)])
+def test_the_interface_answers_every_input_once_halts_included(node: str, topic: str) -> None:
+    with RosGraph([NodeSpec(node, {"lockstep": True})]) as g:
         probe = g.node("probe")
         commands: list[list[float]] = []
         probe.create_subscription(Float64MultiArray, topics.JOINT_VELOCITY_COMMAND,
                                   lambda m: commands.append(list(m.data)), 1000)
-        action = probe.create_publisher(Joy, topics.ACTION, topics.CONTROL_QOS)
+        action = probe.create_publisher(Joy, topic, topics.CONTROL_QOS)
         state = probe.create_publisher(JointState, topics.JOINT_STATES, topics.CONTROL_QOS)
         from actionmap_teleop.robot.panda import ARM_JOINTS, READY_POSE
 
@@ -94,7 +96,7 @@ def test_the_mapper_answers_every_action_once_halts_included(tmp_path: Path) -> 
 
         assert g.spin_until(lambda: action.get_subscription_count() > 0, 5.0)
         g.spin_for(0.5)
-        assert commands == [], "a lockstep mapper commanded without an action"
+        assert commands == [], f"a lockstep {node} commanded without input"
         for axes in ([0.5, 0.0], [0.0, 0.5], [float("nan"), 0.0], [0.5, 0.0]):
             send(axes)
         assert g.spin_until(lambda: len(commands) == 4, 5.0), len(commands)

@@ -9,11 +9,10 @@ Starts the sim robot, the chosen interface (joy_input + mapper for a learned map
 mode_switch), the gripper button, the task monitor and a joystick source on one executor,
 starts the monitor's trial (the cup task: pick, pour, bin) and lets the source drive:
 - `--user bag` (default): a Joy bag, by default the bundled recording bags/demo_joy,
-  replayed open loop. With a learned map the loop runs in lockstep (graph.live_loop: one
-  Joy per sim tick, one step per command), so the bundled recording, a lockstep run of the
-  simulated user (scripts/record_demo_joy_bag.py), replays to the very run it came from on
-  any machine however loaded; mode switching (its own timer) is paced by the sim's ticks
-  (joy_player's pace_topic). `--wall-clock`: the sim on its clock, the bag by the clock;
+  replayed open loop in lockstep (graph.live_loop: one Joy per sim tick, one step per
+  command), so the bundled recording, a lockstep run of the simulated user
+  (scripts/record_demo_joy_bag.py), replays to the very run it came from on any machine
+  however loaded. `--wall-clock`: the sim on its clock, the bag by the clock;
 - `--user sim`: the simulated user (sim_user) drives the interface live, closed loop,
   with the strategy and map file study_sim gives it (`--seed`).
 Headless, it runs until the source is done and the cup has settled (or the task monitor
@@ -45,12 +44,10 @@ import numpy as np
 
 from actionmap_teleop.graph import (
     INTERFACES,
-    LEARNED_MAPS,
     Interface,
     JoySource,
     LiveGraph,
     live_loop,
-    sim_settings,
     sim_tick_s,
 )
 from actionmap_teleop.status_codes import StatusCode
@@ -96,22 +93,19 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
 
 
 def lockstep(args: argparse.Namespace) -> bool:
-    """A bag through a learned map replays in lockstep unless --wall-clock."""
-    return args.user == "bag" and args.map in LEARNED_MAPS and not args.wall_clock
+    """A bag replays in lockstep unless --wall-clock."""
+    return args.user == "bag" and not args.wall_clock
 
 
 def joy_source(args: argparse.Namespace) -> JoySource:
-    """The bag player (paced by the sim's joint states unless --wall-clock) or the simulated user."""
+    """The bag player or the simulated user."""
     if args.user == "sim":
         user = user_overrides(TrialSpec(args.map, args.seed, time_limit=args.duration, model=args.model,
                                         allow_list=args.allow_list))
         if args.no_model_check:
             user["verify_model"] = False
         return JoySource("sim_user", overrides=user)
-    pace = {}
-    if not args.wall_clock and not lockstep(args):  # lockstep sets its own pace (live_loop)
-        pace = {"pace_topic": sim_settings()["joint_state_topic"], "pace_period": DT}
-    return JoySource("bag", args.bag, overrides=pace)
+    return JoySource("bag", args.bag)  # in lockstep live_loop paces it by the joint states
 
 
 def sim_times(stamps: list[float], outcome: dict, dt: float) -> dict:

@@ -21,6 +21,11 @@ deadman is released, the node publishes zero `zero_repeats` times (one per perio
 then nothing until input is fresh again. The joy driver must therefore repeat its message
 while the stick is held (joy's `autorepeat_rate`, 20 Hz by default).
 
+Lockstep (`lockstep: true`, for a sim_robot in lockstep; actionmap_teleop.graph.live_loop):
+no timer; every Joy received is answered with exactly one command (a halt with one zero),
+and inputs are not judged by their age on the wall clock: one sim step per Joy, the same run
+however slow the machine.
+
 While the stick is deflected the DOFs it does not drive are held in closed loop (gain
 `hold_gain`), and motion towards a singularity slows down and stops between the Jacobian
 condition numbers `lower_singularity_threshold` and `hard_stop_singularity_threshold`
@@ -90,6 +95,8 @@ PARAMS = [
     Param("initial_mode", str, "mode at start: xy, xz, yz, yaw_pitch, pitch_roll or yaw_roll",
           read_only=True),
     Param("rate_hz", float, "command publishing rate", (1.0, 1000.0), read_only=True),
+    Param("lockstep", bool, "one command per Joy received, none from a timer (a sim_robot in lockstep)",
+          read_only=True),
     REALTIME_PRIORITY,
     Param("input_timeout", float, "Joy older than this (s, by arrival) stops the robot", (0.01, 5.0),
           live=True),
@@ -138,6 +145,7 @@ class ModeSwitchNode(PackageNode):
         self._q_problem = (StatusCode.STALE_STATE, "no joint state yet")
         self._robot_status = None
         self._dt = 1.0 / p["rate_hz"]
+        self._lockstep = p["lockstep"]
 
         self._cmd_pub = topics.advertise(self, Float64MultiArray, p["command_topic"], topics.CONTROL_QOS)
         self._mode_pub = topics.advertise(self, String, p["mode_topic"], MODE_QOS)
@@ -150,7 +158,8 @@ class ModeSwitchNode(PackageNode):
         topics.subscribe(self, JointState, p["joint_state_topic"], self._on_joint_state, topics.SENSOR_QOS)
         topics.subscribe(self, DiagnosticStatus, p["robot_status_topic"], self._on_robot_status,
                          topics.STATUS_QOS)
-        self.create_timer(1.0 / p["rate_hz"], self._on_tick)
+        if not self._lockstep:
+            self.create_timer(1.0 / p["rate_hz"], self._on_tick)
         self.create_timer(1.0, self._publish_mode)
         self._publish_mode()
         self.get_logger().info(
@@ -182,9 +191,15 @@ class ModeSwitchNode(PackageNode):
     # --- input -----------------------------------------------------------------------------
 
     def _on_joy(self, msg: Joy) -> None:
+        self._take_joy(msg)
+        if self._lockstep:
+            self._step()  # the one answer to this Joy
+
+    def _take_joy(self, msg: Joy) -> None:
         now = self.get_clock().now()
         self.unstamped.apply(msg.header, now)
-        problem = stamp_problem(now, msg.header.stamp, self._param("input_timeout"), "Joy")
+        timeout = self._param("input_timeout")
+        problem = None if self._lockstep else stamp_problem(now, msg.header.stamp, timeout, "Joy")
         if problem:  # late, from the future or from another clock: untrusted, like no input
             self.throttled.warn("stale-joy", f"{problem.reason}: stopping")
             self._joy_time, self._joy_problem = None, problem
@@ -281,6 +296,8 @@ class ModeSwitchNode(PackageNode):
     # --- output ----------------------------------------------------------------------------
 
     def _inactive_reason(self) -> tuple[StatusCode, str] | None:
+        """Why nothing is commanded now, if so (in lockstep ages on the wall clock do not apply:
+        the sim waits for this answer)."""
         now = self.get_clock().now()
 
         def age(stamp) -> float:
@@ -289,13 +306,17 @@ class ModeSwitchNode(PackageNode):
         timeout = self._param("input_timeout")
         if self._joy_time is None:
             return self._joy_problem
-        if age(self._joy_time) > timeout:
+        if not self._lockstep and age(self._joy_time) > timeout:
             return StatusCode.STALE_INPUT, f"no Joy for {age(self._joy_time):.3f} s (limit {timeout:g})"
         timeout = self._param("joint_state_timeout")
         if self._q_time is None or self._q is None:
             return self._q_problem
-        if age(self._q_time) > timeout:
+        if not self._lockstep and age(self._q_time) > timeout:
             return StatusCode.STALE_STATE, f"no joint state for {age(self._q_time):.3f} s (limit {timeout:g})"
+        return self._command_reason()
+
+    def _command_reason(self) -> tuple[StatusCode, str] | None:
+        """Why fresh input still commands nothing (deadman, a reset), if it does."""
         if not self._enabled:
             return StatusCode.DEADMAN_RELEASED, "enable button released"
         if self._hold_after_reset:
@@ -304,6 +325,9 @@ class ModeSwitchNode(PackageNode):
 
     def _on_tick(self) -> None:
         self.cycles.tick()
+        self._step()
+
+    def _step(self) -> None:
         inactive = self._inactive_reason()
         if inactive is not None:
             self._halt(*inactive)
@@ -342,7 +366,7 @@ class ModeSwitchNode(PackageNode):
         self.status.publish(code, reason)
 
     def _stop(self) -> None:
-        if self._latch.halt():
+        if self._latch.halt() or self._lockstep:  # lockstep: every Joy gets its one answer
             self._cmd_pub.publish(velocity_command(np.zeros(len(ARM_JOINTS))))
 
     def _publish_mode(self) -> None:
