@@ -271,14 +271,15 @@ class LiveGraph:
     def __enter__(self) -> LiveGraph:
         import rclpy
         from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
+
+        from actionmap_teleop.ros.lean_executor import LeanExecutor
 
         keep_discovery_local()
         if self.quiet:
             quiet_loggers()
         self.context = Context()
         rclpy.init(args=[], context=self.context, domain_id=self.domain_id)
-        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor = LeanExecutor(context=self.context)
         try:
             for spec in self.specs:
                 node = spec.build(self.context)

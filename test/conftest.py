@@ -1,4 +1,11 @@
 import os
+import signal
+
+# A test run started in the background of a non-interactive shell inherits SIGINT ignored, and
+# so would every node, `study` or `record_demo` process the tests start: those that test Ctrl-C
+# (the pty study, the SIGINT saves) then hang. Give them what a terminal gives.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 # Keep test traffic on this machine, and each test in its own DDS domain (see ros_graph).
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -10,3 +17,37 @@ if "ACTIONMAP_TELEOP_AUTOTUNE_CACHE" not in os.environ:
 
     os.environ["ACTIONMAP_TELEOP_AUTOTUNE_CACHE"] = os.path.join(tempfile.mkdtemp(prefix="autotune-"),
                                                                  "autotune.json")
+
+
+# Every rclpy node a test made is destroyed when the test ends. rcl keeps one /rosout publisher
+# per node name in the process: a node a test left alive (in a shut-down context) that the
+# garbage collector finalises during a later test unregisters its name, and that test's node
+# of the same name ('mapper', 'joy_input') then logs to the console only. Seen in full-suite
+# runs as /rosout lines that never came; ros.node.PackageNode does the same for the package's
+# own nodes whose constructor fails.
+import contextlib  # noqa: E402
+import weakref  # noqa: E402
+
+import pytest  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+
+_made: list[weakref.ref] = []
+_node_init = Node.__init__
+
+
+def _tracked_init(self, *args, **kwargs) -> None:
+    _node_init(self, *args, **kwargs)
+    _made.append(weakref.ref(self))
+
+
+Node.__init__ = _tracked_init
+
+
+@pytest.fixture(autouse=True)
+def _destroy_nodes_left_alive():
+    yield
+    while _made:
+        node = _made.pop()()
+        if node is not None and not getattr(node, "_destroyed", False):
+            with contextlib.suppress(Exception):  # destroyed by its owner already: nothing left
+                node.destroy_node()

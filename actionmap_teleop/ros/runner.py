@@ -9,8 +9,10 @@ from collections.abc import Callable
 
 import rclpy
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+
+from actionmap_teleop.ros.lean_executor import LeanExecutor
 
 SHUTDOWN_POLL_S = 0.1
 
@@ -37,7 +39,7 @@ def spin(node: Node) -> None:
     shut-down context within 0.1 s and raises ExternalShutdownException.
     """
     node.create_timer(SHUTDOWN_POLL_S, lambda: None)
-    executor = SingleThreadedExecutor(context=node.context)
+    executor = LeanExecutor(context=node.context)
     executor.add_node(node)
     freeze_startup_objects()
     try:
