@@ -1,6 +1,8 @@
 """Demonstrations -> training tuples (x, ẋ), split and normalised (METHOD.md §2).
 
-Order of operations, per trajectory: EMA smoothing (γ = 0.2) before anything else, then
+Order of operations, per trajectory: EMA smoothing (γ = 0.2) before anything else, when
+the data set's source calls for it (SOURCE_EMA: our own joint-sensor recordings and the
+demos we generate, not the published RoboTasks9 samples; `gamma=None`: no EMA), then
 finite differences over a stride of 3 samples paired with the state at the start of the
 stride (ẋ_t = x_{t+3} − x_t, for every t). Tuples of one task are then split 90/5/5 with a
 fixed seed. METHOD.md splits *tuples* (the default, split_by="tuples"): neighbouring
@@ -30,6 +32,43 @@ MIN_STATE_STD = 0.05  # a coordinate that barely moves in the data is not blown 
 
 SplitBy = Literal["tuples", "trajectories"]
 
+# The EMA setting of a data set by its source (METHOD §2): the paper smooths its own joint-sensor
+# recordings (our bags and npz recordings; the scripted cup demos and the planar reaches, made to
+# stand in for them) and uses the public RoboTasks9 demonstrations as published. None: no EMA.
+SOURCE_EMA: dict[str, float | None] = {
+    "robotasks9": None,
+    "bags": GAMMA,
+    "npz": GAMMA,
+    "scripted-cup": GAMMA,
+    "planar": GAMMA,
+}
+EMA_AUTO = "auto"  # the spelling of "the source's default" (SOURCE_EMA) in settings and flags
+
+
+def default_ema(source: str) -> float | None:
+    """The EMA γ a data set from `source` (a SOURCE_EMA key) is preprocessed with; None: none."""
+    if source not in SOURCE_EMA:
+        raise ValueError(f"no EMA default for source {source!r}; known: {', '.join(SOURCE_EMA)}")
+    return SOURCE_EMA[source]
+
+
+def parse_ema(text: str) -> float | None:
+    """'none' -> None (no smoothing), else γ in (0, 1] ('0.2'); ValueError otherwise."""
+    if text.strip().lower() == "none":
+        return None
+    try:
+        gamma = float(text)
+    except ValueError:
+        gamma = math.nan
+    if not 0.0 < gamma <= 1.0:
+        raise ValueError(f"EMA must be 'none' or a γ in (0, 1], got {text!r}")
+    return gamma
+
+
+def ema_label(gamma: float | None) -> str:
+    """parse_ema's inverse: 'none' or '0.2' (in file names, tables and records)."""
+    return "none" if gamma is None else f"{gamma:g}"
+
 
 def ema(trajectory: np.ndarray, gamma: float = GAMMA) -> np.ndarray:
     """Exponential moving average along time: y_0 = x_0, y_t = γ x_t + (1 − γ) y_{t−1}."""
@@ -57,10 +96,16 @@ def finite_differences(trajectory: np.ndarray, stride: int = STRIDE) -> tuple[np
     return x[:-stride].copy(), x[stride:] - x[:-stride]
 
 
+def smooth(trajectory: np.ndarray, gamma: float | None) -> np.ndarray:
+    """The EMA with γ, or the trajectory as it is for γ = None."""
+    return np.asarray(trajectory, dtype=np.float64) if gamma is None else ema(trajectory, gamma)
+
+
 def make_tuples(
-    demos: Demonstrations, gamma: float = GAMMA, stride: int = STRIDE
+    demos: Demonstrations, gamma: float | None = GAMMA, stride: int = STRIDE
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """All (x, ẋ) tuples of the demonstrations, and the trajectory index of each row."""
+    """All (x, ẋ) tuples of the demonstrations (EMA-smoothed unless gamma is None), and the
+    trajectory index of each row."""
     xs, xdots, which = [], [], []
     for i, traj in enumerate(demos.trajectories):
         if traj.shape[0] <= stride:
@@ -68,7 +113,7 @@ def make_tuples(
                 f"{demos.source}: trajectory {i} has {traj.shape[0]} samples; a stride of {stride} "
                 f"needs more than {stride}"
             )
-        x, xdot = finite_differences(ema(traj, gamma), stride)
+        x, xdot = finite_differences(smooth(traj, gamma), stride)
         xs.append(x)
         xdots.append(xdot)
         which.append(np.full(x.shape[0], i))
@@ -140,7 +185,7 @@ class TupleSplit:
     normalisation: Normalisation  # from train only
     sample_period: float  # s, of the source data
     stride: int  # samples per finite difference
-    gamma: float
+    gamma: float | None  # of the EMA; None: not smoothed
     seed: int
     split_by: SplitBy
     fractions: tuple[float, float, float]
@@ -182,7 +227,7 @@ def _part_sizes(n: int, fractions: tuple[float, float, float], at_least_one: boo
 def split_tuples(
     demos: Demonstrations,
     *,
-    gamma: float = GAMMA,
+    gamma: float | None = GAMMA,
     stride: int = STRIDE,
     fractions: tuple[float, float, float] = SPLIT_FRACTIONS,
     seed: int = 0,
@@ -190,7 +235,8 @@ def split_tuples(
     min_train_tuples: int = BATCH_SIZE,
     min_state_std: float = MIN_STATE_STD,
 ) -> TupleSplit:
-    """One task's demonstrations -> smoothed, differenced, seeded train/val/test tuples.
+    """One task's demonstrations -> smoothed (unless gamma is None), differenced, seeded
+    train/val/test tuples.
 
     fractions (train, val, test) must be non-negative and sum to 1; part sizes are rounded
     (val and test by round(f·n), train takes the rest). With split_by="trajectories",

@@ -8,10 +8,12 @@ train.settings.TrainSettings (checked when made) describes the run. Steps:
    that would inflate beyond their size limit before reading them), refuse bad input
    before any training (missing or empty data set, NaN/Inf, inconsistent joint counts,
    non-joint data, values that overflow float32, fewer training tuples than one
-   mini-batch, no validation tuples), then METHOD §2 preprocessing (EMA, stride-3
-   differences, seeded 90/5/5 split), then `check_trainable`: no motion at all (every
-   stride difference below MIN_MOTION) and values that are not finite once normalised
-   as the loop normalises them (float32) are refused too.
+   mini-batch, no validation tuples), then METHOD §2 preprocessing (the EMA the source
+   calls for, data.preprocess.SOURCE_EMA: none for RoboTasks9, γ = 0.2 for bags, npz
+   and the scripted demos; stride-3 differences; seeded 90/5/5 split), then
+   `check_trainable`: no motion at all (every stride difference below MIN_MOTION) and
+   values that are not finite once normalised as the loop normalises them (float32) are
+   refused too.
 2. `train_to_file`: train.loop.train_map (the fast loop) with a progress bar, stopping
    early when `stop()` turns true (Ctrl-C in the CLI) or on KeyboardInterrupt; a
    non-finite loss ends the run with TrainingError (nothing written). The best
@@ -37,7 +39,7 @@ import numpy as np
 import torch
 
 from ..data.demos import Demonstrations, file_sha256
-from ..data.preprocess import TupleSplit, split_tuples
+from ..data.preprocess import EMA_AUTO, GAMMA, TupleSplit, default_ema, parse_ema, split_tuples
 from ..maps.lipschitz import max_jacobian_norm
 from ..maps.losses import oddness_residual
 from ..maps.model_file import ActionMap, export_map, load_map
@@ -69,11 +71,15 @@ def report_paths(out: Path | str) -> tuple[Path, Path]:
 
 
 def prepare_data(
-    data: str | Demonstrations, *, seed: int = 0, batch_size: int = 256, joint_space: bool = True
+    data: str | Demonstrations, *, seed: int = 0, batch_size: int = 256, joint_space: bool = True,
+    ema: str = EMA_AUTO,
 ) -> TupleSplit:
-    """Checked, preprocessed and split tuples; DataError (with the reason) for unusable data."""
+    """Checked, preprocessed and split tuples; DataError (with the reason) for unusable data.
+
+    ema: "auto" (the source's SOURCE_EMA default; γ = 0.2 for Demonstrations given as such),
+    "none" or a γ."""
     if isinstance(data, Demonstrations):
-        demos, label = data, data.source
+        demos, label, gamma = data, data.source, GAMMA
     else:
         src = parse_source(data)
         if joint_space and not src.joint_space:
@@ -81,7 +87,9 @@ def prepare_data(
                 f"--data {data!r}: pose-space data make a map of end-effector poses, which cannot "
                 "drive the robot; use robotasks9:<dir>/<task> (the same task in joint space via IK)"
             )
-        demos, label = load_source(src), data
+        demos, label, gamma = load_source(src), data, default_ema(src.ema_source)
+    if ema != EMA_AUTO:
+        gamma = parse_ema(ema)
     peak = max(float(np.abs(t).max()) for t in demos.trajectories)
     if peak > FLOAT32_MAX:
         raise DataError(
@@ -93,7 +101,7 @@ def prepare_data(
             f"Panda's arm joints {', '.join(ARM_JOINTS)}"
         )
     try:
-        split = split_tuples(demos, seed=seed, min_train_tuples=batch_size)
+        split = split_tuples(demos, gamma=gamma, seed=seed, min_train_tuples=batch_size)
     except ValueError as err:
         raise DataError(f"--data {label!r}: {err}") from err
     if len(split.val) == 0:

@@ -64,6 +64,11 @@ class DataSource:
     def joint_space(self) -> bool:
         return self.scheme != "robotasks9-pose"
 
+    @property
+    def ema_source(self) -> str:
+        """Its data.preprocess.SOURCE_EMA key: both RoboTasks9 spaces are the published samples."""
+        return "robotasks9" if self.scheme.startswith("robotasks9") else self.scheme
+
 
 def parse_source(text: str) -> DataSource:
     """The DataSource a --data string names; DataError with the syntax when it names none."""
