@@ -2,19 +2,31 @@
 
     evaluate {regression,linearization,teleop-sim,reversibility,lipschitz,all}
              [--out DIR] [--data DIR|none] [--quick] [--tasks T ...] [--maps M ...]
-             [--seeds S ...] [--epochs N] [--lipschitz λ ...] [--spaces pose joint] [--threads N] [--jobs N]
+             [--seeds S ...] [--epochs N] [--lipschitz λ ...] [--spaces pose joint]
+             [--ema auto|none|γ] [--threads N] [--jobs N] [--ray [ADDRESS]]
 
 Trained maps are cached in DIR/runs and reused (by every sub-command, and by a later
-call: a run is resumable, and can be split by --tasks / --maps / --seeds / --spaces). Not a ROS
-node: it needs no ROS graph. See actionmap_teleop/eval/experiments.
+call: a run is resumable, also after Ctrl-C or a kill, and can be split by --tasks / --maps /
+--seeds / --spaces). Maps train in this process, in --jobs N local processes, or as Ray tasks
+(--ray: a local Ray started for the run, or a cluster's address); each is cached as it
+finishes. DIR/settings.json records every invocation (command, commit, CPU, wall time).
+Exit status: 0, 1 when a map failed to train twice (the others are cached; the experiments
+that need it are skipped), 2 for bad arguments (or --ray without Ray installed), 130 on
+Ctrl-C. Not a ROS node: it needs no ROS graph. See actionmap_teleop/eval/experiments.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import shlex
 import sys
 import time
 from pathlib import Path
+
+EXIT_FAILED = 1
+EXIT_USAGE = 2  # as argparse's
+EXIT_INTERRUPTED = 130
 
 SUBCOMMANDS = ("regression", "linearization", "teleop-sim", "reversibility", "lipschitz", "all")
 
@@ -41,12 +53,41 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                    help="generated data sets (default both)")
     p.add_argument("--spaces", nargs="+", choices=list(SPACES),
                    help="RoboTasks9 spaces of the regression table and linearisation (default: pose joint)")
-    p.add_argument("--threads", type=int, default=2, help="torch threads (default 2)")
-    p.add_argument("--jobs", type=int, default=1,
-                   help="train maps in this many processes, each with --threads threads (default 1: "
-                        "in this process); e.g. --jobs 2 --threads 1 on two cores")
+    p.add_argument("--ema", default="auto", type=_ema,
+                   help="EMA smoothing of every data set: auto (per source, METHOD §2: none for "
+                        "RoboTasks9, 0.2 for the generated sets), none, or a γ such as 0.2 (default auto)")
+    p.add_argument("--threads", type=int, default=2, help="torch threads of each training run (default 2)")
+    p.add_argument("--jobs", type=int, default=None,
+                   help="train this many maps at a time in local processes, each with --threads threads "
+                        "(default 1: in this process); e.g. --jobs 2 --threads 1 on two cores. With --ray "
+                        "and no address: the local Ray's workers (default: cores / threads)")
+    p.add_argument("--ray", nargs="?", const="local", default=None, metavar="ADDRESS",
+                   help="train every map as a Ray task (num_cpus = --threads): on a local Ray started for "
+                        "the run, or on the cluster at ADDRESS (auto, ray://host:10001); needs "
+                        "pip install .[ray]")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     return p.parse_args(argv)
+
+
+def _ema(text: str) -> str:
+    """--ema's value as Settings.ema spells it: "auto", "none" or a γ in (0, 1]."""
+    from actionmap_teleop.data.preprocess import EMA_AUTO, ema_label, parse_ema
+
+    if text == EMA_AUTO:
+        return text
+    try:
+        return ema_label(parse_ema(text))
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+
+
+def workers(args: argparse.Namespace) -> int:
+    """Maps at a time: --jobs, or for a local Ray the cores this process may use / --threads."""
+    if args.jobs is not None:
+        return max(1, args.jobs)
+    if args.ray == "local":
+        return max(1, len(os.sched_getaffinity(0)) // max(1, args.threads))
+    return 1
 
 
 def settings_from(args: argparse.Namespace):
@@ -69,8 +110,10 @@ def settings_from(args: argparse.Namespace):
     if args.spaces:
         over["spaces"] = tuple(dict.fromkeys(args.spaces))
     over["progress"] = not args.no_progress
-    over["jobs"] = max(1, args.jobs)
+    over["jobs"] = workers(args)
     over["torch_threads"] = max(1, args.threads)
+    over["ray"] = args.ray
+    over["ema"] = args.ema
     data = robotasks_dir(args.data)
     if data is not None and not data.is_dir():
         raise SystemExit(f"evaluate: RoboTasks9 folder {str(data)!r} does not exist")
@@ -84,16 +127,33 @@ def main(args=None) -> int:
     import torch
 
     from actionmap_teleop.eval.experiments.suite import EXPERIMENTS, run_experiments
+    from actionmap_teleop.train.scheduler import ray_missing
 
+    if ns.ray is not None and ray_missing():
+        print(f"evaluate: --ray: {ray_missing()}", file=sys.stderr)
+        return EXIT_USAGE
     torch.set_num_threads(max(1, ns.threads))
     settings = settings_from(ns)
     if settings.robotasks is None:
         print("evaluate: no RoboTasks9 folder (--data); using the generated data sets only", file=sys.stderr)
+    if ns.ray not in (None, "local") and ns.jobs is not None:
+        print("evaluate: --jobs is ignored with a Ray address: the cluster's CPUs decide", file=sys.stderr)
     names = EXPERIMENTS if ns.experiment == "all" else (ns.experiment,)
     start = time.monotonic()
-    files = run_experiments(settings, names)
-    for name, written in files.items():
+    try:
+        outcome = run_experiments(settings, names, command=shlex.join(["evaluate", *argv]))
+    except KeyboardInterrupt:
+        print(f"\nevaluate: interrupted after {time.monotonic() - start:.1f} s; the maps that finished are "
+              f"cached in {settings.out / 'runs'}: run the same command again to go on", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    for name, written in outcome.files.items():
         print(f"{name}: " + ", ".join(str(p) for p in written.values()))
     print(f"evaluate {ns.experiment}{' --quick' if ns.quick else ''}: {time.monotonic() - start:.1f} s, "
           f"results in {settings.out}")
+    if outcome.failed:
+        print(f"evaluate: {len(outcome.failed)} map(s) failed to train (each tried twice); the others are "
+              f"cached. Skipped: {', '.join(outcome.skipped) or 'nothing'}", file=sys.stderr)
+        for f in outcome.failed:
+            print(f"  {f.key}: {f.error}", file=sys.stderr)
+        return EXIT_FAILED
     return 0

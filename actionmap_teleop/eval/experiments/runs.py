@@ -1,19 +1,24 @@
-"""Trained maps of the experiments: what to train, and a cache in the output directory.
+"""Trained maps of the experiments: what to train, the training job, and a cache in the output directory.
 
 Training is the cost of every experiment, so each trained map is stored once under
 <out>/runs/<data set>/<run>.{pt,json} and reused by every sub-command (and by a later,
-resumed run). A cached run is used only when its data fingerprint, variant, seed, epochs,
-λ and training-set cap all match; otherwise it is trained again. The .pt file holds only
-state dicts we wrote ourselves and is read with torch.load(weights_only=True).
+resumed run). The cache is the one source of truth: a map trained anywhere (in this process,
+a worker process or a Ray task on another machine, train.scheduler) comes back as a
+`TrainedMap`, is written here as soon as it arrives (each file atomically, the JSON last) and
+is read back from here. A cached run is used only when its data fingerprint, variant, seed,
+epochs, λ, training-set cap and preprocessing (the EMA, also in its file name) all match;
+otherwise it is trained again. The .pt file holds only state dicts we wrote ourselves and is
+read with torch.load(weights_only=True).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
-import os
+import platform
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -21,9 +26,10 @@ import numpy as np
 import torch
 from torch import nn
 
-from ...data.preprocess import Normalisation
+from ...data.preprocess import Normalisation, ema_label
 from ...maps.models import MapConfig, build_map
-from ...train.autotune import auto_settings
+from ...train.atomic import atomic_write, remove_stale
+from ...train.autotune import auto_settings, read_cpu
 from ...train.loop import EpochStats, TrainResult, train_map
 from ...train.settings import TrainSettings
 from .datasets import Dataset
@@ -57,12 +63,13 @@ class RunSpec:
     epochs: int
     lipschitz: float | None = None
     max_train: int | None = None  # cap on training tuples (the quick run); None: all
+    ema: str = "0.2"  # the data set's EMA (data.preprocess.ema_label): maps of other preprocessing never mix
 
     @property
     def name(self) -> str:
         lam = "none" if self.lipschitz is None else f"{self.lipschitz:g}"
         cap = "" if self.max_train is None else f"-n{self.max_train}"
-        return f"{self.variant}-lam{lam}-s{self.seed}-e{self.epochs}{cap}"
+        return f"{self.variant}-lam{lam}-s{self.seed}-e{self.epochs}{cap}-ema{self.ema}"
 
     @property
     def label(self) -> str:
@@ -79,7 +86,19 @@ class TrainedRun:
     spec: RunSpec
     result: TrainResult
     seconds: float  # training wall time (of the run that made the cache)
-    from_cache: bool
+    from_cache: bool  # False: trained by this invocation
+
+
+@dataclass(frozen=True)
+class TrainedMap:
+    """What a training job returns (picklable, no files): the cache record and the weights."""
+
+    record: dict
+    state: dict  # {"encoder": state dict, "decoder": state dict}
+
+    @property
+    def seconds(self) -> float:
+        return float(self.record["seconds"])
 
 
 def _training_part(spec: RunSpec, data: Dataset) -> tuple[np.ndarray, np.ndarray]:
@@ -94,6 +113,7 @@ def _record(spec: RunSpec, data: Dataset, r: TrainResult, seconds: float) -> dic
     return {
         "spec": dataclasses.asdict(spec),
         "fingerprint": data.split.fingerprint,
+        "ema": ema_label(data.ema),
         "normalisation": r.normalisation.to_dict(),
         "config": _settings_record(r.settings),
         "map_config": dataclasses.asdict(r.map_config),
@@ -104,6 +124,8 @@ def _record(spec: RunSpec, data: Dataset, r: TrainResult, seconds: float) -> dic
         "lipschitz_bound": r.lipschitz_bound,
         "history": [dataclasses.asdict(h) for h in r.history],
         "seconds": seconds,
+        "trained_on": {"host": platform.node(), "cpu": read_cpu().describe(),
+                       "torch_threads": torch.get_num_threads()},
     }
 
 
@@ -124,23 +146,28 @@ def _settings_of(kind: str, rec: dict) -> TrainSettings:
     return TrainSettings(kind=kind, **rec)
 
 
-def _save(path_pt: Path, path_json: Path, record: dict, r: TrainResult) -> None:
-    """Weights first, the JSON last (atomically): a JSON present means a complete run."""
-    path_pt.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path_pt.with_name(f".{path_pt.name}.{os.getpid()}.tmp")
-    torch.save({"encoder": _plain_state(r.encoder), "decoder": _plain_state(r.decoder)}, tmp)
-    os.replace(tmp, path_pt)
-    tmp = path_json.with_name(f".{path_json.name}.{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(record, indent=1))
-    os.replace(tmp, path_json)
-
-
 def _plain_state(module: nn.Module) -> dict:
     """Persistent parameters and buffers only (the power-iteration vectors are not stored)."""
     return {k: v.detach().clone() for k, v in module.state_dict().items()}
 
 
-def _load(spec: RunSpec, data: Dataset, out: Path) -> TrainedRun | None:
+def _torch_save(obj: object, path: Path) -> None:
+    with path.open("wb") as f:  # a file object: the archive's inner name does not depend on the path
+        torch.save(obj, f)
+
+
+def save_run(spec: RunSpec, out: Path, trained: TrainedMap) -> None:
+    """Into the cache, each file atomically (train.atomic), weights first and the JSON last: a
+    JSON present means a complete run. Temporary files a killed run left are removed first."""
+    path_pt, path_json = spec.files(out)
+    path_pt.parent.mkdir(parents=True, exist_ok=True)
+    remove_stale(path_pt.parent)
+    atomic_write(path_pt, lambda tmp: _torch_save(trained.state, tmp))
+    atomic_write(path_json, lambda tmp: tmp.write_text(json.dumps(trained.record, indent=1)))
+
+
+def load_run(spec: RunSpec, data: Dataset, out: Path) -> TrainedRun | None:
+    """The cached run, or None when there is none that matches (missing, foreign or unreadable)."""
     path_pt, path_json = spec.files(out)
     if not (path_pt.is_file() and path_json.is_file()):
         return None
@@ -156,7 +183,7 @@ def _load(spec: RunSpec, data: Dataset, out: Path) -> TrainedRun | None:
         state = torch.load(path_pt, weights_only=True)
         encoder.load_state_dict(state["encoder"])
         decoder.load_state_dict(state["decoder"])
-    except (OSError, ValueError, KeyError, RuntimeError, TypeError):
+    except (OSError, ValueError, KeyError, RuntimeError, TypeError, EOFError):
         return None  # unreadable or foreign: train again
     encoder.eval()
     decoder.eval()
@@ -181,32 +208,37 @@ def _log_choice(spec: RunSpec, choice) -> None:
         print(f"evaluate: {VARIANTS[spec.variant].label}: {choice.log_line}", file=sys.stderr, flush=True)
 
 
-def train_or_load(spec: RunSpec, data: Dataset, out: Path, on_epoch=None) -> TrainedRun:
-    """The cached run when it matches, else train it (train.loop.train_map) and cache it."""
-    cached = _load(spec, data, out)
-    if cached is not None:
-        return cached
+def train_run(spec: RunSpec, data: Dataset, progress: Callable[[str], None] | None = None) -> TrainedMap:
+    """Train one map (train.loop.train_map) on torch's current thread count: the scheduler's job.
+
+    Reads and writes no files, so it runs the same in this process, a worker process or a Ray
+    task on another machine; the caller caches what it returns (save_run). Ctrl-C is raised as
+    KeyboardInterrupt (an interrupted map is never cached)."""
     v = VARIANTS[spec.variant]
+    if spec.ema != ema_label(data.ema):
+        raise ValueError(f"{spec.dataset} {spec.name}: the data set is preprocessed with EMA "
+                         f"{ema_label(data.ema)}, the run asks for {spec.ema}")
     x, xdot = _training_part(spec, data)
     settings = TrainSettings(kind=v.kind, epochs=spec.epochs, seed=spec.seed, odd_loss=v.odd_loss,
                              lipschitz=spec.lipschitz)
     map_config = MapConfig(state_dim=data.dim)
-    # The fastest path for this CPU on the cores one run may use (evaluate --threads; --jobs
-    # runs get --threads each), calibrated once per CPU and cached (train.autotune).
+    # The fastest path for this CPU on the cores one run may use (the job's threads), calibrated
+    # once per CPU and cached (train.autotune).
     threads = torch.get_num_threads()
     settings, choice = auto_settings(settings, threads=threads, n_train=len(x), state_dim=data.dim,
                                      map_config=map_config)
     _log_choice(spec, choice)
+    on_epoch = None if progress is None else (lambda stats: progress(f"epoch {stats.epoch}/{spec.epochs}"))
     if settings.processes == 1:
         torch.set_num_threads(choice.path.threads)
-    start = time.monotonic()
-    result = train_map(settings, x, xdot, data.split.val.x, data.split.val.xdot, map_config=map_config,
-                       on_epoch=on_epoch)
-    seconds = time.monotonic() - start
-    torch.set_num_threads(threads)
+    try:
+        start = time.monotonic()
+        result = train_map(settings, x, xdot, data.split.val.x, data.split.val.xdot, map_config=map_config,
+                           on_epoch=on_epoch)
+        seconds = time.monotonic() - start
+    finally:
+        torch.set_num_threads(threads)
     if getattr(result, "interrupted", False):  # Ctrl-C: not a finished run, never cached
         raise KeyboardInterrupt(f"training of {spec.dataset} {spec.name} interrupted; rerun to resume")
-    result.encoder.eval()
-    result.decoder.eval()
-    _save(*spec.files(out), _record(spec, data, result, seconds), result)
-    return TrainedRun(spec, result, seconds, False)
+    state = {"encoder": _plain_state(result.encoder), "decoder": _plain_state(result.decoder)}
+    return TrainedMap(_record(spec, data, result, seconds), state)

@@ -26,13 +26,15 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from ...data.preprocess import EMA_AUTO, ema_label
 from ...data.robotasks9 import REGRESSION_TASKS
 from ...maps.lipschitz import lipschitz_bound, max_jacobian_norm, max_output_norm
 from ...maps.losses import oddness_residual
+from ...train import scheduler
 from ...train.loop import TrainResult
-from . import metrics, report
-from .datasets import DatasetCache, DataSizes
-from .runs import VARIANTS, RunSpec, TrainedRun, train_or_load
+from . import metrics, record, report
+from .datasets import DatasetCache, DataSizes, ema_of
+from .runs import VARIANTS, RunSpec, TrainedMap, TrainedRun, load_run, save_run, train_run
 
 GENERATED = ("planar", "cup")
 SPACES = ("pose", "joint")  # RoboTasks9 as published, and in Panda joint space (IK)
@@ -72,8 +74,12 @@ class Settings:
     slack: float = 1.5  # steps per via-point = slack · via_every / stride
     final_steps: int = 30
     progress: bool = True
-    jobs: int = 1  # training processes (each with torch_threads threads); 1: train in this process
-    torch_threads: int = 1
+    # Where maps train (train.scheduler): ray None and jobs 1: in this process; jobs > 1: that many
+    # local processes; ray "local" (a Ray started for the run, `jobs` workers) or a cluster address.
+    jobs: int = 1
+    torch_threads: int = 1  # of each training run
+    ray: str | None = None
+    ema: str = EMA_AUTO  # the data sets' EMA: "auto" (per source, METHOD §2), "none" or a γ
 
     @classmethod
     def quick(cls, out: Path, robotasks: Path | None, **overrides) -> Settings:
@@ -98,88 +104,80 @@ class Settings:
 
 
 class Lab:
-    """Data sets and trained maps of one `evaluate` invocation (train once, reuse)."""
+    """Data sets and trained maps of one `evaluate` invocation (train once, reuse).
 
-    def __init__(self, settings: Settings) -> None:
+    Maps are read from the cache (<out>/runs) or trained as jobs of train.scheduler (in this
+    process, local processes or Ray, per the settings), each written to the cache as it
+    finishes and read back from it: the same maps, whichever backend trained them."""
+
+    def __init__(self, settings: Settings, on_map: Callable[[Lab], object] | None = None) -> None:
         self.s = settings
-        self.data = DatasetCache(settings.robotasks, settings.sizes)
+        self.on_map = on_map  # called after each map trained and cached (the run record's update)
+        self.data = DatasetCache(settings.robotasks, settings.sizes, settings.ema)
         self.runs: dict[RunSpec, TrainedRun] = {}
+        self.failed: dict[RunSpec, scheduler.Failure] = {}
         self.trained_seconds = 0.0
         self.lipschitz: dict[RunSpec, dict] = {}  # lipschitz_figures, once per run
+        self._backend: scheduler.Backend | None = None
+        self.backend_info: dict = {"backend": "none (every map cached)"}
 
     def spec(self, dataset: str, variant: str, seed: int, lipschitz: float | None = None) -> RunSpec:
-        return RunSpec(dataset, variant, seed, self.s.epochs, lipschitz, self.s.max_train)
+        return RunSpec(dataset, variant, seed, self.s.epochs, lipschitz, self.s.max_train,
+                       ema_label(ema_of(dataset, self.s.ema)))
+
+    def backend(self) -> scheduler.Backend:
+        if self._backend is None:  # started on first need: a cached run starts no Ray
+            self._backend = scheduler.make_backend(self.s.jobs, self.s.torch_threads, self.s.ray)
+            self.backend_info = self._backend.describe()
+        return self._backend
+
+    def close(self) -> None:
+        if self._backend is not None:
+            self._backend.close()
+            self._backend = None
 
     def ensure(self, specs: Iterable[RunSpec]) -> None:
-        """Train (or load) every spec, with one progress bar over the epochs still to train."""
-        todo = [s for s in dict.fromkeys(specs) if s not in self.runs]
-        if not todo:
-            return
-        from tqdm import tqdm
-
-        if self.s.jobs > 1:
-            self._train_in_parallel(todo)
-        bar = tqdm(total=len(todo) * self.s.epochs, desc="training", unit="epoch",
-                   disable=not self.s.progress, dynamic_ncols=True)
+        """Load every spec from the cache or train it; a map that failed twice goes to self.failed."""
+        todo = [s for s in dict.fromkeys(specs) if s not in self.runs and s not in self.failed]
+        missing = []
         for spec in todo:
-            bar.set_postfix_str(f"{spec.dataset} {spec.name}")
-
-            def on_epoch(stats, bar=bar):
-                bar.update(1)
-
-            run = train_or_load(spec, self.data(spec.dataset), self.s.out, on_epoch)
-            if run.from_cache:
-                bar.update(self.s.epochs)
+            run = load_run(spec, self.data(spec.dataset), self.s.out)
+            if run is None:
+                missing.append(spec)
             else:
-                self.trained_seconds += run.seconds
-                bar.update(self.s.epochs - len(run.result.history))  # early stops
-            self.runs[spec] = run
-        bar.close()
-
-    def _train_in_parallel(self, todo: list[RunSpec]) -> None:
-        """Train the specs not yet cached in `jobs` processes; ensure() then loads them from the cache.
-
-        Each process trains whole runs with torch_threads threads (1 on a 2-core machine:
-        two single-threaded runs side by side beat one run on two threads, whose small
-        GEMMs and elementwise ops scale poorly). Results are identical to training here:
-        every run seeds itself, and the cache is written atomically.
-        """
-        import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor, as_completed
-
-        from tqdm import tqdm
-
-        missing = [spec for spec in todo if not _cached(spec, self)]
+                self.runs[spec] = run
         if not missing:
             return
-        started = time.monotonic()
-        ctx = multiprocessing.get_context("spawn")  # no fork of a process with torch threads running
-        bar = tqdm(total=len(missing), desc=f"training ({self.s.jobs} processes)", unit="run",
-                   disable=not self.s.progress, dynamic_ncols=True)
-        with ProcessPoolExecutor(self.s.jobs, mp_context=ctx) as pool:
-            futures = {pool.submit(_train_one, spec, self.s.robotasks, self.s.sizes, self.s.out,
-                                   self.s.torch_threads): spec for spec in missing}
-            for future in as_completed(futures):
-                self.trained_seconds += future.result()  # re-raises a worker's error here
-                bar.set_postfix_str(f"{futures[future].dataset} {futures[future].name}")
-                bar.update(1)
-        bar.close()
-        self.parallel_wall_seconds = time.monotonic() - started
+        by_key = {f"{spec.dataset} {spec.name}": spec for spec in missing}
+        jobs = [scheduler.Job(key, train_run, (spec, self.data(spec.dataset)), self.s.torch_threads, True)
+                for key, spec in by_key.items()]
+        backend = self.backend()
+        failures = scheduler.run_jobs(
+            jobs, backend, lambda job, trained: self._finished(by_key[job.key], trained),
+            total=len(todo), initial=len(todo) - len(missing), progress=self.s.progress,
+            desc=f"training ({backend.name}, {backend.workers} at a time)")
+        self.failed.update({by_key[f.key]: f for f in failures})
+
+    def _finished(self, spec: RunSpec, trained: TrainedMap) -> None:
+        """A map just trained: into the cache at once, then read back from it."""
+        save_run(spec, self.s.out, trained)
+        run = load_run(spec, self.data(spec.dataset), self.s.out)
+        if run is None:
+            raise RuntimeError(f"{spec.dataset} {spec.name}: the map just cached does not read back")
+        self.runs[spec] = dataclasses.replace(run, from_cache=False)
+        self.trained_seconds += trained.seconds
+        if self.on_map is not None:
+            self.on_map(self)
+
+    @property
+    def trained_maps(self) -> int:
+        return sum(1 for run in self.runs.values() if not run.from_cache)
 
     def __getitem__(self, spec: RunSpec) -> TrainedRun:
         self.ensure([spec])
+        if spec in self.failed:
+            raise RuntimeError(f"{spec.dataset} {spec.name} failed to train: {self.failed[spec].error}")
         return self.runs[spec]
-
-
-def _cached(spec: RunSpec, lab: Lab) -> bool:
-    return all(p.is_file() for p in spec.files(lab.s.out))
-
-
-def _train_one(spec: RunSpec, robotasks: Path | None, sizes: DataSizes, out: Path, threads: int) -> float:
-    """One run in a worker process: train (or find cached) and write the cache; its seconds."""
-    torch.set_num_threads(threads)
-    run = train_or_load(spec, DatasetCache(robotasks, sizes)(spec.dataset), out)
-    return 0.0 if run.from_cache else run.seconds
 
 
 def _regression_sets(s: Settings) -> dict[str, list[str]]:
@@ -275,7 +273,8 @@ def run_regression(lab: Lab) -> dict:
                     run = lab[lab.spec(d, m, seed)]
                     mse = reconstruction_mse(run.result, data.split.test.x, data.split.test.xdot)
                     vals.append(math.log10(mse))
-                    rows.append(dict(space=space, dataset=d, map=VARIANTS[m].label, seed=seed, mse=mse,
+                    rows.append(dict(space=space, dataset=d, ema=ema_label(data.ema), map=VARIANTS[m].label,
+                                     seed=seed, mse=mse,
                                      log10_mse=math.log10(mse), best_epoch=run.result.best_epoch,
                                      train_seconds=round(run.seconds, 2)))
                 cells[m] = (float(np.mean(vals)), float(np.std(vals, ddof=1)) if len(vals) > 1 else 0.0)
@@ -284,10 +283,12 @@ def run_regression(lab: Lab) -> dict:
                 (f"**{c[0]:.3f} ± {c[1]:.3f}**" if m == best else f"{c[0]:.3f} ± {c[1]:.3f}")
                 for m, c in cells.items()])
         units = lab.data(sets[0]).units
-        sections.append(f"## {space} space ({units})\n\n" + report.markdown_table(
+        emas = ", ".join(dict.fromkeys(ema_label(lab.data(d).ema) for d in sets))
+        sections.append(f"## {space} space ({units}; EMA {emas})\n\n" + report.markdown_table(
             ["task", *(VARIANTS[m].label for m in s.maps)], body))
     note = (f"log10 test MSE of ẋ (per stride, data units), mean ± std over seeds {list(s.seeds)}, "
-            f"{s.epochs} epochs; best per task in bold. Test = 5 % of the task's tuples (split seed 0).")
+            f"{s.epochs} epochs; best per task in bold. Test = 5 % of the task's tuples (split seed 0). "
+            "EMA: the γ of the smoothing before the stride-3 differences (none: the samples as published).")
     out["csv"] = report.write_csv(s.out / "regression.csv", rows)
     out["md"] = report.write_markdown(s.out / "regression.md", "Regression: log10 test MSE",
                                       [note, *sections])
@@ -582,19 +583,45 @@ RUNNERS: dict[str, Callable[[Lab], dict]] = {
 }
 
 
-def run_experiments(settings: Settings, experiments: Iterable[str] = EXPERIMENTS) -> dict[str, dict]:
-    """Run the named experiments (training every map first, once), write settings.json; return the files."""
+@dataclass
+class Outcome:
+    files: dict[str, dict]  # experiment -> its files
+    failed: list[scheduler.Failure]  # maps that did not train (after a retry)
+    skipped: list[str]  # experiments left out because a map they need failed
+    record: Path  # the run record (settings.json)
+
+
+def run_experiments(settings: Settings, experiments: Iterable[str] = EXPERIMENTS,
+                    command: str = "") -> Outcome:
+    """Run the named experiments (training every map first, once) and keep the run record
+    (settings.json, record.RunRecord); an experiment whose maps did not all train is skipped."""
     experiments = list(experiments)
-    start = time.monotonic()
     settings.out.mkdir(parents=True, exist_ok=True)
     torch.manual_seed(settings.seed)
-    lab = Lab(settings)
-    lab.ensure(r for e in experiments for r in plan(e, lab))
-    files = {e: RUNNERS[e](lab) for e in experiments}
-    info = {"settings": settings.to_dict(), "experiments": experiments,
-            "wall_seconds": round(time.monotonic() - start, 1),
-            "training_seconds_this_invocation": round(lab.trained_seconds, 1),
-            "training_processes": settings.jobs,
-            "runs": len(lab.runs), "torch_threads": torch.get_num_threads()}
-    (settings.out / "settings.json").write_text(json.dumps(info, indent=1))
-    return files
+    run = record.RunRecord(settings.out / "settings.json", command,
+                           {"settings": settings.to_dict(), "experiments": experiments})
+    lab = Lab(settings, on_map=lambda lab: run.update(maps_trained=lab.trained_maps,
+                                                      scheduler=lab.backend_info))
+    run.update()
+    try:
+        lab.ensure(r for e in experiments for r in plan(e, lab))
+    except KeyboardInterrupt:
+        run.update(status="interrupted", scheduler=lab.backend_info, maps_trained=lab.trained_maps)
+        raise
+    except Exception as err:
+        run.update(status=f"error: {scheduler.describe_error(err)}", scheduler=lab.backend_info,
+                   maps_trained=lab.trained_maps)
+        raise
+    finally:
+        lab.close()
+    skipped = [e for e in experiments if any(spec in lab.failed for spec in plan(e, lab))]
+    files = {e: RUNNERS[e](lab) for e in experiments if e not in skipped}
+    summary = {"wall_seconds": round(time.monotonic() - run.start, 1),
+               "training_seconds_this_invocation": round(lab.trained_seconds, 1),
+               "training_processes": lab.backend_info.get("workers", settings.jobs),
+               "runs": len(lab.runs), "torch_threads": torch.get_num_threads()}
+    path = run.update(summary, status="failed" if lab.failed else "finished", scheduler=lab.backend_info,
+                      maps_trained=lab.trained_maps, maps_cached=len(lab.runs) - lab.trained_maps,
+                      failed=[dataclasses.asdict(f) for f in lab.failed.values()],
+                      experiments_skipped=skipped)
+    return Outcome(files, list(lab.failed.values()), skipped, path)
