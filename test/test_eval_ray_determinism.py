@@ -54,3 +54,11 @@ def test_ray_with_two_local_workers_matches_the_serial_run(tmp_path):
     assert info["maps_trained"] == len(table(serial)) and info["status"] == "finished"
     assert table(ray) == table(serial) and len(table(serial)) >= 10
     assert cache(ray) == cache(serial)
+
+
+def test_an_address_where_no_ray_listens_fails_at_once(tmp_path, capsys):
+    assert main([*ARGS, "--data", "none", "--generated", "planar", "--maps", "scn", "--ray", "127.0.0.1:1",
+                 "--out", str(tmp_path)]) == 1
+    assert "cannot connect to Ray at 127.0.0.1:1" in capsys.readouterr().err
+    record = json.loads((tmp_path / "settings.json").read_text())["invocation"]
+    assert record["status"].startswith("error: BackendError") and record["maps_trained"] == 0

@@ -10,6 +10,7 @@ import torch
 
 from actionmap_teleop.cli.evaluate import main
 from actionmap_teleop.eval.experiments import suite
+from actionmap_teleop.train import scheduler
 from actionmap_teleop.train.scheduler import InProcess, Job, make_backend, run_jobs
 
 torch.set_num_threads(1)
@@ -85,3 +86,9 @@ def test_evaluate_reports_a_failed_map_caches_the_rest_and_resumes(tmp_path, mon
     assert [r["status"] for r in rec["invocations"]] == ["failed", "finished"]
     assert rec["invocation"]["maps_trained"] == 1 and rec["invocation"]["maps_cached"] == 1
     assert (tmp_path / "regression.csv").is_file()
+
+
+def test_ray_without_ray_installed_is_a_usage_error(monkeypatch, capsys, tmp_path):
+    monkeypatch.setattr(scheduler, "ray_missing", lambda: scheduler.RAY_MISSING)
+    assert main([*ARGS, "--ray", "--out", str(tmp_path)]) == 2
+    assert "pip install '.[ray]'" in capsys.readouterr().err and not tmp_path.joinpath("runs").exists()

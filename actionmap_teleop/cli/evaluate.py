@@ -127,7 +127,7 @@ def main(args=None) -> int:
     import torch
 
     from actionmap_teleop.eval.experiments.suite import EXPERIMENTS, run_experiments
-    from actionmap_teleop.train.scheduler import ray_missing
+    from actionmap_teleop.train.scheduler import BackendError, ray_missing
 
     if ns.ray is not None and ray_missing():
         print(f"evaluate: --ray: {ray_missing()}", file=sys.stderr)
@@ -142,6 +142,9 @@ def main(args=None) -> int:
     start = time.monotonic()
     try:
         outcome = run_experiments(settings, names, command=shlex.join(["evaluate", *argv]))
+    except BackendError as err:
+        print(f"evaluate: {err}", file=sys.stderr)
+        return EXIT_FAILED
     except KeyboardInterrupt:
         print(f"\nevaluate: interrupted after {time.monotonic() - start:.1f} s; the maps that finished are "
               f"cached in {settings.out / 'runs'}: run the same command again to go on", file=sys.stderr)

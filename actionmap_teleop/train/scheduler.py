@@ -24,6 +24,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
+import socket
 import sys
 import threading
 import time
@@ -37,7 +38,13 @@ import torch
 
 RETRIES = 1  # a job that raised is run once more before it counts as failed
 RAY_MISSING = "Ray is not installed: pip install '.[ray]' (or pip install -r requirements-ray.txt)"
+# "0": Ray's nodes use 127.0.0.1, as on macOS/Windows (ray_constants.ENABLE_RAY_CLUSTER)
+RAY_LOOPBACK = "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"
 Status = Callable[[str], None]  # shows a line of progress (the bar's postfix)
+
+
+class BackendError(RuntimeError):
+    """A backend could not start (Ray not reachable at its address, ...): nothing was submitted."""
 
 
 @dataclass(frozen=True)
@@ -192,6 +199,8 @@ class RayBackend:
     name = "ray"
 
     def __init__(self, address: str | None, workers: int, threads: int) -> None:
+        if address is None:  # a one-machine Ray on the loopback address, not the network's (read at import)
+            os.environ.setdefault(RAY_LOOPBACK, "0")
         try:
             import ray
         except ImportError as err:
@@ -199,7 +208,12 @@ class RayBackend:
         self.ray, self.address = ray, address
         self._started = not ray.is_initialized()
         if self._started:
-            ray.init(**self._init_args(address, workers * threads))
+            _check_reachable(address)
+            try:
+                ray.init(**self._init_args(address, workers * threads))
+            except Exception as err:  # noqa: BLE001 - whatever Ray raises, say where and why in one line
+                where = "start a local Ray" if address is None else f"connect to Ray at {address}"
+                raise BackendError(f"cannot {where}: {describe_error(err)}") from err
         cpus = float(ray.cluster_resources().get("CPU", 0))
         self.workers = max(1, int(cpus // max(1, threads)))
         self._remote: dict[int, Any] = {}
@@ -208,13 +222,15 @@ class RayBackend:
 
     @staticmethod
     def _init_args(address: str | None, cpus: int) -> dict:
-        base = {"include_dashboard": False, "logging_level": logging.WARNING}
         if address is None:
-            return {**base, "num_cpus": max(1, cpus)}
+            return {"num_cpus": max(1, cpus), "include_dashboard": False, "logging_level": logging.WARNING}
         # A cluster's nodes run this checkout's code (shipped with the job), not what they have
         # installed: the same code as a serial run. They need the package's dependencies.
         package = Path(__file__).resolve().parents[1]
-        return {**base, "address": address, "runtime_env": {"py_modules": [str(package)]}}
+        args = {"address": address, "runtime_env": {"py_modules": [str(package)]}}
+        # A Ray client (ray://) passes its other arguments on to the cluster's ray.init, which
+        # then fails to start the client's server: give it none.
+        return args if address.startswith("ray://") else {**args, "logging_level": logging.WARNING}
 
     def _task(self, threads: int):
         if threads not in self._remote:  # max_retries=0: run_jobs retries, the same way everywhere
@@ -259,6 +275,19 @@ class RayBackend:
         nodes = len(self.ray.nodes()) if self.ray.is_initialized() else 0
         return {"backend": self.name, "address": self.address or "local", "workers": self.workers,
                 "cluster_cpus": cpus, "nodes": nodes, "ray": self.ray.__version__}
+
+
+def _check_reachable(address: str | None, timeout: float = 5.0) -> None:
+    """BackendError unless a host:port address (ray://host:port too) accepts a connection: Ray's
+    own connect waits for minutes on an address where nothing listens."""
+    if address is None or address == "auto":
+        return
+    host, _, port = address.removeprefix("ray://").rpartition(":")
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=timeout).close()
+    except (OSError, ValueError) as err:
+        raise BackendError(f"cannot connect to Ray at {address}: {err} (expected auto, host:port of the "
+                           "head's GCS, or ray://host:10001; start one with `ray start --head`)") from err
 
 
 def _call_ray(fn: Callable[..., Any], threads: int, *args: Any) -> Any:
@@ -331,5 +360,5 @@ def run_jobs(jobs: Iterable[Job], backend: Backend, on_done: Callable[[Job, Any]
     return failures
 
 
-__all__ = ["Backend", "Failure", "InProcess", "Job", "LocalProcesses", "RayBackend", "describe_error",
-           "make_backend", "ray_missing", "run_jobs"]
+__all__ = ["Backend", "BackendError", "Failure", "InProcess", "Job", "LocalProcesses", "RayBackend",
+           "describe_error", "make_backend", "ray_missing", "run_jobs"]
