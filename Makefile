@@ -6,9 +6,11 @@ ROS2CLI := ../shared/tools/ros2cli
 
 .PHONY: demo test lint clean
 
-$(STAMP): requirements.txt requirements-dev.txt setup.py package.xml
+$(STAMP): requirements.txt requirements-dev.txt requirements-ray.txt setup.py package.xml
 	$(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/pip install --quiet -r requirements-dev.txt
+	# Ray is optional at run time (evaluate --ray); the suite's determinism test runs on it.
+	$(VENV)/bin/pip install --quiet -r requirements-ray.txt
 	$(VENV)/bin/pip install --quiet --no-deps -e .
 	# The real `ros2` CLI (not on PyPI) for the tests that drive the package through it.
 	if [ -x $(ROS2CLI)/install ]; then $(ROS2CLI)/install $(VENV); fi

@@ -38,6 +38,8 @@ setup(
         (f"share/{PACKAGE}/bags/demo_joy", glob("bags/demo_joy/*")),
     ],
     install_requires=["setuptools"],
+    # evaluate --ray (optional: the package and its tests run without it); requirements-ray.txt pins it
+    extras_require={"ray": ["ray[client]>=2.61"]},
     zip_safe=False,
     maintainer="actionmap_teleop developers",
     maintainer_email="actionmap-teleop@example.org",

@@ -88,6 +88,17 @@ HOW: dict[str, tuple[str, str]] = {
     # Experiments
     ".venv/bin/evaluate all --quick --out out/eval_quick":
         covered("test_eval_all_quick_shared.py::test_evaluate_all_quick_on_robotasks9"),
+    # ... on Ray
+    ".venv/bin/evaluate regression --quick --ray --jobs 2 --threads 1 --out out/eval_ray":
+        covered("test_eval_ray_determinism.py::test_ray_with_two_local_workers_matches_the_serial_run"),
+    ".venv/bin/ray start --head --num-cpus 8": not_runnable(
+        "starts a cluster's daemons that outlive the test; tried by hand on the loopback address with "
+        "evaluate --ray auto and ray://127.0.0.1:10001"),
+    ".venv/bin/ray start --address=HEAD:6379 --num-cpus 8": not_runnable("needs a second machine (HEAD)"),
+    ".venv/bin/evaluate all --ray auto --threads 1 --out out/eval_all": not_runnable(
+        "needs a running cluster and the hours of a full run; --ray's scheduling is the local test's"),
+    ".venv/bin/evaluate all --ray ray://HEAD:10001 --threads 1 --out out/eval_all": not_runnable(
+        "needs a cluster at HEAD and the hours of a full run"),
 }
 
 
