@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import math
 import os
 import socket
 import sys
@@ -116,7 +117,7 @@ class InProcess:
     def next_done(self, status: Status) -> Finished:
         job = self._queue.popleft()
         status(job.key)
-        kwargs = {"progress": lambda text: status(f"{job.key}: {text}")} if job.progress else {}
+        kwargs = {"progress": _throttled(lambda text: status(f"{job.key}: {text}"))} if job.progress else {}
         try:
             return job, call_with_threads(job.fn, job.args, job.threads, **kwargs), None
         except Exception as err:  # noqa: BLE001 - a failed job is reported, the others go on
@@ -127,6 +128,18 @@ class InProcess:
 
     def describe(self) -> dict:
         return {"backend": self.name, "workers": 1}
+
+
+def _throttled(status: Status, interval: float = 0.5) -> Status:
+    """`status` at most every `interval` seconds (a job reports every epoch; a bar need not redraw)."""
+    last = [-math.inf]
+
+    def show(text: str) -> None:
+        if time.monotonic() - last[0] >= interval:
+            last[0] = time.monotonic()
+            status(text)
+
+    return show
 
 
 def _exit_with_parent(parent: int) -> None:
