@@ -272,14 +272,14 @@ class LiveGraph:
         import rclpy
         from rclpy.context import Context
 
-        from actionmap_teleop.ros.lean_executor import LeanExecutor
+        from actionmap_teleop.ros.lean_executor import make_executor
 
         keep_discovery_local()
         if self.quiet:
             quiet_loggers()
         self.context = Context()
         rclpy.init(args=[], context=self.context, domain_id=self.domain_id)
-        self.executor = LeanExecutor(context=self.context)
+        self.executor = make_executor(self.context)
         try:
             for spec in self.specs:
                 node = spec.build(self.context)

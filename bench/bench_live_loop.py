@@ -1,6 +1,7 @@
 """The whole live loop across processes: control jitter, late cycles, latency, CPU and RSS per node.
 
     .venv/bin/python bench/bench_live_loop.py [--seconds 60] [--rates 100 500] [--rt-priority 0 50] [--light]
+                                              [--executors lean rclpy]
 
 Starts `sim_robot`, `joy_input` and `mapper` as three processes (each node at the given
 rate) and, from this process, plays a joystick: the stick steps between centre and full
@@ -39,6 +40,10 @@ The sim drives the arm into a joint limit within seconds, after which a stick-on
 commands zero (stopped at the bound) and gives no latency sample: the mapper's runs
 count fewer stick steps than the relay's.
 
+`--executors lean rclpy` runs everything once per executor kind of the node processes (and the
+relay): the package's LeanExecutor (ros/lean_executor.py, the default) and rclpy's
+SingleThreadedExecutor (ACTIONMAP_TELEOP_EXECUTOR=rclpy), the baseline it replaced.
+
 rclpy.experimental.EventsExecutor was tried for the nodes and is not offered: in this
 Jazzy build it cannot call a subscription callback that takes MessageInfo (the sim's
 command callback needs the DDS source timestamp to drop commands by age), and the
@@ -60,6 +65,7 @@ import numpy as np
 from cpu_info import print_header
 
 from actionmap_teleop.graph import Interface, JoySource, live_loop, start_processes, with_overrides
+from actionmap_teleop.ros.lean_executor import EXECUTOR_ENV
 
 DOMAIN = os.environ.get("ROS_DOMAIN_ID") or "43"  # parallel runs: give each its own ROS_DOMAIN_ID
 LOG_DIR = Path(tempfile.gettempdir()) / f"bench_live_loop.{DOMAIN}"  # each node's stderr, for one that died
@@ -78,8 +84,8 @@ class Recording:
     node_cycles: dict[str, list[tuple[int, int]]] = field(default_factory=dict)
 
 
-def start_nodes(rate: float, rt_priority: int = 0,
-                nodes: tuple[str, ...] = NODES, relay: bool = False) -> dict[str, subprocess.Popen]:
+def start_nodes(rate: float, rt_priority: int = 0, nodes: tuple[str, ...] = NODES, relay: bool = False,
+                executor: str = "lean") -> dict[str, subprocess.Popen]:
     """The live loop's sim, joy_input and mapper (bundled SCN map) as processes, as `ros2 run` starts them.
 
     With `relay`, bench/relay.py (a bare Joy -> Float64MultiArray relay) runs in the
@@ -92,7 +98,7 @@ def start_nodes(rate: float, rt_priority: int = 0,
     specs = [spec for spec in loop if spec.name in nodes and not (relay and spec.name == "mapper")]
     names = [spec.name for spec in specs] + (["relay"] if relay else [])
     logs = {name: (LOG_DIR / f"{name}.log").open("w") for name in names}
-    env = dict(os.environ, ROS_DOMAIN_ID=DOMAIN)
+    env = dict(os.environ, ROS_DOMAIN_ID=DOMAIN, **{EXECUTOR_ENV: executor})
     procs = start_processes(specs, env, logs)
     if relay:
         env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -262,9 +268,9 @@ def node_figures(counts: list[tuple[int, int]] | None) -> str:
 
 
 def bench(rate: float, seconds: float, rt_priority: int, light: bool = False,
-          relay: bool = False) -> dict[str, float]:
+          relay: bool = False, executor: str = "lean") -> dict[str, float]:
     """One run; prints its figures and returns the latency median/p99 (ms) and late-cycle %."""
-    procs = start_nodes(rate, rt_priority, relay=relay)
+    procs = start_nodes(rate, rt_priority, relay=relay, executor=executor)
     try:
         time.sleep(0.5)
         cpu0 = {n: cpu_seconds(p.pid) for n, p in procs.items()}
@@ -294,7 +300,7 @@ def bench(rate: float, seconds: float, rt_priority: int, light: bool = False,
     sched = f"SCHED_FIFO priority {rt_priority}" if rt_priority else "default scheduling"
     what = "sim_robot, joy_input and the bare relay (bench/relay.py) in the mapper's place" if relay else (
         "three node processes")
-    print(f"== {rate:g} Hz, {seconds:g} s, {what} (single-threaded executors, {sched})")
+    print(f"== {rate:g} Hz, {seconds:g} s, {what} ({executor} executors, {sched})")
     if not relay:
         print(f"   mapper's own count (its status): {node_figures(rec.node_cycles.get('mapper'))}")
     print(f"   sim's own count (its status): {node_figures(rec.node_cycles.get('sim_robot'))}")
@@ -328,6 +334,8 @@ def main() -> None:
                         help="the recorder does not take the joint states (less load on the two cores)")
     parser.add_argument("--rt-priority", type=int, nargs="+", default=[0],
                         help="SCHED_FIFO priority of the node processes, 0: default scheduling (default 0)")
+    parser.add_argument("--executors", nargs="+", choices=("lean", "rclpy"), default=["lean"],
+                        help="executor kinds of the node processes, each a run (default: lean)")
     parser.add_argument("--no-relay", action="store_true",
                         help="skip the bare-relay run (the transport floor) after each mapper run")
     args = parser.parse_args()
@@ -335,12 +343,14 @@ def main() -> None:
     summary = []
     for rate in args.rates:
         for priority in args.rt_priority:
-            ours = bench(rate, args.seconds, priority, args.light)
-            floor = None if args.no_relay else bench(rate, args.seconds, priority, args.light, relay=True)
-            summary.append((rate, priority, ours, floor))
+            for executor in args.executors:
+                ours = bench(rate, args.seconds, priority, args.light, executor=executor)
+                floor = None if args.no_relay else bench(rate, args.seconds, priority, args.light, relay=True,
+                                                         executor=executor)
+                summary.append((rate, priority, executor, ours, floor))
     print("== Joy -> command latency (ms), mapper vs the bare relay in its place, same QoS and executor")
-    for rate, priority, ours, floor in summary:
-        line = (f"   {rate:5g} Hz rt {priority:2d}: mapper median {ours['median']:.2f} "
+    for rate, priority, executor, ours, floor in summary:
+        line = (f"   {rate:5g} Hz rt {priority:2d} {executor:5s}: mapper median {ours['median']:.2f} "
                 f"p99 {ours['p99']:.2f}, mapper late cycles {ours['late']:.3f} %")
         if floor:
             line += (f"; relay median {floor['median']:.2f} p99 {floor['p99']:.2f}; "

@@ -21,11 +21,16 @@ control cycles. `LeanExecutor` does the same work with what does not change kept
 
 Callbacks run as they would there: a callback's exception propagates out of spin_once, and a
 coroutine callback becomes a task that rclpy's path then runs.
+
+`make_executor` is how the package gets one (node processes: ros.runner; in-process graphs:
+graph.LiveGraph). ACTIONMAP_TELEOP_EXECUTOR=rclpy gives rclpy's SingleThreadedExecutor
+instead: the fallback if this one ever misbehaves, and bench/bench_live_loop.py's baseline.
 """
 
 from __future__ import annotations
 
 import inspect
+import os
 from collections.abc import Callable
 from contextlib import ExitStack
 
@@ -34,6 +39,18 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor, T
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.subscription import Subscription
 from rclpy.utilities import timeout_sec_to_nsec
+
+EXECUTOR_ENV = "ACTIONMAP_TELEOP_EXECUTOR"  # lean (default) | rclpy
+
+
+def make_executor(context=None) -> SingleThreadedExecutor:
+    """The package's single-threaded executor: LeanExecutor unless the environment says rclpy."""
+    kind = os.environ.get(EXECUTOR_ENV, "lean")
+    if kind == "rclpy":
+        return SingleThreadedExecutor(context=context)
+    if kind != "lean":
+        raise ValueError(f"{EXECUTOR_ENV} must be lean or rclpy, not {kind!r}")
+    return LeanExecutor(context=context)
 
 
 class _Entities:

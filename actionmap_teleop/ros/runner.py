@@ -12,7 +12,7 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
-from actionmap_teleop.ros.lean_executor import LeanExecutor
+from actionmap_teleop.ros.lean_executor import make_executor
 
 SHUTDOWN_POLL_S = 0.1
 
@@ -39,7 +39,7 @@ def spin(node: Node) -> None:
     shut-down context within 0.1 s and raises ExternalShutdownException.
     """
     node.create_timer(SHUTDOWN_POLL_S, lambda: None)
-    executor = LeanExecutor(context=node.context)
+    executor = make_executor(node.context)
     executor.add_node(node)
     freeze_startup_objects()
     try:
