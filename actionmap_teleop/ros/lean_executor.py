@@ -3,12 +3,13 @@
 rclpy's SingleThreadedExecutor rebuilds everything for every wait, in Python: it lists each
 node's entities, enters every handle's context, allocates a new rcl wait set, and wraps each
 ready callback in a Task (a coroutine and a future). Measured on a 2-core AMD EPYC (AVX2):
-371 µs of CPU per timer callback for a node with the mapper's entities, which at 500 Hz
+371 µs of CPU per timer callback for a node with the mapper's entities (this one: ~105), which at 500 Hz
 (the mapper's timer, its joint states, its actions) is most of a core and the cause of late
 control cycles. `LeanExecutor` does the same work with what does not change kept:
 
 - the entities, their entered handles and the wait set are built once and rebuilt only
   when the set of entities changes (compared by identity every wait: cheap);
+- waitables (QoS event handlers) are waited on and checked every WAITABLES_EVERY waits;
 - ready timers, subscriptions, services, clients and guard conditions are taken and their
   callbacks called directly, in the order SingleThreadedExecutor uses (timers,
   subscriptions, guard conditions, clients, services, node by node), every ready one per
@@ -41,6 +42,10 @@ from rclpy.subscription import Subscription
 from rclpy.utilities import timeout_sec_to_nsec
 
 EXECUTOR_ENV = "ACTIONMAP_TELEOP_EXECUTOR"  # lean (default) | rclpy
+# Waitables (rclpy's QoS event handlers: about two per publisher and subscription, 14 in the
+# mapper) join every this many waits only: an incompatible-QoS event keeps until it is taken,
+# and checking them at every wait was a fifth of the executor's own time.
+WAITABLES_EVERY = 16
 
 
 def make_executor(context=None) -> SingleThreadedExecutor:
@@ -61,6 +66,9 @@ class _Entities:
         self.key = _key(nodes)
         self.per_node = [(list(n.timers), list(n.subscriptions), list(n.guards), list(n.clients),
                           list(n.services)) for n in nodes]
+        # (handle pointer, entity) per kind and node, read once: `pointer` is a C call every time.
+        self.ready_lists = [tuple([(e.handle.pointer, e) for e in kind] for kind in per)
+                            for per in self.per_node]
         self.waitables = [w for n in nodes for w in n.waitables]
         self.timers = [t for e in self.per_node for t in e[0]]
         self.subscriptions = [s for e in self.per_node for s in e[1]]
@@ -75,6 +83,7 @@ class _Entities:
         for waitable in self.waitables:
             self.stack.enter_context(waitable)
             events += waitable.get_num_entities().num_events
+        self.guard_pointers = [(g.handle.pointer, g) for g in self.guards]
         self.wait_set = _rclpy.WaitSet(
             len(self.subscriptions) + sum(w.get_num_entities().num_subscriptions for w in self.waitables),
             len(self.guards) + sum(w.get_num_entities().num_guard_conditions for w in self.waitables),
@@ -83,7 +92,7 @@ class _Entities:
             len(self.services) + sum(w.get_num_entities().num_services for w in self.waitables),
             events, executor.context.handle)
 
-    def fill(self) -> None:
+    def fill(self, with_waitables: bool) -> None:
         ws = self.wait_set
         ws.clear_entities()
         for s in self.subscriptions:
@@ -96,8 +105,9 @@ class _Entities:
             ws.add_timer(t.handle)
         for g in self.guards:
             ws.add_guard_condition(g.handle)
-        for w in self.waitables:
-            w.add_to_wait_set(ws)
+        if with_waitables:
+            for w in self.waitables:
+                w.add_to_wait_set(ws)
 
     def close(self) -> None:
         self.stack.close()
@@ -115,6 +125,7 @@ class LeanExecutor(SingleThreadedExecutor):
     def __init__(self, *, context=None) -> None:
         super().__init__(context=context)
         self._entities: _Entities | None = None
+        self._waits = 0
 
     def _spin_once_impl(self, timeout_sec=None, wait_condition: Callable[[], bool] = lambda: False) -> None:
         if self._tasks or self._cb_iter is not None or isinstance(timeout_sec, TimeoutObject):
@@ -122,14 +133,16 @@ class LeanExecutor(SingleThreadedExecutor):
         if self._is_shutdown or wait_condition():
             return None
         entities = self._current_entities()
-        entities.fill()
+        self._waits += 1
+        with_waitables = self._waits % WAITABLES_EVERY == 0
+        entities.fill(with_waitables)
         entities.wait_set.wait(timeout_sec_to_nsec(timeout_sec))
         if self._is_shutdown:
             return None
         if not self._context.ok():
             raise ExternalShutdownException()
         with self._work_tracker:
-            self._dispatch(entities)
+            self._dispatch(entities, with_waitables)
         return None
 
     def _current_entities(self) -> _Entities:
@@ -140,39 +153,40 @@ class LeanExecutor(SingleThreadedExecutor):
             self._entities = _Entities(self, nodes)
         return self._entities
 
-    def _dispatch(self, e: _Entities) -> None:
+    def _dispatch(self, e: _Entities, with_waitables: bool) -> None:
         ws = e.wait_set
         subs = set(ws.get_ready_entities("subscription"))
         guards = set(ws.get_ready_entities("guard_condition"))
         timers = set(ws.get_ready_entities("timer"))
         clients = set(ws.get_ready_entities("client"))
         services = set(ws.get_ready_entities("service"))
-        for gc in e.guards:
-            if gc.handle.pointer in guards:
+        for pointer, gc in e.guard_pointers:
+            if pointer in guards:
                 gc._executor_triggered = True
-        for waitable in e.waitables:  # QoS events and the like: rclpy's own handling, as a task
-            if waitable.is_ready(ws):
-                for future in waitable._futures:
-                    future._set_executor(self)
-                self.create_task(waitable.execute, waitable.take_data())
-        for node_timers, node_subs, node_guards, node_clients, node_services in e.per_node:
-            for tmr in node_timers:
-                if tmr.handle.pointer in timers and tmr.handle.is_timer_ready():
+        if with_waitables:  # QoS events and the like: rclpy's own handling, as a task
+            for waitable in e.waitables:
+                if waitable.is_ready(ws):
+                    for future in waitable._futures:
+                        future._set_executor(self)
+                    self.create_task(waitable.execute, waitable.take_data())
+        for node_timers, node_subs, node_guards, node_clients, node_services in e.ready_lists:
+            for pointer, tmr in node_timers:
+                if pointer in timers and tmr.handle.is_timer_ready():
                     tmr.handle.call_timer()
                     self._call(tmr.callback)
-            for sub in node_subs:
-                if sub.handle.pointer in subs:
+            for pointer, sub in node_subs:
+                if pointer in subs:
                     self._take_message(sub)
-            for gc in node_guards:
+            for _, gc in node_guards:
                 if gc._executor_triggered:
                     gc._executor_triggered = False
                     if gc.callback is not None:
                         self._call(gc.callback)
-            for client in node_clients:
-                if client.handle.pointer in clients:
+            for pointer, client in node_clients:
+                if pointer in clients:
                     self._take_response(client)
-            for srv in node_services:
-                if srv.handle.pointer in services:
+            for pointer, srv in node_services:
+                if pointer in services:
                     self._serve(srv)
 
     def _call(self, callback: Callable, *args) -> None:
