@@ -45,6 +45,12 @@ def check_tables(out: Path, datasets: list[str]) -> None:
     tele = rows(out, "teleop_sim.csv")
     assert {r["model"] for r in tele} == {"map", "linearised"}
     assert {r["dataset"] for r in tele} == {"planar", "cup"}
+    # A frame strip per map of the cup set (the Panda's joints), linked from the report.
+    md = (out / "teleop_sim.md").read_text()
+    for key, variant in VARIANTS.items():
+        strip = out / "strips" / f"teleop_sim_cup_{key}.png"
+        assert strip.is_file() and strip.stat().st_size > 5000, strip
+        assert f"![{variant.label}](strips/teleop_sim_cup_{key}.png)" in md
     lin = rows(out, "linearization.csv")
     scl = [float(r["error"]) for r in lin if r["map"] == "SCL"]
     assert scl and max(scl) < 1e-10  # SCL is linear in the action

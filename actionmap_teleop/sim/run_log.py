@@ -30,7 +30,14 @@ from typing import Any
 
 import numpy as np
 
-from actionmap_teleop.joy.bag import JOINT_STATE_TYPE, bag_topics, iter_messages
+from actionmap_teleop.joy.bag import (
+    JOINT_STATE_TYPE,
+    bag_topics,
+    iter_messages,
+    make_stamp,
+    typestore,
+    write_messages,
+)
 
 JOINT_STATES = "/joint_states"
 CUP_STATE = "/cup_state"
@@ -167,6 +174,24 @@ def _on_sim_clock(stream: Stream, wall: np.ndarray, tick: float) -> Stream:
     for when, value in zip(stream.t, stream.values, strict=True):
         out.add(float(np.interp(when, wall, sim)), value)
     return out
+
+
+def write_joint_run(bag: str | Path, names: list[str], t: np.ndarray, positions: np.ndarray,
+                    info: dict[str, Any]) -> Path:
+    """A run given as arrays (joint positions (T, len(names)) at times t, s) as a bag that
+    load_run and the `render` tool read: /run_info, then /joint_states."""
+    types = typestore().types
+    t0 = 1_000_000_000_000
+    topic, msgtype, text = run_info_message(info)
+    messages = [(topic, msgtype, t0, types[RUN_INFO_TYPE](data=text))]
+    for seconds, q in zip(t, positions, strict=True):
+        stamp = t0 + int(round(float(seconds) * 1e9))
+        header = types["std_msgs/msg/Header"](stamp=make_stamp(stamp), frame_id="")
+        state = types[JOINT_STATE_TYPE](header=header, name=list(names), position=np.asarray(q, dtype=float),
+                                        velocity=np.zeros(0), effort=np.zeros(0))
+        messages.append((JOINT_STATES, JOINT_STATE_TYPE, stamp, state))
+    write_messages(bag, messages, overwrite=True)
+    return Path(bag)
 
 
 def run_info_message(info: dict[str, Any]) -> tuple[str, str, str]:

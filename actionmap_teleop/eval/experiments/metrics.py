@@ -155,8 +155,9 @@ def via_point_schedule(trajectory: np.ndarray, every: int) -> np.ndarray:
 @torch.no_grad()
 def greedy_user(f: MapFn, x0: Tensor, targets: Tensor, steps_per_target: int, final_steps: int,
                 action_norms: Tensor, action_dim: int, candidates: int = 32, nu: float = 1.0,
-                seed: int = 0, allow_rest: bool = True) -> Tensor:
-    """The greedy simulated user of METHOD.md §6; returns the final states (B, d).
+                seed: int = 0, allow_rest: bool = True, path: list[Tensor] | None = None) -> Tensor:
+    """The greedy simulated user of METHOD.md §6; returns the final states (B, d), and with
+    `path` a list, appends the states (B, d) of every step to it, the start first.
 
     x0 (B, d) start states; targets (B, V, d) via-points, the last the goal; action_norms
     (B,) the norm every sampled action is scaled to. Each target is chased for
@@ -170,6 +171,8 @@ def greedy_user(f: MapFn, x0: Tensor, targets: Tensor, steps_per_target: int, fi
     schedule = [i for i in range(n_targets) for _ in range(steps_per_target)]
     schedule += [n_targets - 1] * final_steps
     norms = action_norms.to(x.dtype).reshape(b, 1, 1)
+    if path is not None:
+        path.append(x.clone())
     for i in schedule:
         a = torch.randn(b, candidates, action_dim, generator=g, dtype=x.dtype)
         a = norms * a / a.norm(dim=2, keepdim=True).clamp_min(1e-12)
@@ -178,4 +181,6 @@ def greedy_user(f: MapFn, x0: Tensor, targets: Tensor, steps_per_target: int, fi
         nxt = x.unsqueeze(1) + nu * _candidates(f, x, a)  # (B, K, d)
         cost = (targets[:, i].unsqueeze(1) - nxt).pow(2).sum(2)
         x = nxt[torch.arange(b), cost.argmin(dim=1)]
+        if path is not None:
+            path.append(x.clone())
     return x

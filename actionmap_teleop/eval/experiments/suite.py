@@ -354,8 +354,9 @@ def run_linearization(lab: Lab) -> dict:
 
 
 def simulated_user(r: TrainResult, demos: list[np.ndarray], norms: Iterable[float], s: Settings,
-                   stride: int, linear: bool = False) -> np.ndarray:
-    """Final distances (len(norms), demos) of the greedy user chasing via-points of each demo."""
+                   stride: int, linear: bool = False, path: list | None = None) -> np.ndarray:
+    """Final distances (len(norms), demos) of the greedy user chasing via-points of each demo
+    (with `path` a list: every step's states, metrics.greedy_user)."""
     norms = list(norms)
     f = deployed_fn(r)
     if linear:
@@ -369,7 +370,7 @@ def simulated_user(r: TrainResult, demos: list[np.ndarray], norms: Iterable[floa
     action_norms = torch.tensor(norms, dtype=torch.float32).repeat_interleave(nb)
     steps = max(1, math.ceil(s.slack * s.via_every / stride))
     final = metrics.greedy_user(f, x0, tg, steps, s.final_steps, action_norms, r.map_config.action_dim,
-                                s.candidates, 1.0, s.seed)
+                                s.candidates, 1.0, s.seed, path=path)
     goals = _f32(np.stack([d[-1] for d in demos])).repeat(len(norms), 1)
     return (final - goals).norm(dim=1).numpy().reshape(len(norms), nb)
 
@@ -377,7 +378,7 @@ def simulated_user(r: TrainResult, demos: list[np.ndarray], norms: Iterable[floa
 def run_teleop_sim(lab: Lab) -> dict:
     s = lab.s
     lab.ensure(plan("teleop-sim", lab))
-    rows, body = [], []
+    rows, body, strips = [], [], []
     results: dict[tuple[str, str, str], list[tuple[float, float]]] = {}
     for d in s.generated:
         data = lab.data(d)
@@ -396,6 +397,8 @@ def run_teleop_sim(lab: Lab) -> dict:
                                      start_distance=start))
                 i = int(np.argmin([mean for mean, _ in stats]))
                 best[model] = (s.teleop_norms[i], *stats[i])
+            if d in STRIP_SETS:
+                strips.append((d, m, _teleop_strip(r, data, best["map"][0], s, d, m)))
             body.append([d, VARIANTS[m].label, report.fmt(start),
                          f"{best['map'][1]:.3f} ± {best['map'][2]:.3f}", f"{best['map'][0]:g}",
                          f"{best['linearised'][1]:.3f} ± {best['linearised'][2]:.3f}",
@@ -435,8 +438,55 @@ def run_teleop_sim(lab: Lab) -> dict:
         f"(rad), mean ± s.e. over held-out demos, at the best of the action norms {list(s.teleop_norms)}.",
         report.markdown_table(["data set", "map", "start distance", "map: distance", "best norm",
                                "linearised: distance", "best norm"], body),
-        "![models](teleop_sim_models.png)\n\n![norms](teleop_sim_norms.png)"])
+        "![models](teleop_sim_models.png)\n\n![norms](teleop_sim_norms.png)",
+        _strips_section(strips, s)])
     return out
+
+
+# The generated sets whose states are the Panda's 7 joint angles: their rollouts can be shown.
+STRIP_SETS = ("cup",)
+STRIP_FRAMES, STRIP_SIZE, STRIP_STEP_S = 5, (200, 150), 0.05
+
+
+def _teleop_strip(r: TrainResult, data, norm: float, s: Settings, d: str, m: str) -> Path | str:
+    """A frame strip of the greedy user's rollout through map `m` towards the first held-out
+    demo's goal, at the map's best action norm: the PNG, or why there is none. Rendered by
+    the `render` tool in its own process (it picks the GL backend before MuJoCo loads)."""
+    import subprocess
+    import sys
+    import tempfile
+
+    from ...robot.panda import ARM_JOINTS
+    from ...sim.run_log import write_joint_run
+
+    path: list = []
+    simulated_user(r, data.heldout[:1], [norm], s, data.split.stride, path=path)
+    q = torch.stack(path)[:, 0].numpy().astype(float)  # (steps + 1, 7)
+    out = s.out / "strips" / f"teleop_sim_{d}_{m}.png"
+    with tempfile.TemporaryDirectory() as tmp:
+        bag = write_joint_run(Path(tmp) / "rollout", list(ARM_JOINTS), np.arange(len(q)) * STRIP_STEP_S, q,
+                              {"interface": f"{VARIANTS[m].label} (teleop-sim)", "source": "evaluate"})
+        size = "x".join(map(str, STRIP_SIZE))
+        done = subprocess.run([sys.executable, "-m", "actionmap_teleop.cli.render", str(bag), "--no-video",
+                               "--strip", str(out), "--strip-frames", str(STRIP_FRAMES), "--strip-size", size,
+                               "--no-overlay", "--quiet"], capture_output=True, text=True)
+    if done.returncode != 0:  # no GL backend here, say: the tables stand without the pictures
+        return f"not rendered: {(done.stderr.strip().splitlines() or ['render failed'])[-1]}"
+    return out
+
+
+def _strips_section(strips: list, s: Settings) -> str:
+    """The report's frame strips (or why each is missing)."""
+    if not strips:
+        return ""
+    lines = ["Where the greedy user takes the arm with each map (data set, first held-out demo, the "
+             f"map's best action norm; {STRIP_FRAMES} frames equally spaced from the start to the end of "
+             "its rollout, rendered in the study scene):"]
+    for d, m, strip in strips:
+        shown = (f"![{VARIANTS[m].label}]({Path(strip).relative_to(s.out)})" if isinstance(strip, Path)
+                 else strip)
+        lines.append(f"\n**{d}, {VARIANTS[m].label}**\n\n{shown}")
+    return "\n".join(lines)
 
 
 # ----------------------------------------------------------------------------- Lipschitz figures
