@@ -102,3 +102,4 @@ def test_scale_text_never_prints_a_reduced_command_as_unscaled():
     assert scale_text(0.5) == "0.500" and scale_text(1.0) == "1.000" and scale_text(0.0) == "0.000"
     assert scale_text(0.99962) == "0.99962"  # three decimals would print 1.000
     assert scale_text(0.99999987) == "0.99999987"
+    assert scale_text(1.0 - 1e-11) == "1 - 1.0e-11"  # seen as "1.000000000" in a study_sim log

@@ -32,7 +32,9 @@ def scale_text(scale: float) -> str:
     """A scale factor for a log line: three decimals, more when that would print a scale < 1 as 1.000."""
     digits = 3
     if 0.0 < 1.0 - scale < 5e-4:
-        digits = min(9, math.ceil(-math.log10(1.0 - scale)) + 1)
+        digits = math.ceil(-math.log10(1.0 - scale)) + 1
+        if digits > 9:  # "1.000000000" would hide it: say how far below 1
+            return f"1 - {1.0 - scale:.1e}"
     return f"{scale:.{digits}f}"
 
 
