@@ -19,12 +19,12 @@ if "ACTIONMAP_TELEOP_AUTOTUNE_CACHE" not in os.environ:
                                                                  "autotune.json")
 
 
-# Every rclpy node a test made is destroyed when the test ends. rcl keeps one /rosout publisher
-# per node name in the process: a node a test left alive (in a shut-down context) that the
-# garbage collector finalises during a later test unregisters its name, and that test's node
-# of the same name ('mapper', 'joy_input') then logs to the console only. Seen in full-suite
-# runs as /rosout lines that never came; ros.node.PackageNode does the same for the package's
-# own nodes whose constructor fails.
+# Every rclpy node a test left behind in a shut-down context is destroyed when the test ends.
+# rcl keeps one /rosout publisher per node name in the process: such a node, finalised by the
+# garbage collector during a later test, unregisters its name, and that test's node of the same
+# name ('mapper', 'joy_input') then logs to the console only. Seen in full-suite runs as /rosout
+# lines that never came; ros.node.PackageNode does the same for the package's own nodes whose
+# constructor fails.
 import contextlib  # noqa: E402
 import weakref  # noqa: E402
 
@@ -45,9 +45,17 @@ Node.__init__ = _tracked_init
 
 @pytest.fixture(autouse=True)
 def _destroy_nodes_left_alive():
+    """After each test, destroy the nodes whose context is shut down (their graph is gone);
+    nodes in a live context belong to a fixture that outlives the test and stay."""
     yield
-    while _made:
-        node = _made.pop()()
-        if node is not None and not getattr(node, "_destroyed", False):
-            with contextlib.suppress(Exception):  # destroyed by its owner already: nothing left
-                node.destroy_node()
+    alive = []
+    for ref in _made:
+        node = ref()
+        if node is None or getattr(node, "_destroyed", False):
+            continue
+        if node.context.ok():
+            alive.append(ref)
+            continue
+        with contextlib.suppress(Exception):  # destroyed by its owner already: nothing left
+            node.destroy_node()
+    _made[:] = alive
