@@ -40,6 +40,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor, T
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.subscription import Subscription
 from rclpy.utilities import timeout_sec_to_nsec
+from rclpy.waitable import NumberOfEntities
 
 EXECUTOR_ENV = "ACTIONMAP_TELEOP_EXECUTOR"  # lean (default) | rclpy
 # Waitables (rclpy's QoS event handlers: about two per publisher and subscription, 14 in the
@@ -62,35 +63,29 @@ class _Entities:
     """One node set's entities with their handles entered and a wait set sized for them."""
 
     def __init__(self, executor: LeanExecutor, nodes: list) -> None:
-        self.nodes = nodes
         self.key = _key(nodes)
-        self.per_node = [(list(n.timers), list(n.subscriptions), list(n.guards), list(n.clients),
-                          list(n.services)) for n in nodes]
-        # (handle pointer, entity) per kind and node, read once: `pointer` is a C call every time.
-        self.ready_lists = [tuple([(e.handle.pointer, e) for e in kind] for kind in per)
-                            for per in self.per_node]
+        # (handle pointer, entity) per node and kind (timers, subscriptions, guard conditions,
+        # clients, services), read once: `pointer` is a C call every time.
+        self.ready_lists = [tuple([(e.handle.pointer, e) for e in kind]
+                                  for kind in (n.timers, n.subscriptions, n.guards, n.clients, n.services))
+                            for n in nodes]
+        self.timers, self.subscriptions, guards, self.clients, self.services = (
+            [e for per in self.ready_lists for _, e in per[k]] for k in range(5))
+        self.guards = guards + [executor._guard, executor._sigint_gc]
+        self.guard_pointers = [(g.handle.pointer, g) for g in self.guards]
         self.waitables = [w for n in nodes for w in n.waitables]
-        self.timers = [t for e in self.per_node for t in e[0]]
-        self.subscriptions = [s for e in self.per_node for s in e[1]]
-        self.guards = [g for e in self.per_node for g in e[2]] + [executor._guard, executor._sigint_gc]
-        self.clients = [c for e in self.per_node for c in e[3]]
-        self.services = [s for e in self.per_node for s in e[4]]
         self.stack = ExitStack()
         self.stack.enter_context(executor.context.handle)  # first in, last out: outlives the handles
         for entity in (*self.timers, *self.subscriptions, *self.guards, *self.clients, *self.services):
             self.stack.enter_context(entity.handle)  # kept entered: not destroyed while waited on
-        events = 0
+        count = NumberOfEntities(len(self.subscriptions), len(self.guards), len(self.timers),
+                                 len(self.clients), len(self.services))
         for waitable in self.waitables:
             self.stack.enter_context(waitable)
-            events += waitable.get_num_entities().num_events
-        self.guard_pointers = [(g.handle.pointer, g) for g in self.guards]
-        self.wait_set = _rclpy.WaitSet(
-            len(self.subscriptions) + sum(w.get_num_entities().num_subscriptions for w in self.waitables),
-            len(self.guards) + sum(w.get_num_entities().num_guard_conditions for w in self.waitables),
-            len(self.timers) + sum(w.get_num_entities().num_timers for w in self.waitables),
-            len(self.clients) + sum(w.get_num_entities().num_clients for w in self.waitables),
-            len(self.services) + sum(w.get_num_entities().num_services for w in self.waitables),
-            events, executor.context.handle)
+            count += waitable.get_num_entities()
+        self.wait_set = _rclpy.WaitSet(count.num_subscriptions, count.num_guard_conditions, count.num_timers,
+                                       count.num_clients, count.num_services, count.num_events,
+                                       executor.context.handle)
 
     def fill(self, with_waitables: bool) -> None:
         ws = self.wait_set
@@ -189,16 +184,19 @@ class LeanExecutor(SingleThreadedExecutor):
                 if pointer in services:
                     self._serve(srv)
 
-    def _call(self, callback: Callable, *args) -> None:
-        if not self._context.ok():  # shut down (Ctrl-C, SIGTERM) by an earlier callback or a signal
+    def _ensure_live(self) -> None:
+        """Between callbacks: one that shut the context down (Ctrl-C, SIGTERM) ends the spin."""
+        if not self._context.ok():
             raise ExternalShutdownException()
+
+    def _call(self, callback: Callable, *args) -> None:
+        self._ensure_live()
         result = callback(*args)
         if inspect.iscoroutine(result):
             self.create_task(result)  # rclpy's path runs it on the next spin
 
     def _take_message(self, sub) -> None:
-        if not self._context.ok():
-            raise ExternalShutdownException()
+        self._ensure_live()
         try:
             msg_info = sub.handle.take_message(sub.msg_type, sub.raw)
         except InvalidHandle:
@@ -211,8 +209,7 @@ class LeanExecutor(SingleThreadedExecutor):
             self._call(sub.callback, *msg_info)
 
     def _take_response(self, client) -> None:
-        if not self._context.ok():
-            raise ExternalShutdownException()
+        self._ensure_live()
         try:
             header, response = client.handle.take_response(client.srv_type.Response)
         except InvalidHandle:
@@ -227,8 +224,7 @@ class LeanExecutor(SingleThreadedExecutor):
         future.set_result(response)
 
     def _serve(self, srv) -> None:
-        if not self._context.ok():
-            raise ExternalShutdownException()
+        self._ensure_live()
         try:
             request, header = srv.handle.service_take_request(srv.srv_type.Request)
         except InvalidHandle:
