@@ -105,6 +105,9 @@ class _Entities:
                 w.add_to_wait_set(ws)
 
     def close(self) -> None:
+        # The wait set goes first, while the context handle is still held: left to the garbage
+        # collector it could be finalised after the context (a node process at Ctrl-C).
+        self.wait_set.destroy_when_not_in_use()
         self.stack.close()
 
 
