@@ -15,7 +15,8 @@ control cycles. `LeanExecutor` does the same work with what does not change kept
   subscriptions, guard conditions, clients, services, node by node), every ready one per
   wait;
 - between callbacks it checks the context, so one that a signal shut down mid-dispatch ends
-  the spin (ExternalShutdownException) instead of running callbacks on a dead context;
+  the spin (ExternalShutdownException) instead of running callbacks on a dead context, and a
+  callback that raised because the context died under it ends the spin the same way;
 - anything else takes rclpy's own path: pending tasks (done callbacks of futures, coroutine
   callbacks), waitables (QoS event handlers) that are ready, and spin_until_future_complete's
   timeout objects, so behaviour is rclpy's wherever this file does not apply.
@@ -111,6 +112,17 @@ class _Entities:
         self.stack.close()
 
 
+def raise_as_shutdown_if_dead(context, err: Exception) -> None:
+    """A callback that failed because a signal shut the context down under it is a shutdown.
+
+    rclpy's signal handler shuts the context down from its own thread, so a SIGTERM can land
+    between the liveness check and a callback's publish(): the publish raises RCLError
+    ("publisher's context is invalid"), seen once as a traceback and exit 1 of sim_robot in CI.
+    """
+    if not context.ok():
+        raise ExternalShutdownException() from err
+
+
 def _key(nodes: list) -> tuple:
     """The identity of every entity the nodes have now: a change means a rebuild."""
     return tuple((id(n), *map(id, n.timers), 0, *map(id, n.subscriptions), 0, *map(id, n.guards), 0,
@@ -140,7 +152,11 @@ class LeanExecutor(SingleThreadedExecutor):
         if not self._context.ok():
             raise ExternalShutdownException()
         with self._work_tracker:
-            self._dispatch(entities, with_waitables)
+            try:
+                self._dispatch(entities, with_waitables)
+            except Exception as err:
+                raise_as_shutdown_if_dead(self._context, err)
+                raise
         return None
 
     def _current_entities(self) -> _Entities:

@@ -12,7 +12,7 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
-from actionmap_teleop.ros.lean_executor import make_executor
+from actionmap_teleop.ros.lean_executor import make_executor, raise_as_shutdown_if_dead
 
 SHUTDOWN_POLL_S = 0.1
 
@@ -44,6 +44,11 @@ def spin(node: Node) -> None:
     freeze_startup_objects()
     try:
         executor.spin()
+    except ExternalShutdownException:
+        raise
+    except Exception as err:  # rclpy's executor (the fallback) lets a dying context's error through
+        raise_as_shutdown_if_dead(node.context, err)
+        raise
     finally:
         executor.remove_node(node)
 
