@@ -59,3 +59,15 @@ def _destroy_nodes_left_alive():
         with contextlib.suppress(Exception):  # destroyed by its owner already: nothing left
             node.destroy_node()
     _made[:] = alive
+
+
+@pytest.fixture(scope="session")
+def quick_generated(tmp_path_factory) -> tuple:
+    """`evaluate all --quick --data none`, run once: (its --out folder, its settings.json).
+
+    test_eval_all_quick_shared starts from a copy of its runs/ (the cache), so the 18 maps of
+    the generated sets are trained once per session rather than twice (about 30 s)."""
+    from eval_quick_support import run_quick
+
+    out = tmp_path_factory.mktemp("quick_generated")
+    return out, run_quick(out, "none")

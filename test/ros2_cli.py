@@ -36,6 +36,7 @@ VENV_BIN = Path(sys.executable).parent
 ROS2 = VENV_BIN / "ros2"
 COLCON = VENV_BIN / "colcon"
 SPIN_S = 3.0  # a ros2 CLI call without the daemon spins this long to find the nodes
+DISCOVERY_TRIES = 3
 STARTUP_S = 90.0  # torch, MuJoCo and Pinocchio imports and DDS discovery on a busy 2-core machine
 NO_CLI = (f"the ros2 CLI is not installed in {VENV_BIN.parent} "
           "(make installs it from ../shared/tools/ros2cli when that folder exists)")
@@ -89,8 +90,17 @@ class Workspace:
         return self.root / "install" / "actionmap_teleop" / "lib" / "actionmap_teleop" / name
 
     def param(self, verb: str, *args: str) -> subprocess.CompletedProcess:
-        """`ros2 param VERB ARGS` without the daemon, given time to discover the node."""
-        return self.run(f"ros2 param {verb} --no-daemon --spin-time {SPIN_S} {quote(*args)}")
+        """`ros2 param VERB ARGS` without the daemon, given time to discover the node.
+
+        Tried again (up to DISCOVERY_TRIES) when the CLI's fresh node did not discover the target
+        within its spin time ("Node not found": seen once in a full run on 2 busy cores): the
+        tests are about the parameters, not about how fast DDS discovery is under load.
+        """
+        for _ in range(DISCOVERY_TRIES):
+            done = self.run(f"ros2 param {verb} --no-daemon --spin-time {SPIN_S} {quote(*args)}")
+            if "Node not found" not in done.stderr + done.stdout:
+                break
+        return done
 
     def start(self, command: str, log: Path) -> subprocess.Popen:
         """A long-running command (e.g. `ros2 run ...`) in its own process group, output to `log`."""

@@ -3,15 +3,15 @@
 import json
 
 import torch
-from eval_quick_support import check_tables, run_quick
+from eval_quick_support import check_tables
 
 from actionmap_teleop.cli.evaluate import main
 
 torch.set_num_threads(1)
 
 
-def test_evaluate_all_quick_on_generated_data_and_resume(tmp_path):
-    first = run_quick(tmp_path, "none")
+def test_evaluate_all_quick_on_generated_data_and_resume(quick_generated):
+    tmp_path, first = quick_generated  # conftest: the run, shared with test_eval_all_quick_shared
     check_tables(tmp_path, ["planar", "cup"])
     assert first["runs"] == 18 and first["training_seconds_this_invocation"] > 0
     before = (tmp_path / "regression.csv").read_text()
