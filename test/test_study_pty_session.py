@@ -2,8 +2,8 @@
 Ctrl-D at the prompts and during a trial stop it cleanly (documented exit codes, no traceback),
 `--resume` says where it picks up and carries on, an interrupted trial keeps its partial bag,
 and every trial is scored; the simulated participant (`--joy sim_user`, on AE) grasps with the
-gripper. (Whether a 20 s AE trial is a full success depends on the machine's load: the sure
-full success is test_study_gripper_task.py's.)
+gripper. (A trial is TRIAL_S long, time enough for the grasp but not always for the whole
+task; the sure full success is test_study_gripper_task.py's.)
 `--show-schedule | head` ends quietly too (exit 141)."""
 
 from __future__ import annotations
@@ -91,6 +91,10 @@ class Terminal:
         return code
 
 
+# The simulated participant closed the gripper on the cup 3.5 to 4.1 s into each of the four
+# 20 s trials of one run (their bags) and finished the task in 13 to 16 s.
+TRIAL_S = 10
+
 ANSWERS = ["40", "30", "20", "10", "30", "20", "5", "4", "6", "5", "4"]  # 6 TLX, 5 Likert
 
 
@@ -107,7 +111,7 @@ def test_two_participants_on_a_terminal(tmp_path: Path) -> None:
 
     def argv(participant: int, *more: str) -> list[str]:
         return ["--participant", str(participant), "--study-dir", str(study), "--no-baseline", "--maps", "ae",
-                "--training-trials", "1", "--testing-trials", "1", "--trial-seconds", "20",
+                "--training-trials", "1", "--testing-trials", "1", "--trial-seconds", str(TRIAL_S),
                 "--joy", "sim_user", "--allow-list", str(allow), "--domain-id", str(next_domain_id()), *more]
 
     transcript = []
