@@ -58,9 +58,15 @@ def _cpu_flags() -> bytes:
 
 
 def build_dir() -> Path:
-    """Where this source, these flags and this CPU's build lives (one per torch version)."""
+    """Where this source, these flags and this CPU's build lives, one per torch install.
+
+    The install's path is in the tag: ninja's build commands name torch's include folder, so
+    two virtual environments sharing one folder rebuilt it (~30 s) each time the other had
+    used it, even in a 2-epoch run that is_built() had promised would not compile.
+    """
     code = SOURCE.read_bytes()
-    tag = hashlib.sha256(b"\0".join([code, " ".join(CFLAGS).encode(), _cpu_flags()])).hexdigest()[:12]
+    torch_dir = str(Path(torch.__file__).resolve().parent).encode()
+    tag = hashlib.sha256(b"\0".join([code, " ".join(CFLAGS).encode(), _cpu_flags(), torch_dir])).hexdigest()[:12]
     return Path.home() / ".cache" / "actionmap_teleop" / "native" / f"torch-{torch.__version__}-{tag}"
 
 
