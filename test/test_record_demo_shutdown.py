@@ -46,7 +46,8 @@ def test_destroying_the_node_saves_the_demo(tmp_path) -> None:
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_sigint_of_the_executable_saves_the_demo(tmp_path, sig) -> None:
     with RosGraph() as g:
-        env = {**os.environ, "ROS_DOMAIN_ID": str(g.domain_id)}
+        # PYTHONFAULTHANDLER: a crash (one SIGSEGV at SIGINT in CI, not reproduced) shows its stack.
+        env = {**os.environ, "ROS_DOMAIN_ID": str(g.domain_id), "PYTHONFAULTHANDLER": "1"}
         proc = subprocess.Popen(
             [sys.executable, "-m", "actionmap_teleop.nodes.record_demo", "--ros-args",
              "-p", f"output_dir:={tmp_path}"],
