@@ -66,7 +66,8 @@ def build_dir() -> Path:
     """
     code = SOURCE.read_bytes()
     torch_dir = str(Path(torch.__file__).resolve().parent).encode()
-    tag = hashlib.sha256(b"\0".join([code, " ".join(CFLAGS).encode(), _cpu_flags(), torch_dir])).hexdigest()[:12]
+    parts = [code, " ".join(CFLAGS).encode(), _cpu_flags(), torch_dir]
+    tag = hashlib.sha256(b"\0".join(parts)).hexdigest()[:12]
     return Path.home() / ".cache" / "actionmap_teleop" / "native" / f"torch-{torch.__version__}-{tag}"
 
 
