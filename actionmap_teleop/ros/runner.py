@@ -5,6 +5,7 @@ from __future__ import annotations
 import gc
 import signal
 import sys
+import time
 from collections.abc import Callable
 
 import rclpy
@@ -15,6 +16,7 @@ from rclpy.node import Node
 from actionmap_teleop.ros.lean_executor import make_executor, raise_as_shutdown_if_dead
 
 SHUTDOWN_POLL_S = 0.1
+SIGNAL_SHUTDOWN_WAIT_S = 1.0  # the longest wait for it (a KeyboardInterrupt of no signal: nothing shuts down)
 
 
 def freeze_startup_objects() -> None:
@@ -44,6 +46,9 @@ def spin(node: Node) -> None:
     freeze_startup_objects()
     try:
         executor.spin()
+    except KeyboardInterrupt:
+        await_signal_shutdown(node.context)
+        raise
     except ExternalShutdownException:
         raise
     except Exception as err:  # rclpy's executor (the fallback) lets a dying context's error through
@@ -51,6 +56,22 @@ def spin(node: Node) -> None:
         raise
     finally:
         executor.remove_node(node)
+
+
+def await_signal_shutdown(context, timeout: float = SIGNAL_SHUTDOWN_WAIT_S) -> None:
+    """After Ctrl-C, wait until rclpy's signal thread has shut the context down.
+
+    On a signal, rclpy's own thread triggers every executor's SIGINT guard condition, walking
+    a list that unregistering one frees, and then shuts the contexts down. The
+    KeyboardInterrupt reaches the main thread while that thread may still be at work. Tearing
+    down then (an executor's guard condition destroyed, a node logging to /rosout) raced it:
+    record_demo died by SIGSEGV at SIGINT in 3 of 70 runs of its shutdown test, and the
+    faulthandler dump showed no Python thread at fault. The context is shut down last, so
+    once it is, the signal thread is done.
+    """
+    deadline = time.monotonic() + timeout
+    while context.ok() and time.monotonic() < deadline:
+        time.sleep(0.001)
 
 
 def _node_of(err: BaseException) -> Node | None:
