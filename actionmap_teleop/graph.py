@@ -222,11 +222,9 @@ def _in_lockstep(specs: list[NodeSpec], interface: Interface, joy: JoySource,
     """The mapper and the source of a lockstep loop (the sim's settings from its YAML + `sim`)."""
     if joy.kind not in ("bag", "sim_user"):
         raise ValueError(f"lockstep needs a bag or the simulated user as the source, not {joy.kind}")
-    settings = sim_settings(sim)
-    states = settings["joint_state_topic"]
-    tick = 1.0 / float(settings["rate_hz"])  # sim_tick_s, without reading the YAML again
+    states = sim_settings(sim)["joint_state_topic"]
     source = ({"lockstep": True, "pace_topic": states} if joy.kind == "bag"
-              else {"lockstep": True, "tick_period": tick, "joint_state_topic": states})
+              else {"lockstep": True, "tick_period": sim_tick_s(sim), "joint_state_topic": states})
     interface_node = "mapper" if interface.learned else "mode_switch"
     return (with_overrides(specs, {interface_node: {"lockstep": True}}),
             replace(joy, overrides={**joy.overrides, **source}))

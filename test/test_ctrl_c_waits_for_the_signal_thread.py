@@ -27,7 +27,7 @@ from actionmap_teleop.ros.runner import await_signal_shutdown, spin
 ROOT = Path(__file__).resolve().parents[1]
 LATE_S = 0.1
 SCRIPT = """
-import os, signal, time
+import os, signal
 import rclpy
 from rclpy.node import Node
 from actionmap_teleop.ros.runner import spin

@@ -18,6 +18,9 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import subprocess
+import sys
+import tempfile
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
@@ -452,10 +455,6 @@ def _teleop_strip(r: TrainResult, data, norm: float, s: Settings, d: str, m: str
     """A frame strip of the greedy user's rollout through map `m` towards the first held-out
     demo's goal, at the map's best action norm: the PNG, or why there is none. Rendered by
     the `render` tool in its own process (it picks the GL backend before MuJoCo loads)."""
-    import subprocess
-    import sys
-    import tempfile
-
     from ...robot.panda import ARM_JOINTS
     from ...sim.run_log import write_joint_run
 
