@@ -22,6 +22,8 @@ from actionmap_teleop.train.settings import TrainSettings
 
 torch.set_num_threads(1)
 SMALL = MapConfig(encoder_hidden=64, scn_phi=16, scn_hidden=(16,))
+# Widths that are no multiple of a vector (8 or 16 floats): the vector kernels' tails and fallbacks.
+ODD_WIDTHS = MapConfig(encoder_hidden=37, scn_phi=13, scn_hidden=(11, 20))
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -42,7 +44,7 @@ def rows(n: int, seed: int = 0) -> torch.Tensor:
 
 
 @pytest.mark.parametrize("odd", [False, True], ids=["plain", "odd"])
-@pytest.mark.parametrize("cfg", [MapConfig(), SMALL], ids=["default", "small"])
+@pytest.mark.parametrize("cfg", [MapConfig(), SMALL, ODD_WIDTHS], ids=["default", "small", "odd-widths"])
 def test_native_gradients_and_losses_match_the_python_step(cfg, odd):
     torch.manual_seed(0)
     enc, dec = build_map("scn", cfg)

@@ -20,8 +20,9 @@ process of an AVX2 EPYC while it won on AVX-512 machines. So nothing is assumed:
   P-process path for real (its workers spawned once: a few seconds) against the
   one-process paths, because on a loaded machine the processes' spin handshake can cost
   several times what the share predicts (measured: a 3.9 ms share, a 20 ms real step).
-  The timings are cached per CPU model, flags, torch version, map and batch shape in
-  ~/.cache/actionmap_teleop/autotune.json, so repeated runs do not calibrate again.
+  The timings are cached per CPU model, flags, torch version, map, batch shape and the
+  source of the steps timed in ~/.cache/actionmap_teleop/autotune.json, so repeated runs
+  do not calibrate again, and changed code is timed anew.
 * `choose_path()`: the fastest candidate, but the baseline unless another is at least
   MARGIN faster: never a path slower than the fast fp32 loop on one process (as far as
   the calibration can tell), and a reason naming the CPU's features and the timings.
@@ -63,7 +64,9 @@ MIN_ROWS_PER_PROCESS = 32
 MIN_CALIBRATE_STEPS = 2_000  # a shorter run uses cached timings or the baseline (calibrating costs seconds)
 NATIVE_BUILD_MIN_STEPS = 20_000  # a run this long pays for building the native step (~30 s)
 CALIBRATION_S = 1.0  # timing budget of a calibration (plus warm-up and setup)
-CALIBRATION_VERSION = 3  # part of the cache key: bump when calibrate() changes what it measures
+MIN_ROUND_CALLS = 8  # calls per path and round at least (see _interleaved)
+UNTIMED_CALLS = 2  # calls before each timed round
+CALIBRATION_VERSION = 4  # part of the cache key: bump when calibrate() changes what it measures
 BF16_FLAGS = ("amx_bf16", "avx512_bf16")
 
 
@@ -293,7 +296,8 @@ def _runner(path: TrainPath, enc, dec, odd: bool, u: torch.Tensor, lr: float) ->
 
 def _interleaved(runs: dict[str, tuple[TrainPath, Callable[[], None]]], budget_s: float) -> dict[str, float]:
     """The median round's seconds per call of each run: rounds in rotating order, each path's
-    round after one untimed call (a new thread count, workers that went to sleep). The
+    round after UNTIMED_CALLS untimed calls (a new thread count, workers that went to
+    sleep, caches the other paths filled). The
     median, not the fastest round: on a shared machine a multi-threaded step swings with
     the other tenants (measured here: 9 ms in one round, 100+ in others), and a training
     run lives through the typical rounds, not the lucky one."""
@@ -304,7 +308,10 @@ def _interleaved(runs: dict[str, tuple[TrainPath, Callable[[], None]]], budget_s
         for _ in range(3):
             run()
     per_call = (time.perf_counter() - t0) / (3 * len(runs))
-    reps = max(2, int(budget_s / 30 / max(per_call, 1e-6)))  # ~1/30 of the budget per path and round
+    # ~1/30 of the budget per path and round, but never fewer than MIN_ROUND_CALLS calls:
+    # after another path's round a step's first calls run on cold caches and, for P
+    # processes, a worker just woken; a training epoch is 32 steps in a row.
+    reps = max(MIN_ROUND_CALLS, int(budget_s / 30 / max(per_call, 1e-6)))
     names = list(runs)
     deadline = time.perf_counter() + budget_s
     r = 0
@@ -312,7 +319,8 @@ def _interleaved(runs: dict[str, tuple[TrainPath, Callable[[], None]]], budget_s
         for name in names[r % len(names):] + names[: r % len(names)]:
             p, run = runs[name]
             torch.set_num_threads(p.threads)
-            run()
+            for _ in range(UNTIMED_CALLS):
+                run()
             t0 = time.perf_counter()
             for _ in range(reps):
                 run()
@@ -385,10 +393,24 @@ def cache_file() -> Path:
     return Path.home() / ".cache" / "actionmap_teleop" / "autotune.json"
 
 
+def _timed_code() -> str:
+    """A digest of the steps calibrate() times: a change to any of them (a new AVX2 kernel in
+    the native step, say) must be timed again, not judged by the old code's cached figures."""
+    here = Path(__file__).parent
+    digest = hashlib.sha256()
+    for name in ("fused.py", "data_parallel.py", native_step.SOURCE.name):
+        try:
+            digest.update((here / name).read_bytes())
+        except OSError:
+            digest.update(name.encode())
+    return digest.hexdigest()[:16]
+
+
 def _cache_key(cpu: CpuInfo, kind: str, odd: bool, paths: list[TrainPath], state_dim: int, batch: int,
                map_config: MapConfig | None) -> str:
-    text = json.dumps([CALIBRATION_VERSION, cpu.key(), cpu.cores, torch.__version__, kind, odd, state_dim,
-                       batch, repr(map_config or MapConfig(state_dim=state_dim)), [p.name for p in paths]])
+    text = json.dumps([CALIBRATION_VERSION, cpu.key(), cpu.cores, torch.__version__, _timed_code(), kind, odd,
+                       state_dim, batch, repr(map_config or MapConfig(state_dim=state_dim)),
+                       [p.name for p in paths]])
     return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 

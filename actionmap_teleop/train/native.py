@@ -6,13 +6,13 @@ torch links directly and does everything between two GEMMs in one loop (module c
 of native_scn.cpp); Adam, and the data-parallel gradient sum, is one loop too. The maths
 is FusedStep's, both objectives of SCN (train.loop's docstring: the reference loop is the
 definition, the fused step is tested against it); only rounding differs (test_train_native.py).
-Whether that pays depends on the CPU (train.autotune times it before choosing it): measured
-when it was written (one thread, 128 rows: half a batch on two processes) 1540 µs for the
-Python fused step's gradient, 1010 µs native, of which about 870 µs are GEMMs; on the AVX2
-AMD EPYC (no AVX-512) the whole native step on one process was slower than the Python one
-(README, *Training a map*). The AVX-512 intrinsics (Sleef's tanh, the ∂z kernel) are
-compiled only where -march=native has AVX-512; elsewhere portable loops (std::tanh) take
-their place, so it builds and passes test_train_native.py on AVX2-only CPUs too.
+Whether that pays depends on the CPU (train.autotune times it before choosing it). The
+vector kernels (Sleef's tanh as torch.tanh runs it, the ∂z contraction) come in an AVX-512
+and an AVX2 + FMA version, chosen by what -march=native has; elsewhere portable loops
+(std::tanh) take their place, so it builds and passes test_train_native.py on any x86-64.
+Measured, one thread, the gradient of 128 rows (half a batch on two processes): on the
+AVX-512 Intel CPU 1540 µs Python, 1010 µs native; on the AVX2 AMD EPYC 2730 µs Python,
+1960 µs native (before the AVX2 kernels it was 3390 µs, slower than Python: std::tanh).
 
 Built on first use with torch.utils.cpp_extension (g++ and ninja; about 30 s) for this
 CPU (-march=native) into ~/.cache/actionmap_teleop/native/torch-<version>-<hash of source

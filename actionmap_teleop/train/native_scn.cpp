@@ -26,6 +26,9 @@ using at::Tensor;
 
 #if defined(__AVX512F__)
 extern "C" __m512 Sleef_tanhf16_u35(__m512);  // exported by libtorch_cpu: what torch.tanh runs
+#elif defined(__AVX2__) && defined(__FMA__)
+#define NATIVE_AVX2 1
+extern "C" __m256 Sleef_tanhf8_u10avx2(__m256);  // exported by libtorch_cpu: torch.tanh's AVX2 kernel
 #endif
 
 namespace {
@@ -56,6 +59,18 @@ void tanh_row(float* y, const float* bias, int n) {  // y ← tanh(y + bias), bi
     __m512 v = _mm512_maskz_loadu_ps(k, y + i);
     if (bias) v = _mm512_add_ps(v, _mm512_maskz_loadu_ps(k, bias + i));
     _mm512_mask_storeu_ps(y + i, k, Sleef_tanhf16_u35(v));
+  }
+#elif defined(NATIVE_AVX2)
+  for (; i + 8 <= n; i += 8) {
+    __m256 v = _mm256_loadu_ps(y + i);
+    if (bias) v = _mm256_add_ps(v, _mm256_loadu_ps(bias + i));
+    _mm256_storeu_ps(y + i, Sleef_tanhf8_u10avx2(v));
+  }
+  if (i < n) {  // the tail through a zero-padded vector (no masked Sleef call on AVX2)
+    alignas(32) float t[8] = {0};
+    for (int k = i; k < n; ++k) t[k - i] = bias ? y[k] + bias[k] : y[k];
+    _mm256_store_ps(t, Sleef_tanhf8_u10avx2(_mm256_load_ps(t)));
+    for (int k = i; k < n; ++k) y[k] = t[k - i];
   }
 #else
   for (; i < n; ++i) y[i] = std::tanh(bias ? y[i] + bias[i] : y[i]);
@@ -104,6 +119,32 @@ void contract_go(const float* GO, const float* phi, const float* z, float* gphi,
         gpr[j] += _mm512_reduce_add_ps(s);
       }
       for (int c = 0; c < V; ++c) _mm512_storeu_ps(gz + (size_t)r * m + 16 * c, acc[c]);
+    }
+    return;
+  }
+#elif defined(NATIVE_AVX2)
+  if (m % 8 == 0 && m <= 64) {
+    const int V = m / 8;
+    for (int r = 0; r < R; ++r) {
+      const float* zr = z + (size_t)r * m;
+      const float* pr = phi + (size_t)r * w;
+      float* gpr = gphi + (size_t)r * w;
+      __m256 zv[8], acc[8];
+      for (int c = 0; c < V; ++c) zv[c] = _mm256_loadu_ps(zr + 8 * c), acc[c] = _mm256_setzero_ps();
+      for (int j = 0; j < w; ++j) {
+        const float* go = GO + ((size_t)r * w + j) * m;
+        const __m256 pj = _mm256_set1_ps(pr[j]);
+        __m256 s = _mm256_setzero_ps();
+        for (int c = 0; c < V; ++c) {
+          const __m256 g = _mm256_loadu_ps(go + 8 * c);
+          s = _mm256_fmadd_ps(g, zv[c], s);
+          acc[c] = _mm256_fmadd_ps(g, pj, acc[c]);
+        }
+        const __m128 q = _mm_add_ps(_mm256_castps256_ps128(s), _mm256_extractf128_ps(s, 1));
+        const __m128 h = _mm_add_ps(q, _mm_movehl_ps(q, q));
+        gpr[j] += _mm_cvtss_f32(_mm_add_ss(h, _mm_movehdup_ps(h)));
+      }
+      for (int c = 0; c < V; ++c) _mm256_storeu_ps(gz + (size_t)r * m + 8 * c, acc[c]);
     }
     return;
   }
