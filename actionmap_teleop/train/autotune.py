@@ -5,7 +5,8 @@ step or the C++ one (`native`), fp32 or bf16 GEMM operands (`precision`), on one
 of T threads or split over P processes of one thread (`processes`). Which is fastest
 depends on the CPU: bf16 pays only with bf16 matrix hardware (AMX, AVX512-BF16; on an
 AVX2-only CPU it runs ~3x slower than fp32), and the C++ step lost to the Python one on one
-process of an AVX2 EPYC while it won on AVX-512 machines. So nothing is assumed:
+process of an AVX2 EPYC until it had AVX2 kernels, while it won on AVX-512 machines. So
+nothing is assumed:
 
 * `read_cpu()`: the CPU's model and feature flags (/proc/cpuinfo, torch's
   get_cpu_capability()) and the cores this process may use; tests pass fake ones.
