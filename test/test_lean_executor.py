@@ -97,3 +97,39 @@ def test_the_environment_picks_the_executor(monkeypatch) -> None:
             make_executor(context)
     finally:
         rclpy.shutdown(context=context)
+
+
+@pytest.mark.parametrize("kind", [LeanExecutor, SingleThreadedExecutor])
+def test_an_entity_replaced_inside_a_callback_is_picked_up(kind: type) -> None:
+    """A timer that destroys itself and creates its successor (the node's entity count stays
+    the same): the old one never fires again and the new one does, on the next waits."""
+    context = Context()
+    rclpy.init(args=[], context=context, domain_id=next_domain_id())
+    fired = {"old": 0, "new": 0, "old_after": 0}
+    try:
+        executor = kind(context=context)
+        node = Node("lean_replace_probe", context=context)
+        replaced = []
+
+        def new() -> None:
+            fired["new"] += 1
+
+        def old() -> None:
+            if replaced:
+                fired["old_after"] += 1
+                return
+            fired["old"] += 1
+            node.destroy_timer(timers[0])
+            replaced.append(node.create_timer(0.005, new))
+
+        timers = [node.create_timer(0.005, old)]
+        executor.add_node(node)
+        end = time.monotonic() + 0.5
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.05)
+        executor.shutdown()
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)
+    assert fired["old"] == 1 and fired["old_after"] == 0, fired
+    assert fired["new"] > 20, fired

@@ -8,7 +8,10 @@ ready callback in a Task (a coroutine and a future). Measured on a 2-core AMD EP
 control cycles. `LeanExecutor` does the same work with what does not change kept:
 
 - the entities, their entered handles and the wait set are built once and rebuilt only
-  when the set of entities changes (compared by identity every wait: cheap);
+  when the set of entities changes. A node wakes its executor (`wake()`) whenever it
+  creates or destroys an entity, and that wake marks the entities for a check (compared by
+  identity, then); otherwise a wait only compares the node list (1 µs against 8 µs for
+  listing every entity of the mapper at each wait, ~1000 waits a second at 500 Hz);
 - waitables (QoS event handlers) are waited on and checked every WAITABLES_EVERY waits;
 - ready timers, subscriptions, services, clients and guard conditions are taken and their
   callbacks called directly, in the order SingleThreadedExecutor uses (timers,
@@ -64,6 +67,7 @@ class _Entities:
     """One node set's entities with their handles entered and a wait set sized for them."""
 
     def __init__(self, executor: LeanExecutor, nodes: list) -> None:
+        self.nodes = nodes
         self.key = _key(nodes)
         # (handle pointer, entity) per node and kind (timers, subscriptions, guard conditions,
         # clients, services), read once: `pointer` is a C call every time.
@@ -133,9 +137,15 @@ class LeanExecutor(SingleThreadedExecutor):
     """SingleThreadedExecutor's behaviour at a fraction of its cost per callback (module doc)."""
 
     def __init__(self, *, context=None) -> None:
+        self._entities_changed = True  # set by wake(): a node created or destroyed an entity
         super().__init__(context=context)
         self._entities: _Entities | None = None
         self._waits = 0
+
+    def wake(self) -> None:
+        """What a node calls after it creates or destroys an entity (and rclpy on shutdown)."""
+        self._entities_changed = True
+        super().wake()
 
     def _spin_once_impl(self, timeout_sec=None, wait_condition: Callable[[], bool] = lambda: False) -> None:
         if self._tasks or self._cb_iter is not None or isinstance(timeout_sec, TimeoutObject):
@@ -161,9 +171,13 @@ class LeanExecutor(SingleThreadedExecutor):
 
     def _current_entities(self) -> _Entities:
         nodes = list(self.get_nodes())
-        if self._entities is None or self._entities.key != _key(nodes):
-            if self._entities is not None:
-                self._entities.close()
+        e = self._entities
+        if e is not None and not self._entities_changed and e.nodes == nodes:
+            return e
+        self._entities_changed = False  # before the look: a change from now on marks it again
+        if e is None or e.key != _key(nodes):
+            if e is not None:
+                e.close()
             self._entities = _Entities(self, nodes)
         return self._entities
 
