@@ -198,7 +198,7 @@ class MapperNode(PackageNode):
         self._step()
 
     def _step(self) -> None:
-        now = self.get_clock().now()  # ~7 µs each: one per step
+        now = self.get_clock().now()  # ~6 µs each on the AVX2 AMD EPYC: one per step
         inputs = self._inputs(now)
         if isinstance(inputs[0], StatusCode):
             self._halt(*inputs)

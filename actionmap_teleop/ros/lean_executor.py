@@ -11,7 +11,8 @@ control cycles. `LeanExecutor` does the same work with what does not change kept
   when the set of entities changes. A node wakes its executor (`wake()`) whenever it
   creates or destroys an entity, and that wake marks the entities for a check (compared by
   identity, then); otherwise a wait only compares the node list (1 µs against 8 µs for
-  listing every entity of the mapper at each wait, ~1000 waits a second at 500 Hz);
+  listing every entity of the mapper at each wait on the AVX2 AMD EPYC, ~1000 waits a
+  second at 500 Hz);
 - waitables (QoS event handlers) are waited on and checked every WAITABLES_EVERY waits;
 - ready timers, subscriptions, services, clients and guard conditions are taken and their
   callbacks called directly, in the order SingleThreadedExecutor uses (timers,

@@ -71,7 +71,8 @@ class VelocityLimiter:
     """`safe_velocity` for one command at a time, in plain Python floats: the same values, bit for bit.
 
     For the d = 7 joints of one control step a loop over floats costs a few µs where the
-    NumPy version's ~20 small-array calls cost ~30 µs; every operation (the divisions,
+    NumPy version's ~20 small-array calls cost tens (AVX2 AMD EPYC, 2026-12-17: 4.0 µs
+    against 67 µs for safe_velocity, timeit, the machine loaded); every operation (the divisions,
     the ramp, min/max) is the same IEEE double operation in the same order. q and qdot
     are sequences of floats; qdot must be finite (MapCommand checks it first).
     """

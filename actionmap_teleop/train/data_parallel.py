@@ -1,7 +1,8 @@
 """Data-parallel fast steps: each mini-batch split over several processes, one core each.
 
 Why: a 256-row step is too small for torch's intra-op threads to use a second core well
-(two threads run the fused step only ~1.2x faster than one), while two processes that
+(two threads ran the fused step only 0.8-1.2x as fast as one on the AVX2 AMD EPYC,
+bench/bench_training.py, 2026-12-17), while two processes that
 each compute the gradient of half the rows on one thread run side by side at full speed.
 
 Weights, gradients and the Adam moments live in shared memory: each worker process holds
