@@ -24,7 +24,11 @@ as ros2_control does it; 0 = normal scheduling; this recorder then runs at it to
   the relay's (--no-relay skips it). The CPU model, ISA flags and matmul rate come first.
 
 With --light the recorder does not subscribe to the joint states (about half its load at
-500 Hz; the nodes' own counts need no recording). Each node's stderr goes to
+500 Hz; the nodes' own counts need no recording). The recorder spins the package's
+LeanExecutor whatever the nodes run (RECORDER_EXECUTOR=rclpy gives it rclpy's): it shares
+the two cores with the nodes it measures, and with rclpy's it took 30 % of a core at 500 Hz
+with --light against 13-16 % (AVX2 AMD EPYC, 2026-12-17, two runs each, while the mapper's
+late cycles went from 10.2 and 7.5 % to 1.7 and 4.1 %: a loaded, noisy machine). Each node's stderr goes to
 <tmp>/bench_live_loop/<node>.log and is printed if it dies.
 Where the Joy -> command time goes (AMD EPYC, avx2, 2 cores shared with other work, load
 average 3-9; perf_counter around the mapper's callback parts in a short experiment, not
@@ -65,7 +69,7 @@ import numpy as np
 from cpu_info import print_header
 
 from actionmap_teleop.graph import Interface, JoySource, live_loop, start_processes, with_overrides
-from actionmap_teleop.ros.lean_executor import EXECUTOR_ENV
+from actionmap_teleop.ros.lean_executor import EXECUTOR_ENV, LeanExecutor
 
 DOMAIN = os.environ.get("ROS_DOMAIN_ID") or "43"  # parallel runs: give each its own ROS_DOMAIN_ID
 LOG_DIR = Path(tempfile.gettempdir()) / f"bench_live_loop.{DOMAIN}"  # each node's stderr, for one that died
@@ -205,7 +209,9 @@ def drive(seconds: float, publish_states: bool = False, rt_priority: int = 0,
     node.create_timer(0.02, publish_joy)
     # One executor for the whole run: rclpy.spin_once(node) adds and removes the node on
     # every call, which at 1000 messages/s costs the recorder more than the nodes it measures.
-    executor = SingleThreadedExecutor()
+    # RECORDER_EXECUTOR=rclpy (a comparison only) gives it rclpy's instead of the lean one.
+    executor = (SingleThreadedExecutor() if os.environ.get("RECORDER_EXECUTOR") == "rclpy"
+                else LeanExecutor())
     executor.add_node(node)
     try:
         deadline = time.monotonic() + 90.0
