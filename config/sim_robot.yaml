@@ -5,6 +5,7 @@ sim_robot:
     rate_hz: 100.0            # integration step dt = 1 / rate_hz
     lockstep: false           # true: one step per command received, no timer (deterministic replays)
     status_rate_hz: 20.0      # ~/status heartbeat; a new code is published at once
+    cup_state_rate_hz: 100.0  # /cup_state and /cup_pose at most this often (every tick at 100 Hz), and after resets
     realtime_priority: 0      # SCHED_FIFO priority (1-99) of the process; 0 = normal scheduling
     command_timeout: 0.2      # s without a valid command -> zero velocity
     home_pose: [0.0, -0.785398, 0.0, -2.35619, 0.0, 1.5707, 0.785398]  # READY_POSE (rad)

@@ -29,8 +29,11 @@ from rclpy's message info; same machine or synchronised clocks). A command older
 `command_timeout` by that stamp is never executed — also when it is taken late, after a
 burst or a pause of the executor. The plain 7-value ros2_control layout is unchanged.
 
-The task (sim/cup.py: a weld grasp, a straight-down fall, contents that pour), every
-tick and after a reset, with the joint state's stamp, for the task monitor: the
+The task (sim/cup.py: a weld grasp, a straight-down fall, contents that pour), at most
+`cup_state_rate_hz` (every k-th tick, k = round(rate_hz / cup_state_rate_hz): every tick
+at the default 100 Hz, every 5th at 500 Hz, where building and publishing it every tick was
+~200 µs of a 2 ms step) and after every reset, with the joint state's stamp, for the task
+monitor: the
 `cup_object`'s state as a std_msgs/String JSON object on `cup_state_topic`
 (actionmap_teleop.task.snapshot.TaskSnapshot: t, cup, position, quaternion, tilt, held,
 location, clearance, contents fractions by place, `resets` = how many times /reset ran,
@@ -89,6 +92,8 @@ PARAMS = [
     REALTIME_PRIORITY,
     Param("status_rate_hz", float, "~/status at this rate, and at once when its code changes", (0.1, 1000.0),
           True),
+    Param("cup_state_rate_hz", float, "the cup's state and pose at most this often (every k-th tick) and "
+          "after each reset", (1.0, 1000.0), True),
     Param("command_timeout", float, "halt when no valid command came within this (s)", (0.001, 10.0), True),
     Param("home_pose", list, "the 7 arm joint angles (rad) of start-up and reset", None, True),
     Param("finger_speed", float, "speed of each finger towards open/closed (m/s)", (0.001, 1.0), True),
@@ -116,6 +121,8 @@ class SimRobotNode(PackageNode):
         home = np.array(p["home_pose"], dtype=float)
         self.sim = PandaSim(load_scene(p["scene_file"]), home, p["finger_speed"])
         self.dt = 1.0 / p["rate_hz"]
+        self._cup_every = max(1, round(p["rate_hz"] / p["cup_state_rate_hz"]))  # ticks per cup state
+        self._ticks = 0
         self.timeout_ns = int(p["command_timeout"] * 1e9)
         self._lock = threading.Lock()  # the executor may be multi-threaded: reset vs tick vs commands
         self._command: np.ndarray | None = None
@@ -227,7 +234,8 @@ class SimRobotNode(PackageNode):
                 self.throttled.info("command-timeout",
                     f"no joint velocity command for {self.params['command_timeout']:g} s: halting")
             result = self.sim.step(self._command if fresh else np.zeros(7), self.dt)
-            self._publish(result)
+            self._ticks += 1
+            self._publish(result, cup=self._ticks % self._cup_every == 0)
             invalid = self._invalid
         self._report(result)
         self._publish_status(result, fresh, invalid)
@@ -263,7 +271,7 @@ class SimRobotNode(PackageNode):
         else:
             self.status.publish(StatusCode.OK, "executing the command")
 
-    def _publish(self, r: StepResult) -> None:
+    def _publish(self, r: StepResult, cup: bool = True) -> None:
         stamp = self.get_clock().now().to_msg()
         state = JointState()
         state.header.stamp = stamp
@@ -279,7 +287,7 @@ class SimRobotNode(PackageNode):
         o = pose.pose.orientation
         o.w, o.x, o.y, o.z = w, x, y, z
         self.pose_pub.publish(pose)
-        if self.cup:
+        if self.cup and cup:
             self._publish_cup(stamp)
 
     def _publish_cup(self, stamp) -> None:
