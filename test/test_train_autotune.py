@@ -126,6 +126,10 @@ def test_calibration_times_every_path_briefly_and_is_cached(tmp_path, monkeypatc
     assert len(calls) == 2  # another CPU is timed again
     entries = json.loads((tmp_path / "at.json").read_text())
     assert len(entries) == 2 and {e["cpu"] for e in entries.values()} == {AVX2.model, AVX512.model}
+    # Changed code (the native step's source, say) is timed again, not judged by old figures.
+    monkeypatch.setattr(autotune, "_timed_code", lambda: "another source")
+    autotune.cached_calibration(AVX2, "scn", False, paths, state_dim=7, batch_size=64, map_config=SMALL)
+    assert len(calls) == 3
 
 
 def test_auto_settings_fill_in_the_chosen_path_and_keep_the_pinned_ones(monkeypatch):
