@@ -178,7 +178,9 @@ def drive(seconds: float, publish_states: bool = False, rt_priority: int = 0,
 
         subs = [node.create_subscription(DiagnosticStatus, f"/{name}/status", on_status, topics.STATUS_QOS)
                 for name in status_nodes]
-        deadline = time.monotonic() + 2.0
+        # Up to 10 s: a fresh subscription's DDS discovery took over 2 s on the loaded 2-core
+        # machine (a run printed "no status"); the counts are differences of two samples.
+        deadline = time.monotonic() + 10.0
         while len(got) < len(status_nodes) and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.01)
         for sub in subs:
