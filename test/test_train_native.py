@@ -135,3 +135,16 @@ def test_train_native_writes_it_in_the_report_and_refuses_other_maps(tmp_path, c
     assert report["training"]["native"] is True and report["request"]["odd_loss"] is True
     assert main([*common, "--map", "ae"]) == 2
     assert "--native covers SCN maps, in fp32" in capsys.readouterr().err
+
+
+def test_a_nan_in_the_rows_makes_the_native_loss_nan_not_a_number():
+    """The vector tanh keeps NaN (a clamp could turn it into ±1 and hide a diverged run from the
+    pipeline's non-finite-loss stop)."""
+    torch.manual_seed(0)
+    enc, dec = build_map("scn", SMALL)
+    step = FusedStep(enc, dec, lr=1e-3, odd=False, native=True)
+    u = rows(64)
+    u[5, 3] = float("nan")
+    step.gradients(u, None, None, 64)
+    assert torch.isnan(step.loss_sum)
+    assert torch.isnan(step.flat.param.grad).any()

@@ -6,8 +6,10 @@
 // one loop: bias + tanh, tanh' + bias gradient, the outer products and the per-row
 // contractions of the tensor layers (which ATen runs as slow 1-row batched products).
 // The maths is FusedStep's (train/fused.py); the summation order differs, so results
-// agree with it up to rounding (test_train_native.py). tanh is ATen's own vector kernel
-// (Sleef), so activations are torch.tanh's. Built for this CPU by train/native.py.
+// agree with it up to rounding (test_train_native.py). tanh is Sleef's with AVX-512 (the
+// kernel libtorch_cpu exports), a rational approximation within 2.2 eps with AVX2 (tanh8),
+// std::tanh elsewhere: rounding-level differences from torch.tanh (which is not bit-equal
+// to Sleef's u10 either). Built for this CPU by train/native.py.
 #include <torch/extension.h>
 
 #include <dlfcn.h>
@@ -28,7 +30,6 @@ using at::Tensor;
 extern "C" __m512 Sleef_tanhf16_u35(__m512);  // exported by libtorch_cpu: what torch.tanh runs
 #elif defined(__AVX2__) && defined(__FMA__)
 #define NATIVE_AVX2 1
-extern "C" __m256 Sleef_tanhf8_u10avx2(__m256);  // exported by libtorch_cpu: torch.tanh's AVX2 kernel
 #endif
 
 namespace {
@@ -45,6 +46,33 @@ void gemm(bool ta, bool tb, int M, int N, int K, float alpha, const float* A, in
   const char a = ta ? 'T' : 'N', b = tb ? 'T' : 'N';
   sgemm_ptr(&b, &a, &N, &M, &K, &alpha, B, &ldb, A, &lda, &beta, C, &ldc);
 }
+
+#if defined(NATIVE_AVX2)
+// tanh as x·P(x²)/Q(x²) on x clamped to ±7.905 (Eigen's generic_fast_tanh_float, the
+// coefficients TensorFlow uses too): at most 2.2 eps from the exact tanh over [-10, 10]
+// and down to |x| = 1e-8, against 1.0 eps for Sleef's tanhf8_u10; measured on the AVX2 AMD
+// EPYC, one thread: 0.34-0.48 ns a value against 3.0 ns (Sleef u10) and 3.7 (torch.tanh),
+// which had made tanh about a tenth of the whole native step. NaN stays NaN (the clamp's
+// operand order: maxps/minps return their second operand when one is NaN); beyond the clamp
+// (and at ±inf) it gives ±0.99999976, where tanh rounds to ±1: 2 eps.
+inline __m256 tanh8(__m256 x) {
+  const __m256 c = _mm256_set1_ps(7.90531110763549805f);
+  x = _mm256_min_ps(c, _mm256_max_ps(_mm256_sub_ps(_mm256_setzero_ps(), c), x));
+  const __m256 x2 = _mm256_mul_ps(x, x);
+  __m256 p = _mm256_set1_ps(-2.76076847742355e-16f);
+  p = _mm256_fmadd_ps(x2, p, _mm256_set1_ps(2.00018790482477e-13f));
+  p = _mm256_fmadd_ps(x2, p, _mm256_set1_ps(-8.60467152213735e-11f));
+  p = _mm256_fmadd_ps(x2, p, _mm256_set1_ps(5.12229709037114e-08f));
+  p = _mm256_fmadd_ps(x2, p, _mm256_set1_ps(1.48572235717979e-05f));
+  p = _mm256_fmadd_ps(x2, p, _mm256_set1_ps(6.37261928875436e-04f));
+  p = _mm256_fmadd_ps(x2, p, _mm256_set1_ps(4.89352455891786e-03f));
+  __m256 q = _mm256_set1_ps(1.19825839466702e-06f);
+  q = _mm256_fmadd_ps(x2, q, _mm256_set1_ps(1.18534705686654e-04f));
+  q = _mm256_fmadd_ps(x2, q, _mm256_set1_ps(2.26843463243900e-03f));
+  q = _mm256_fmadd_ps(x2, q, _mm256_set1_ps(4.89352518554385e-03f));
+  return _mm256_div_ps(_mm256_mul_ps(x, p), q);
+}
+#endif
 
 void tanh_row(float* y, const float* bias, int n) {  // y ← tanh(y + bias), bias may be null
   int i = 0;
@@ -64,12 +92,12 @@ void tanh_row(float* y, const float* bias, int n) {  // y ← tanh(y + bias), bi
   for (; i + 8 <= n; i += 8) {
     __m256 v = _mm256_loadu_ps(y + i);
     if (bias) v = _mm256_add_ps(v, _mm256_loadu_ps(bias + i));
-    _mm256_storeu_ps(y + i, Sleef_tanhf8_u10avx2(v));
+    _mm256_storeu_ps(y + i, tanh8(v));
   }
-  if (i < n) {  // the tail through a zero-padded vector (no masked Sleef call on AVX2)
+  if (i < n) {  // the tail through a zero-padded vector
     alignas(32) float t[8] = {0};
     for (int k = i; k < n; ++k) t[k - i] = bias ? y[k] + bias[k] : y[k];
-    _mm256_store_ps(t, Sleef_tanhf8_u10avx2(_mm256_load_ps(t)));
+    _mm256_store_ps(t, tanh8(_mm256_load_ps(t)));
     for (int k = i; k < n; ++k) y[k] = t[k - i];
   }
 #else
