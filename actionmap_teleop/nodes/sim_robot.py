@@ -33,8 +33,7 @@ The task (sim/cup.py: a weld grasp, a straight-down fall, contents that pour), a
 `cup_state_rate_hz` (every k-th tick, k = round(rate_hz / cup_state_rate_hz): every tick
 at the default 100 Hz, every 5th at 500 Hz, where building and publishing it every tick was
 ~200 µs of a 2 ms step) and after every reset, with the joint state's stamp, for the task
-monitor: the
-`cup_object`'s state as a std_msgs/String JSON object on `cup_state_topic`
+monitor: the `cup_object`'s state as a std_msgs/String JSON object on `cup_state_topic`
 (actionmap_teleop.task.snapshot.TaskSnapshot: t, cup, position, quaternion, tilt, held,
 location, clearance, contents fractions by place, `resets` = how many times /reset ran,
 the monitor counts them from it) and its pose as geometry_msgs/PoseStamped on
