@@ -31,6 +31,12 @@ def children(pid: int) -> set[int]:
     return found
 
 
+def cached_records(cache: Path) -> list[str]:
+    """The cache's map records: *.json but not the hidden temporary files of a write under way
+    (pathlib's glob matches dotfiles: a kill during a write once left only `.train-…json`)."""
+    return sorted(p.name for p in cache.glob("*.json") if not p.name.startswith("."))
+
+
 def alive(pid: int) -> bool:
     try:
         return Path(f"/proc/{pid}/stat").read_text().split(") ")[1][0] != "Z"
@@ -53,7 +59,8 @@ def test_a_killed_run_resumes_from_its_cache(tmp_path):
          *ARGS, "--jobs", "2", "--out", str(tmp_path)], env=env, stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE, text=True)
     try:
-        wait_for(lambda: any(cache.glob("*.json")) or driver.poll() is not None, 120, "the first cached map")
+        wait_for(lambda: bool(cached_records(cache)) or driver.poll() is not None, 120,
+                 "the first cached map")
         workers = children(driver.pid)
         os.kill(driver.pid, signal.SIGKILL)  # mid-run: the other worker is still training
         driver.wait(10)
@@ -62,7 +69,7 @@ def test_a_killed_run_resumes_from_its_cache(tmp_path):
             driver.kill()
     assert driver.returncode == -signal.SIGKILL, driver.stderr.read()
     wait_for(lambda: not any(alive(p) for p in workers), 15, f"the orphaned workers {workers} to stop")
-    kept = sorted(p.name for p in cache.glob("*.json"))
+    kept = cached_records(cache)
     assert 1 <= len(kept) < MAPS
     first = json.loads((tmp_path / "settings.json").read_text())["invocation"]
     # The record is rewritten after each map is cached: a kill in between leaves it one behind.
@@ -80,5 +87,5 @@ def test_a_killed_run_resumes_from_its_cache(tmp_path):
     assert record["invocation"]["maps_trained"] == MAPS - len(kept)
     assert record["invocation"]["maps_cached"] == len(kept)
     assert record["maps_trained_all_invocations"] == first["maps_trained"] + MAPS - len(kept)
-    assert len(list(cache.glob("*.json"))) == MAPS and not list(cache.glob(".train-*"))
+    assert len(cached_records(cache)) == MAPS and not list(cache.glob(".train-*"))
     assert len((tmp_path / "regression.csv").read_text().splitlines()) == 1 + MAPS
