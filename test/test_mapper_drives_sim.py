@@ -19,10 +19,18 @@ PUSH_S = 0.5
 
 
 def push(graph: RosGraph, probe: SimProbe, joy: Joystick, h: float, v: float, seconds: float) -> None:
+    """Hold the stick for `seconds`, release it, and wait for a joint state, taken after the
+    release, that says the arm stopped (not the last one before: that would read the pose of
+    an earlier push; a CI run once measured a reverse push as no motion at all, gap 1.02)."""
     joy.stick(h, v)
+    before = len(probe.states)
     graph.spin_for(seconds)
+    during = len(probe.states) - before
     joy.stick(0.0, 0.0)
-    assert graph.spin_until(lambda: np.allclose(probe.velocities()[:7], 0.0), timeout=2.0)
+    released = len(probe.states)
+    assert graph.spin_until(lambda: len(probe.states) > released + 2
+                            and np.allclose(probe.velocities()[:7], 0.0), timeout=5.0), (
+        f"{during} joint states during the push, {len(probe.states) - released} after its release")
 
 
 KINDS = list(LEARNED_MAPS)
