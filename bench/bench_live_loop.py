@@ -25,7 +25,8 @@ as ros2_control does it; 0 = normal scheduling; this recorder then runs at it to
 
 With --light the recorder does not subscribe to the joint states (about half its load at
 500 Hz; the nodes' own counts need no recording). The recorder spins the package's
-LeanExecutor whatever the nodes run (RECORDER_EXECUTOR=rclpy gives it rclpy's): it shares
+executor (`make_executor`: LeanExecutor unless ACTIONMAP_TELEOP_EXECUTOR=rclpy is set for the
+bench itself; --executors picks the nodes'), not rclpy's by default: it shares
 the two cores with the nodes it measures, and with rclpy's it took 30 % of a core at 500 Hz
 with --light against 13-16 % (AVX2 AMD EPYC, 2026-12-17, two runs each, while the mapper's
 late cycles went from 10.2 and 7.5 % to 1.7 and 4.1 %: a loaded, noisy machine). Each node's stderr goes to
@@ -69,7 +70,7 @@ import numpy as np
 from cpu_info import print_header
 
 from actionmap_teleop.graph import Interface, JoySource, live_loop, start_processes, with_overrides
-from actionmap_teleop.ros.lean_executor import EXECUTOR_ENV, LeanExecutor
+from actionmap_teleop.ros.lean_executor import EXECUTOR_ENV, make_executor
 
 DOMAIN = os.environ.get("ROS_DOMAIN_ID") or "43"  # parallel runs: give each its own ROS_DOMAIN_ID
 LOG_DIR = Path(tempfile.gettempdir()) / f"bench_live_loop.{DOMAIN}"  # each node's stderr, for one that died
@@ -133,7 +134,6 @@ def drive(seconds: float, publish_states: bool = False, rt_priority: int = 0,
     """
     import rclpy
     from diagnostic_msgs.msg import DiagnosticStatus
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
     from rclpy.qos import QoSProfile
     from sensor_msgs.msg import JointState, Joy
@@ -211,9 +211,7 @@ def drive(seconds: float, publish_states: bool = False, rt_priority: int = 0,
     node.create_timer(0.02, publish_joy)
     # One executor for the whole run: rclpy.spin_once(node) adds and removes the node on
     # every call, which at 1000 messages/s costs the recorder more than the nodes it measures.
-    # RECORDER_EXECUTOR=rclpy (a comparison only) gives it rclpy's instead of the lean one.
-    executor = (SingleThreadedExecutor() if os.environ.get("RECORDER_EXECUTOR") == "rclpy"
-                else LeanExecutor())
+    executor = make_executor()
     executor.add_node(node)
     try:
         deadline = time.monotonic() + 90.0
