@@ -9,91 +9,24 @@ task; the sure full success is test_study_gripper_task.py's.)
 from __future__ import annotations
 
 import csv
-import fcntl
 import hashlib
 import os
-import re
-import select
-import signal
 import subprocess
 import sys
-import termios
 import time
 from pathlib import Path
 
+from pty_terminal import REPO, Terminal
 from ros_graph import next_domain_id
 
 from actionmap_teleop.joy.bag import bag_topics
 from actionmap_teleop.resources import model_file
 
-REPO = Path(__file__).resolve().parents[1]
-ANSI = re.compile(rb"\x1b\[[0-9;]*[A-Za-z]|\r")
-
-
-class Terminal:
-    """`study` with a pseudo-terminal as its controlling terminal (Ctrl-C, Ctrl-D as typed)."""
-
-    def __init__(self, argv: list[str]) -> None:
-        master, slave = os.openpty()
-        # PYTHONFAULTHANDLER: a study that hangs is shown with its threads' stacks (wait()).
-        env = {**os.environ, "PYTHONPATH": str(REPO), "PYTHONUNBUFFERED": "1", "PYTHONFAULTHANDLER": "1"}
-
-        def controlling_tty() -> None:
-            os.setsid()
-            fcntl.ioctl(0, termios.TIOCSCTTY, 0)
-
-        self.proc = subprocess.Popen([sys.executable, "-c", "from actionmap_teleop.cli.study import main; "
-                                      "raise SystemExit(main())", *argv],
-                                     stdin=slave, stdout=slave, stderr=slave, env=env, cwd=REPO,
-                                     preexec_fn=controlling_tty)
-        os.close(slave)
-        self.master = master
-        self.seen = b""
-        self.pos = 0  # expect() searches from here
-
-    def _read(self, timeout: float) -> None:
-        ready, _, _ = select.select([self.master], [], [], timeout)
-        if ready:
-            try:
-                self.seen += os.read(self.master, 65536)
-            except OSError:  # the child closed the terminal
-                time.sleep(timeout)
-
-    def expect(self, text: str, timeout: float = 90.0) -> None:
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            k = self.screen().find(text, self.pos)
-            if k >= 0:
-                self.pos = k + len(text)
-                return
-            self._read(0.1)
-        raise AssertionError(f"timed out waiting for {text!r}; screen:\n{self.screen()[-3000:]}")
-
-    def send(self, data: str) -> None:
-        os.write(self.master, data.encode())
-
-    def screen(self) -> str:
-        return ANSI.sub(b"", self.seen).decode(errors="replace")
-
-    def wait(self, timeout: float = 60.0) -> int:
-        end = time.monotonic() + timeout
-        while self.proc.poll() is None and time.monotonic() < end:
-            self._read(0.1)
-        self._read(0.2)
-        if self.proc.poll() is None:  # hung: SIGABRT makes the fault handler print every thread's stack
-            os.kill(self.proc.pid, signal.SIGABRT)
-            self.proc.wait(timeout=30.0)
-            self._read(1.0)
-            raise AssertionError(f"study did not exit within {timeout:g} s; screen:\n{self.screen()[-8000:]}")
-        code = self.proc.wait(timeout=60.0)
-        os.close(self.master)
-        assert "Traceback" not in self.screen(), self.screen()
-        return code
-
-
 # The simulated participant closed the gripper on the cup 3.5 to 4.1 s into each of the four
-# 20 s trials of one run (their bags) and finished the task in 13 to 16 s.
-TRIAL_S = 10
+# 20 s trials of one run on an idle machine (their bags), and finished the task in 13 to 16 s.
+# With one busy process beside the study the sim runs at 30-50 % of real time: the grasps came
+# 6.1-8.6 s in (3 of 4 trials), and a CI run with 10 s trials saw none.
+TRIAL_S = 15
 
 ANSWERS = ["40", "30", "20", "10", "30", "20", "5", "4", "6", "5", "4"]  # 6 TLX, 5 Likert
 

@@ -314,6 +314,36 @@ class Keys:
         return None
 
 
+def terminal_input(text: str) -> str:
+    """input() for a terminal that a Ctrl-C always interrupts.
+
+    input() checks for a signal only when its read() is interrupted: a SIGINT that lands
+    between writing the prompt and entering read() is noted and then never acted on, and the
+    study hung at the prompt (17 of 40 Ctrl-Cs sent as the prompt appeared, with one busy
+    process beside it). Waiting in select() with a timeout returns to Python, which raises the
+    noted KeyboardInterrupt. A terminal in canonical mode hands over one line per read();
+    Ctrl-D on an empty line reads nothing: EOFError, as input() raises.
+    """
+    sys.stdout.write(text)
+    sys.stdout.flush()
+    fd = sys.stdin.fileno()
+    while not select.select([fd], [], [], 0.1)[0]:
+        pass
+    data = os.read(fd, 4096)
+    if not data:
+        raise EOFError
+    return data.decode(errors="replace").rstrip("\r\n")
+
+
+def default_input(stdin: TextIO | None) -> Callable[[str], str]:
+    """terminal_input on this process's terminal, else input() (a pipe may hold several lines)."""
+    try:
+        on_terminal = stdin is sys.stdin and os.isatty(sys.stdin.fileno())
+    except (AttributeError, OSError, ValueError):
+        on_terminal = False
+    return terminal_input if on_terminal else input
+
+
 def prompter(input_fn: Callable[[str], str], keys: Keys) -> Callable[[str], str]:
     """input_fn that first drops what was typed before the prompt; Ctrl-D: SessionStoppedError."""
 
@@ -656,7 +686,7 @@ def where_it_picks_up(schedule: Schedule, done_trials: set[int], done_labels: se
 def run_session(
     opts: SessionOptions,
     ui: TerminalUI | None = None,
-    input_fn: Callable[[str], str] = input,
+    input_fn: Callable[[str], str] | None = None,
     stdin: TextIO | None = None,
 ) -> SessionResult:
     """The participant's whole session; returns what was recorded.
@@ -677,7 +707,7 @@ def run_session(
     interactive = opts.scripted is None
     stdin = stdin if stdin is not None else (sys.stdin if interactive else None)
     keys = Keys(stdin)
-    prompt = prompter(input_fn, keys)
+    prompt = prompter(input_fn or default_input(stdin), keys)
     results: list[TrialResult] = []
     responses = []
     ui.say(
