@@ -17,7 +17,7 @@ from actionmap_teleop.sim_user.policies import (
     GreedyMapPolicy,
     ModeSwitchingPolicy,
     mode_steps,
-    pose_cost,
+    pose_costs,
 )
 
 torch.set_num_threads(1)
@@ -42,8 +42,11 @@ def test_greedy_user_goes_where_the_map_can_go():
     p, r = kin.forward(q_star)
     target = Target("t", p, r, 0.01, 0.1, 10.0)
     chosen = policy.choose(READY_POSE, target, np.random.default_rng(0))
-    cost = {name: pose_cost(*kin.forward(policy.predict(READY_POSE, a[None])[0]), target, 0.3)
-            for name, a in (("chosen", chosen), ("zero", np.zeros(2)))}
+    def cost(a: np.ndarray) -> float:
+        p, r = kin.forward(policy.predict(READY_POSE, a[None])[0])
+        return float(pose_costs(p[None], r[None], target, 0.3)[0])
+
+    cost = {"chosen": cost(chosen), "zero": cost(np.zeros(2))}
     assert np.linalg.norm(chosen) <= 1.0 + 1e-9
     assert cost["chosen"] < 0.05 * cost["zero"], cost
 

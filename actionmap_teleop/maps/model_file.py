@@ -189,6 +189,12 @@ class ActionMap:
         limit = self.metadata.max_action_norm
         return a * (limit / norm) if norm > limit else a
 
+    def clip_actions(self, actions: np.ndarray) -> np.ndarray:
+        """clip_action for each row of (B, n) actions."""
+        norms = np.linalg.norm(actions, axis=1, keepdims=True)
+        limit = self.metadata.max_action_norm
+        return actions * np.where(norms > limit, limit / np.maximum(norms, 1e-300), 1.0)
+
     def __call__(self, q: np.ndarray, a: np.ndarray) -> np.ndarray:
         """Joint motion per stride (rad) for state q (rad) and joystick action a (clipped to the max norm)."""
         q = np.asarray(q, dtype=np.float64)

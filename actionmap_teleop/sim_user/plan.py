@@ -43,19 +43,25 @@ def rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:
     return np.eye(3) + math.sin(angle) * K + (1.0 - math.cos(angle)) * (K @ K)
 
 
+def rotation_errors(rotations: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """(N, 3) rotation vectors (base frame, rad) that turn each of `rotations` (N, 3, 3) into
+    `target` (3, 3), at once: the greedy user scores ~200 look-ahead poses per decision."""
+    d = np.asarray(target) @ np.swapaxes(np.asarray(rotations, dtype=float), -1, -2)  # target = d @ R
+    angle = np.arccos(np.clip((np.trace(d, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0))
+    axis = np.stack([d[:, 2, 1] - d[:, 1, 2], d[:, 0, 2] - d[:, 2, 0], d[:, 1, 0] - d[:, 0, 1]], axis=1)
+    s = np.sin(angle)
+    out = 0.5 * axis  # angle ~ 0: sin(angle) / angle ~ 1
+    regular = s > 1e-6
+    out[regular] = axis[regular] * (angle[regular] / (2.0 * s[regular]))[:, None]
+    for k in np.flatnonzero(~regular & (angle >= 1e-6)):  # near pi: the axis from the symmetric part
+        w, v = np.linalg.eigh((d[k] + d[k].T) / 2.0)
+        out[k] = v[:, -1] * angle[k]
+    return out
+
+
 def rotation_error(rotation: np.ndarray, target: np.ndarray) -> np.ndarray:
     """Rotation vector (base frame, rad) that turns `rotation` into `target`."""
-    d = np.asarray(target) @ np.asarray(rotation).T  # target = d @ rotation
-    angle = math.acos(float(np.clip((np.trace(d) - 1.0) / 2.0, -1.0, 1.0)))
-    axis = np.array([d[2, 1] - d[1, 2], d[0, 2] - d[2, 0], d[1, 0] - d[0, 1]])
-    s = math.sin(angle)
-    if s > 1e-6:
-        return axis * (angle / (2.0 * s))
-    if angle < 1e-6:
-        return 0.5 * axis
-    # Near pi: the axis from the symmetric part.
-    w, v = np.linalg.eigh((d + d.T) / 2.0)
-    return v[:, -1] * angle
+    return rotation_errors(np.asarray(rotation)[None], target)[0]
 
 
 @dataclass(frozen=True)
@@ -109,7 +115,8 @@ class PlanConfig:
     max_back_offs: int = 2  # to a target's back_to, per target and attempt
     empty_fraction: float = 0.05  # at the pour, wait until at most this much is left in the cup (one of
     # the 20 spheres: at 0.1 the container got exactly the 75 % the monitor asks for, and a CI run 70 %)
-    pour_wait: float = 4.0  # s at the pour at most, then go on
+    pour_wait: float = 4.0  # s at the pour with nothing more leaving the cup, then go on (a person
+    # waits while it still pours: a fixed 4 s left 25 % in when the loaded sim ran behind real time)
     gripper_wait: float = 1.5  # s for the cup to be held / let go after a press
     still_speed: float = 0.01  # m/s: the hand counts as still (before pressing the gripper button)
     settle_wait: float = 1.0  # s to wait for it at most
@@ -186,6 +193,7 @@ class PlanTracker:
     def restart(self, t: float) -> None:
         self.plan = list(self.nominal)
         self._goto(0, t)  # phase: move | settle | gripper | pour | done
+        self._cup_left: float | None = None  # in the cup when it last went down, while pouring
         self.retries = 0
         self._backed: dict[str, int] = {}
 
@@ -284,7 +292,7 @@ class PlanTracker:
                     return fingers_closed != want_closed  # press unless it already is so
                 if target.empty_cup:
                     self._note(t, f"{target.name} {how}: pouring")
-                    self.phase, self.since = "pour", t
+                    self.phase, self.since, self._cup_left = "pour", t, None
                     return False
                 self._advance(t, how)
             return False
@@ -294,6 +302,8 @@ class PlanTracker:
             return False
         if self.phase == "pour":
             left = snapshot.fraction(IN_CUP) if snapshot is not None else 1.0
+            if self._cup_left is None or left < self._cup_left:  # still pouring: keep waiting
+                self._cup_left, self.since = left, t
             if left <= c.empty_fraction or t - self.since >= c.pour_wait:
                 self._advance(t, f"poured ({left:.0%} left)")
             return False

@@ -25,16 +25,20 @@ import numpy as np
 from actionmap_teleop.cartesian.modes import MODES, Mode
 from actionmap_teleop.maps.model_file import ActionMap
 from actionmap_teleop.robot.panda import PandaKinematics, joint_limits
-from actionmap_teleop.sim_user.plan import GRIP_FRAME, Target, rotation_error
+from actionmap_teleop.sim_user.plan import GRIP_FRAME, Target, rotation_error, rotation_errors
 
 
-def pose_cost(position: np.ndarray, rotation: np.ndarray, target: Target, rotation_weight: float) -> float:
-    """(k max(‖p* − p‖ − slack, 0))² + w² ‖rotation error‖²: w in m per rad; the target's own
-    slack, position weight k and rotation factor (the pour: keep over the container, tip)."""
-    dp = max(float(np.linalg.norm(target.position - position)) - target.slack, 0.0) * target.position_weight
-    dr = rotation_error(rotation, target.rotation)
+def pose_costs(
+    positions: np.ndarray, rotations: np.ndarray, target: Target, rotation_weight: float
+) -> np.ndarray:
+    """(k max(‖p* − p‖ − slack, 0))² + w² ‖rotation error‖² for (N, 3) positions and (N, 3, 3)
+    rotations: w in m per rad; the target's own slack, position weight k and rotation factor
+    (the pour: keep over the container, tip)."""
+    dp = np.maximum(np.linalg.norm(target.position - positions, axis=1) - target.slack, 0.0)
+    dp *= target.position_weight
+    dr = rotation_errors(rotations, target.rotation)
     w = rotation_weight * target.rotation_weight
-    return float(dp * dp + w**2 * (dr @ dr))
+    return dp * dp + w**2 * np.einsum("ij,ij->i", dr, dr)
 
 
 @dataclass(frozen=True)
@@ -77,10 +81,12 @@ class GreedyMapPolicy:
 
     def velocity(self, Q: np.ndarray, actions: np.ndarray) -> np.ndarray:
         """(K, 7) joint velocities (rad/s) the mapper commands for states Q and actions."""
-        clipped = np.array([self.map.clip_action(a) for a in actions])
-        qdot = self.map.batch(Q, clipped) * self._per_second
-        if self._subtract_zero:
-            qdot -= self.map.batch(Q, np.zeros_like(clipped)) * self._per_second
+        clipped = self.map.clip_actions(actions)
+        if self._subtract_zero:  # f(q, a) - f(q, 0): both halves in one call of the module
+            both = self.map.batch(np.vstack([Q, Q]), np.vstack([clipped, np.zeros_like(clipped)]))
+            qdot = (both[: len(Q)] - both[len(Q):]) * self._per_second
+        else:
+            qdot = self.map.batch(Q, clipped) * self._per_second
         qdot *= self.config.speed_scale
         # The mapper scales a command uniformly to the velocity limits: so does the prediction.
         ratio = np.abs(qdot) / self.limits.velocity[None]
@@ -118,9 +124,9 @@ class GreedyMapPolicy:
         costs = np.full(len(actions), np.inf)
         w = self.config.rotation_weight
         for Q in self.rollout(q, actions):
-            for k, qk in enumerate(Q):
-                p, r = self.kin.forward(qk)
-                costs[k] = min(costs[k], pose_cost(p, r, target, w))
+            poses = [self.kin.forward(qk) for qk in Q]
+            positions, rotations = np.array([p for p, _ in poses]), np.array([r for _, r in poses])
+            costs = np.minimum(costs, pose_costs(positions, rotations, target, w))
         best = actions[int(np.argmin(costs))]
         self.previous = best.copy()
         return best
