@@ -36,7 +36,9 @@ def test_teleop_video_records_and_renders(tmp_path: Path) -> None:
     assert f"video: {video}" in done.stdout
     bag = tmp_path / "out" / "teleop_scn_bag"
     run = load_run(bag)
-    assert run.info["interface"] == "scn" and run.duration > 2.5
+    # A lockstep run: how much sim time 3 s of wall time hold depends on the load (1.95 s with one
+    # busy process beside it, here and in a CI run).
+    assert run.info["interface"] == "scn" and run.duration > 1.0
     assert len(run.stream(ACTION)) > 10 and len(run.stream("/cup_state")) > 10
     frames = iio.imread(video)
     assert frames.shape[1:] == (120, 160, 3)
