@@ -29,10 +29,15 @@ def test_player_and_joy_input_processes(tmp_path):
     write_joy_bag(tmp_path / "bag", samples)
     got: list[Joy] = []
     with RosGraph() as g:
-        g.node("listener").create_subscription(Joy, topics.ACTION, got.append, QoSProfile(depth=100))
+        listener = g.node("listener").create_subscription(Joy, topics.ACTION, got.append,
+                                                          QoSProfile(depth=100))
         joy_input = _start("joy_input", g.domain_id)
         player = None
         try:
+            # The player waits for joy_input only: the listener must hear joy_input first (discovery
+            # took seconds in a CI run, which then saw none of the 1.5 s played).
+            assert g.spin_until(lambda: listener.get_publisher_count() >= 1, timeout=30.0), \
+                "the listener never matched joy_input's /action"
             player = _start("joy_player", g.domain_id, "-p", f"bag_path:={tmp_path / 'bag'}")
             assert g.spin_until(lambda: player.poll() is not None, timeout=40.0), "player did not exit"
             out = player.communicate()[0]
@@ -40,7 +45,7 @@ def test_player_and_joy_input_processes(tmp_path):
             assert "finished: played 30 messages" in out
             g.spin_for(0.3)
             up = [m for m in got if m.axes[1] > 0.9]
-            assert len(up) >= 15, len(got)  # (a few may be lost before the listener matched)
+            assert len(up) >= 15, len(got)
             assert list(got[-1].axes) == [0.0, 0.0]  # the player's final zero, mapped
         finally:
             if player is not None and player.poll() is None:
