@@ -116,7 +116,8 @@ class PlanConfig:
     empty_fraction: float = 0.05  # at the pour, wait until at most this much is left in the cup (one of
     # the 20 spheres: at 0.1 the container got exactly the 75 % the monitor asks for, and a CI run 70 %)
     pour_wait: float = 4.0  # s at the pour with nothing more leaving the cup, then go on (a person
-    # waits while it still pours: a fixed 4 s left 25 % in when the loaded sim ran behind real time)
+    # waits while it still pours: a fixed 4 s left 25 % in when the loaded sim ran behind real time).
+    # Idle, the contents leave in bursts as the tilt grows, up to 2 s apart: 1.5 s would stop early
     gripper_wait: float = 1.5  # s for the cup to be held / let go after a press
     still_speed: float = 0.01  # m/s: the hand counts as still (before pressing the gripper button)
     settle_wait: float = 1.0  # s to wait for it at most
