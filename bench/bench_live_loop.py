@@ -18,6 +18,9 @@ as ros2_control does it; 0 = normal scheduling; this recorder then runs at it to
 - Joy → command latency: from the Joy publish of a stick step to the first command that
   reflects it (median, p99);
 - CPU (% of one core) and RSS (MiB) of each node's process, and this recorder's CPU;
+- the host's steal time over the run (/proc/stat: on a virtual machine, time the hypervisor
+  gave our vCPUs to other guests). On the development VM it was 24-28 % during one 100 Hz
+  run, when the mapper's late cycles were 3.4 % (0 % in quieter runs);
 - then the same run with a bare rclpy relay (bench/relay.py: Joy in, Float64MultiArray
   out on receipt, same topics, QoS and executor) in the mapper's place: the transport
   floor. A last table puts the mapper's Joy -> command median/p99 and late cycles beside
@@ -67,7 +70,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from cpu_info import print_header
+from cpu_info import cpu_jiffies, print_header, steal_percent
 
 from actionmap_teleop.graph import Interface, JoySource, live_loop, start_processes, with_overrides
 from actionmap_teleop.ros.lean_executor import EXECUTOR_ENV, make_executor
@@ -281,10 +284,10 @@ def bench(rate: float, seconds: float, rt_priority: int, light: bool = False,
         time.sleep(0.5)
         cpu0 = {n: cpu_seconds(p.pid) for n, p in procs.items()}
         own0 = cpu_seconds(os.getpid())
-        t0 = time.monotonic()
+        t0, jiffies0 = time.monotonic(), cpu_jiffies()
         rec = drive(seconds, rt_priority=rt_priority, record_states=not light,
                     status_nodes=("sim_robot",) if relay else ("sim_robot", "mapper"))
-        wall = time.monotonic() - t0
+        wall, steal = time.monotonic() - t0, steal_percent(jiffies0, cpu_jiffies())
         cpu = {n: (cpu_seconds(p.pid) - cpu0[n]) / wall * 100 for n, p in procs.items()}
         cpu["recorder (this process)"] = (cpu_seconds(os.getpid()) - own0) / wall * 100
         rss = {n: rss_mib(p.pid) for n, p in procs.items()}
@@ -325,11 +328,14 @@ def bench(rate: float, seconds: float, rt_priority: int, light: bool = False,
     print("   per node (CPU % of one core over the run including start-up, RSS MiB): " + ", ".join(
         f"{n} {cpu[n]:.0f} % {rss[n]:.0f} MiB" for n in procs)
           + f"; recorder (this process) {cpu['recorder (this process)']:.0f} %")
+    print(f"   host steal time over the run: {steal:.1f} % of the machine's CPU time (the hypervisor "
+          "running other guests on our vCPUs)")
     late = float("nan")
     counts = rec.node_cycles.get(sender)
     if counts and len(counts) >= 2:
         late = 100 * (counts[-1][1] - counts[0][1]) / max(counts[-1][0] - counts[0][0], 1)
-    return {"median": float(np.median(lat)), "p99": float(np.percentile(lat, 99)), "late": late}
+    return {"median": float(np.median(lat)), "p99": float(np.percentile(lat, 99)), "late": late,
+            "steal": steal}
 
 
 def main() -> None:
@@ -357,7 +363,8 @@ def main() -> None:
     print("== Joy -> command latency (ms), mapper vs the bare relay in its place, same QoS and executor")
     for rate, priority, executor, ours, floor in summary:
         line = (f"   {rate:5g} Hz rt {priority:2d} {executor:5s}: mapper median {ours['median']:.2f} "
-                f"p99 {ours['p99']:.2f}, mapper late cycles {ours['late']:.3f} %")
+                f"p99 {ours['p99']:.2f}, mapper late cycles {ours['late']:.3f} % "
+                f"(steal {ours['steal']:.1f} %)")
         if floor:
             line += (f"; relay median {floor['median']:.2f} p99 {floor['p99']:.2f}; "
                      f"p99 mapper - relay {ours['p99'] - floor['p99']:+.2f} ms")

@@ -57,6 +57,23 @@ def matmul_gflops(n: int = 2048, reps: int = 5, threads: int | None = None) -> f
         torch.set_num_threads(before)
 
 
+def cpu_jiffies() -> tuple[int, int]:
+    """(steal, total) CPU time of the whole machine so far, from /proc/stat; (0, 0) elsewhere.
+    Steal is time a virtual machine's vCPUs wanted to run and the hypervisor ran someone else."""
+    try:
+        fields = Path("/proc/stat").read_text().splitlines()[0].split()[1:]
+    except (OSError, IndexError):
+        return 0, 0
+    values = [int(v) for v in fields[:8]]  # user nice system idle iowait irq softirq steal
+    return (values[7] if len(values) > 7 else 0), sum(values)
+
+
+def steal_percent(before: tuple[int, int], after: tuple[int, int]) -> float:
+    """Steal time between two cpu_jiffies() readings, % of all CPU time (nan when unknown)."""
+    total = after[1] - before[1]
+    return 100.0 * (after[0] - before[0]) / total if total > 0 else float("nan")
+
+
 def header(matmul: bool = True) -> str:
     model, flags = cpu_model_and_flags()
     isa = " ".join(f"{f}{'+' if f in flags else '-'}" for f in FLAGS)
