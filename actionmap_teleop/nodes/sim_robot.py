@@ -5,10 +5,7 @@ order; the ros2_control forward-command controller's interface) and std_msgs/Boo
 gripper commands (True = close). At `rate_hz` it integrates the newest command over
 dt = 1 / rate_hz with `PandaSim` (velocity and position limits, collision refusal) and
 publishes sensor_msgs/JointState (arm + finger joints) and the hand pose
-(geometry_msgs/PoseStamped in panda_link0), both stamped with the node clock. A tick that
-comes late (the executor busy elsewhere; rcl skips a timer's missed periods) takes the
-missed steps of dt too, up to MAX_CATCH_UP, and publishes once: the arm moves as far as
-commanded in real time, as a velocity-controlled arm does.
+(geometry_msgs/PoseStamped in panda_link0), both stamped with the node clock.
 
 Lockstep (`lockstep: true`): no timer; every command received is one step of dt (a valid,
 fresh one at its velocity, any other at zero) followed by the tick's messages. The arm then
@@ -87,7 +84,6 @@ MARKERS_RATE_HZ = 10.0  # how often the scene markers are checked for a moved cu
 MARKERS_TOLERANCE = 1e-3  # m (and quaternion components): smaller moves are not republished
 COMMANDERS_CHECK_HZ = 1.0  # how often the publishers on command_topic are listed
 VIEWER_CLOSE_S = 5.0  # wait this long for the viewer's window to close at shutdown
-MAX_CATCH_UP = 5  # steps of dt one late tick may take; a longer backlog is dropped (the sim runs slow)
 
 PARAMS = [
     Param("rate_hz", float, "integration and publishing rate; dt = 1 / rate_hz", (1.0, 1000.0), True),
@@ -126,8 +122,6 @@ class SimRobotNode(PackageNode):
         self.dt = 1.0 / p["rate_hz"]
         self._cup_every = max(1, round(p["rate_hz"] / p["cup_state_rate_hz"]))  # ticks per cup state
         self._ticks = 0
-        self._period_ns = int(round(1e9 / p["rate_hz"]))
-        self._sim_ns: int | None = None  # the monotonic time the sim has been stepped up to
         self.timeout_ns = int(p["command_timeout"] * 1e9)
         self._lock = threading.Lock()  # the executor may be multi-threaded: reset vs tick vs commands
         self._command: np.ndarray | None = None
@@ -238,11 +232,7 @@ class SimRobotNode(PackageNode):
                 self._command = None
                 self.throttled.info("command-timeout",
                     f"no joint velocity command for {self.params['command_timeout']:g} s: halting")
-            command = self._command if fresh else np.zeros(7)
-            for _ in range(1 if self.lockstep else self._steps_due()):
-                result = self.sim.step(command, self.dt)
-                if result.collision_refused:  # held at the safe pose: report it, no more steps
-                    break
+            result = self.sim.step(self._command if fresh else np.zeros(7), self.dt)
             self._ticks += 1
             self._publish(result, cup=self._ticks % self._cup_every == 0)
             invalid = self._invalid
@@ -250,21 +240,6 @@ class SimRobotNode(PackageNode):
         self._publish_status(result, fresh, invalid)
         if self.viewer is not None and self.viewer.is_running():
             self.viewer.sync()
-
-    def _steps_due(self) -> int:
-        """Steps of dt that bring the sim up to real time: 1 on time, more after a late tick.
-
-        rcl skips a timer's missed periods: while the executor was busy elsewhere (a study's
-        graph shares one thread with the simulated user's 8 ms decisions) the arm would move
-        slower than commanded, and the loaded graph ticked at 46 Hz of 100. At most
-        MAX_CATCH_UP steps; further behind, the backlog is dropped and the sim runs slow.
-        """
-        now = time.monotonic_ns()
-        if self._sim_ns is None or not -self._period_ns < now - self._sim_ns < MAX_CATCH_UP * self._period_ns:
-            self._sim_ns = now - self._period_ns  # the first tick, a backlog dropped, or far ahead
-        due = max(1, (now - self._sim_ns + self._period_ns // 2) // self._period_ns)
-        self._sim_ns += due * self._period_ns
-        return due
 
     def _report(self, r: StepResult) -> None:
         if r.collision_refused:
