@@ -335,15 +335,6 @@ def terminal_input(text: str) -> str:
     return data.decode(errors="replace").rstrip("\r\n")
 
 
-def default_input(stdin: TextIO | None) -> Callable[[str], str]:
-    """terminal_input on this process's terminal, else input() (a pipe may hold several lines)."""
-    try:
-        on_terminal = stdin is sys.stdin and os.isatty(sys.stdin.fileno())
-    except (AttributeError, OSError, ValueError):
-        on_terminal = False
-    return terminal_input if on_terminal else input
-
-
 def prompter(input_fn: Callable[[str], str], keys: Keys) -> Callable[[str], str]:
     """input_fn that first drops what was typed before the prompt; Ctrl-D: SessionStoppedError."""
 
@@ -707,7 +698,8 @@ def run_session(
     interactive = opts.scripted is None
     stdin = stdin if stdin is not None else (sys.stdin if interactive else None)
     keys = Keys(stdin)
-    prompt = prompter(input_fn or default_input(stdin), keys)
+    # On this process's terminal (Keys checked it): terminal_input; a pipe may hold several lines.
+    prompt = prompter(input_fn or (terminal_input if keys.tty and stdin is sys.stdin else input), keys)
     results: list[TrialResult] = []
     responses = []
     ui.say(
