@@ -86,6 +86,21 @@ def arm_moving(states: list) -> bool:
     return bool(states) and bool(np.any(np.array(states[-1].velocity[:7]) != 0.0))
 
 
+def halt_after(states: list, last_input: float) -> tuple[float, int] | None:
+    """(seconds from the last input to the stop that lasts, still states from then on) over the
+    joint states stamped after `last_input`; None if the arm is still moving at the end.
+
+    The stop that lasts, not the first: a graph that stalls past input_timeout halts the arm,
+    and the samples queued meanwhile, still younger than the timeout by stamp, may then move
+    it again for a moment. That is allowed; motion from input older than the bound is not."""
+    after = [m for m in states if stamp_s(m) > last_input]
+    moving = [i for i, m in enumerate(after) if np.any(m.velocity[:7])]
+    halted = moving[-1] + 1 if moving else 0
+    if halted >= len(after):
+        return None
+    return stamp_s(after[halted]) - last_input, len(after) - halted
+
+
 class CommandLog:
     """(monotonic time, values) of every joint velocity command."""
 

@@ -9,7 +9,7 @@ import signal
 from functools import partial
 
 import numpy as np
-from fault_support import RECORD_QOS, arm_moving, scn_loop, spawn, stamp_s
+from fault_support import RECORD_QOS, arm_moving, halt_after, scn_loop, spawn, stamp_s
 from ros_graph import RosGraph, next_domain_id, stop_process
 from sensor_msgs.msg import JointState, Joy
 
@@ -41,12 +41,9 @@ def test_frozen_joy_source_halts_and_resumes_only_on_fresh_input(tmp_path, capsy
             g.spin_for(FREEZE_S)
             assert source.poll() is None  # frozen, not dead
             last_input = stamp_s(actions[-1])
-            after = [m for m in states if stamp_s(m) > last_input]
-            still = [i for i, m in enumerate(after) if not np.any(m.velocity[:7])]
-            assert still, "the arm never stopped"
-            assert all(not np.any(m.velocity[:7]) for m in after[still[0]:]), "moved again while frozen"
-            latency = stamp_s(after[still[0]]) - last_input
-            frozen_states = len(after) - still[0]
+            halt = halt_after(states, last_input)
+            assert halt, "the arm never stopped, or moved again while frozen"
+            latency, frozen_states = halt
             old_actions = len(actions)
             os.kill(source.pid, signal.SIGCONT)
             assert g.spin_until(moving, 10.0), "did not resume after SIGCONT"

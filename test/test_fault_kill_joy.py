@@ -9,7 +9,7 @@ import signal
 from functools import partial
 
 import numpy as np
-from fault_support import RECORD_QOS, arm_moving, scn_loop, spawn, stamp_s
+from fault_support import RECORD_QOS, arm_moving, halt_after, scn_loop, spawn, stamp_s
 from ros_graph import RosGraph, next_domain_id, stop_process
 from sensor_msgs.msg import JointState, Joy
 
@@ -40,14 +40,11 @@ def test_killed_joy_source_halts_and_never_resumes_from_old_input(tmp_path, caps
             kill_time = node.get_clock().now().nanoseconds * 1e-9
             g.spin_for(INPUT_TIMEOUT + 0.8)
             last_input = stamp_s(actions[-1])
-            after = [m for m in states if stamp_s(m) > last_input]
-            still = [i for i, m in enumerate(after) if not np.any(m.velocity[:7])]
-            assert still, "the arm never stopped"
-            first_still = still[0]
-            assert all(not np.any(m.velocity[:7]) for m in after[first_still:]), "moved again after stopping"
-            latency = stamp_s(after[first_still]) - last_input
+            halt = halt_after(states, last_input)
+            assert halt, "the arm never stopped"
+            latency, _ = halt
             observed = (f"halted {latency * 1e3:.0f} ms after the last input "
-                        f"({(stamp_s(after[first_still]) - kill_time) * 1e3:.0f} ms after SIGKILL); "
+                        f"({(last_input + latency - kill_time) * 1e3:.0f} ms after SIGKILL); "
                         f"bound {(INPUT_TIMEOUT + PERIOD) * 1e3:.0f} ms + {SLACK * 1e3:.0f} ms slack")
             record_property("observed", observed + "; a restarted source moves it only with fresh input")
             with capsys.disabled():
