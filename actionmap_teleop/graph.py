@@ -16,12 +16,13 @@ loggers quietened for a participant (blinding) are defined here once.
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import os
 import subprocess
 import sys
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field, replace
 from typing import IO, Any
 
@@ -243,13 +244,22 @@ def keep_discovery_local() -> None:
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 
-def quiet_loggers(names: Iterable[str] = GRAPH_LOGGERS) -> None:
-    """Let these nodes log only warnings and errors (start-up lines name the map: blinding)."""
+@contextlib.contextmanager
+def quiet_loggers(names: Iterable[str] = GRAPH_LOGGERS) -> Iterator[None]:
+    """While in the block, these nodes log only warnings and errors (start-up lines name the map:
+    blinding). Logger levels belong to the process: they are put back after it, or a later
+    graph in the same process (a test run's next test) would never log its INFO lines."""
     import rclpy.logging
     from rclpy.logging import LoggingSeverity
 
+    previous = {name: rclpy.logging.get_logger_level(name) for name in names}
     for name in names:
         rclpy.logging.set_logger_level(name, LoggingSeverity.WARN)
+    try:
+        yield
+    finally:
+        for name, level in previous.items():
+            rclpy.logging.set_logger_level(name, level)
 
 
 class LiveGraph:
@@ -275,8 +285,8 @@ class LiveGraph:
         from actionmap_teleop.ros.lean_executor import make_executor
 
         keep_discovery_local()
-        if self.quiet:
-            quiet_loggers()
+        self._quiet = quiet_loggers() if self.quiet else contextlib.nullcontext()
+        self._quiet.__enter__()
         self.context = Context()
         rclpy.init(args=[], context=self.context, domain_id=self.domain_id)
         self.executor = make_executor(self.context)
@@ -299,6 +309,7 @@ class LiveGraph:
             node.destroy_node()
         self.nodes = []
         rclpy.shutdown(context=self.context)
+        self._quiet.__exit__(None, None, None)
 
     def add(self, node):
         """Add a node (or build one from its NodeSpec) once the graph runs; destroyed with the graph."""

@@ -685,6 +685,12 @@ def run_session(
     Raises SessionStoppedError (Ctrl-D at a prompt, q while waiting), KeyboardInterrupt (Ctrl-C),
     TrialNotReadyError (a scripted session whose graph never got ready).
     """
+    with quiet_loggers() if opts.quiet_graph else contextlib.nullcontext():
+        return _session(opts, ui, input_fn, stdin)
+
+
+def _session(opts: SessionOptions, ui: TerminalUI | None, input_fn: Callable[[str], str] | None,
+             stdin: TextIO | None) -> SessionResult:
     keep_discovery_local()
     os.environ.setdefault("RCUTILS_COLORIZED_OUTPUT", "0")  # plain text in ros.log
     ui = ui or TerminalUI()
@@ -693,8 +699,6 @@ def run_session(
         schedule = with_trial_seconds(schedule, opts.trial_seconds)
     resumed = opts.resume and participant_dir(opts.study_dir, opts.participant).schedule.exists()
     folder, done_trials, done_labels = _prepare_folder(opts, schedule)
-    if opts.quiet_graph:
-        quiet_loggers()
     interactive = opts.scripted is None
     stdin = stdin if stdin is not None else (sys.stdin if interactive else None)
     keys = Keys(stdin)
