@@ -7,8 +7,14 @@ import signal
 if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
     signal.signal(signal.SIGINT, signal.default_int_handler)
 
-# Keep test traffic on this machine, and each test in its own DDS domain (see ros_graph).
+# Keep test traffic on this machine, and each test in its own DDS domain (see ros_graph). A
+# process a test starts without naming a domain gets this run's own (this worker's, under
+# pytest-xdist), not the machine's default 0.
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+if "ROS_DOMAIN_ID" not in os.environ:
+    from ros_graph import DEFAULT_DOMAIN
+
+    os.environ["ROS_DOMAIN_ID"] = str(DEFAULT_DOMAIN)
 
 # train.autotune's calibration cache: one per test session, never the user's
 # (~/.cache/actionmap_teleop/autotune.json), so a loaded test run cannot leave its timings behind.

@@ -12,12 +12,25 @@ from rclpy.node import Node
 
 from actionmap_teleop.graph import LiveGraph, NodeSpec
 
-_domains = itertools.count((os.getpid() * 7) % 90 + 1)
+
+def worker_domains() -> range:
+    """The DDS domains this test process may use: 1..100, or its share of them when pytest-xdist
+    runs the suite in several workers (they must never meet in one domain)."""
+    count = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
+    index = int(os.environ.get("PYTEST_XDIST_WORKER", "gw0").removeprefix("gw"))
+    size = 100 // count
+    return range(index * size + 1, (index + 1) * size + 1)
+
+
+# The first is the default of the processes a test starts without naming one (conftest); the
+# rest are drawn in turn, one per graph.
+DEFAULT_DOMAIN, *_drawn = worker_domains()
+_domains = itertools.count(os.getpid() * 7)
 
 
 def next_domain_id() -> int:
-    """A DDS domain no other test of this run uses (1..100)."""
-    return next(_domains) % 100 + 1
+    """A DDS domain no other test of this run uses now (one of worker_domains())."""
+    return _drawn[next(_domains) % len(_drawn)]
 
 
 class RosGraph(LiveGraph):

@@ -9,10 +9,11 @@ import zipfile
 from pathlib import Path
 
 import pytest
+from ros_graph import next_domain_id
 
 
 def _run_mapper(model: Path) -> subprocess.CompletedProcess:
-    env = dict(os.environ, ROS_DOMAIN_ID="77", ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env = dict(os.environ, ROS_DOMAIN_ID=str(next_domain_id()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     return subprocess.run(
         [sys.executable, "-m", "actionmap_teleop.nodes.mapper", "--ros-args", "-p", f"model:={model}"],
         capture_output=True, text=True, timeout=120, env=env,

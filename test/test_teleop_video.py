@@ -28,7 +28,6 @@ def test_teleop_video_records_and_renders(tmp_path: Path) -> None:
 
     video = tmp_path / "out" / "teleop_scn.mp4"
     env = {**os.environ, "PYTHONPATH": str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", "")}
-    env.setdefault("ROS_DOMAIN_ID", "77")
     done = subprocess.run([_teleop(), "--map", "scn", "--duration", "3", "--video", str(video),
                            "--video-fps", "4", "--video-size", "160x120"],
                           cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)

@@ -90,7 +90,7 @@ def test_the_viewer_shows_the_arm_under_xvfb(tmp_path: Path) -> None:
             assert time.monotonic() < deadline, "Xvfb did not open its socket"
             time.sleep(0.1)
         env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
-        env.update(DISPLAY=f":{display}", PYTHONPATH=str(REPO), ROS_DOMAIN_ID=env.get("ROS_DOMAIN_ID", "77"))
+        env.update(DISPLAY=f":{display}", PYTHONPATH=str(REPO))
         log = (tmp_path / "sim_robot.log").open("w")
         sim = subprocess.Popen([sys.executable, "-m", "actionmap_teleop.nodes.sim_robot", "--ros-args",
                                 "-p", "viewer:=true"], env=env, stdout=log, stderr=subprocess.STDOUT)
