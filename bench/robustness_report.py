@@ -159,7 +159,7 @@ def main(argv: list[str] | None = None) -> int:
     os.chdir(ROOT)
     collector = Collector()
     t0 = time.monotonic()
-    pytest.main(["-q", "-p", "no:cacheprovider", "-o", "console_output_style=classic",
+    pytest.main(["-q", "-n", "0", "-p", "no:cacheprovider", "-o", "console_output_style=classic",
                  *[t for a in attacks for t in a.tests]], plugins=[collector])
     seconds = time.monotonic() - t0
     rows = [row(a, collector.results) for a in attacks]

@@ -77,3 +77,11 @@ def quick_generated(tmp_path_factory) -> tuple:
 
     out = tmp_path_factory.mktemp("quick_generated")
     return out, run_quick(out, "none")
+
+
+def pytest_xdist_auto_num_workers(config) -> int:
+    """`-n auto`: a worker per core this process may use, at most 4. Half the suite's time is
+    waiting (real-time trials, DDS discovery, child processes starting): two workers on two
+    cores took 490 s where one took 909. The tests' timing margins hold with a busy process
+    beside each (the study trials, the fault tests); more workers than cores would not."""
+    return max(1, min(len(os.sched_getaffinity(0)), 4))
