@@ -2,18 +2,18 @@
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 import zipfile
 from pathlib import Path
 
 import pytest
+from fault_support import process_env
 from ros_graph import next_domain_id
 
 
 def _run_mapper(model: Path) -> subprocess.CompletedProcess:
-    env = dict(os.environ, ROS_DOMAIN_ID=str(next_domain_id()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env = process_env(next_domain_id())
     return subprocess.run(
         [sys.executable, "-m", "actionmap_teleop.nodes.mapper", "--ros-args", "-p", f"model:={model}"],
         capture_output=True, text=True, timeout=120, env=env,
