@@ -1,7 +1,7 @@
 """Resolved-rate control: a hand twist to joint velocities with damped least squares.
 
 qdot = J^T (J J^T + lambda^2 I)^-1 twist, with J the base-aligned 6xN Jacobian of the
-hand from `ArmKinematics` (`PandaKinematics`: `panda_hand`). With N < 6 joints (the SO-101's
+hand from `ArmKinematics` (at the profile's hand frame). With N < 6 joints (the SO-101's
 5) J J^T is singular and only the damping keeps the solve defined: the twist is met in the
 least-squares sense, the directions the arm cannot move in are given up. Near a
 singularity the plain pseudo-inverse asks for huge joint speeds; the damping grows there
@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from actionmap_teleop.robot.kinematics import ArmKinematics
-from actionmap_teleop.robot.panda import JointLimits
+from actionmap_teleop.robot.limits import JointLimits
 
 
 @dataclass(frozen=True)

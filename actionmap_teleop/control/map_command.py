@@ -24,7 +24,8 @@ import numpy as np
 
 from actionmap_teleop.maps.lean_step import LeanStep, LeanStepError
 from actionmap_teleop.maps.model_file import ActionMap
-from actionmap_teleop.robot.panda import JointLimits, joint_limits
+from actionmap_teleop.robot.limits import JointLimits
+from actionmap_teleop.robot.profile import default_profile
 from actionmap_teleop.safety.limits import VelocityLimiter, safe_velocity
 
 
@@ -57,7 +58,7 @@ class MapCommand:
         self.map = action_map
         self.speed_scale = speed_scale
         self.subtract_zero = zero_offset and action_map.metadata.kind == "ae"
-        self.limits = limits or joint_limits()
+        self.limits = limits or default_profile().joint_limits()
         self.joint_names = tuple(joint_names or action_map.metadata.joint_names)
         self.dt = dt
         self._zero_action = np.zeros(action_map.metadata.action_dim)

@@ -38,7 +38,7 @@ from actionmap_teleop.joy.bag import (
     stamp_ns,
     unfinished_storage,
 )
-from actionmap_teleop.robot.panda import ARM_JOINTS
+from actionmap_teleop.robot.profile import default_profile
 
 log = logging.getLogger(__name__)
 
@@ -115,11 +115,11 @@ class JointStateTrack:
 
 
 def read_joint_state_bag(
-    path: str | Path, joint_names: Sequence[str] = ARM_JOINTS, topic: str = DEFAULT_TOPIC
+    path: str | Path, joint_names: Sequence[str] | None = None, topic: str = DEFAULT_TOPIC
 ) -> JointStateTrack:
     """The usable JointState samples of one bag, in time order (not resampled)."""
     path = Path(path)
-    names = tuple(joint_names)
+    names = tuple(default_profile().arm_joints if joint_names is None else joint_names)  # None: the Panda's
     if not names:
         raise ValueError("joint-state bags: joint_names is empty")
     topics = bag_topics(path)
@@ -194,7 +194,7 @@ def resample(times: np.ndarray, positions: np.ndarray, sample_period: float) -> 
 
 def load_joint_state_bags(
     paths_or_dir: str | Path | Iterable[str | Path],
-    joint_names: Sequence[str] = ARM_JOINTS,
+    joint_names: Sequence[str] | None = None,
     sample_period: float = DEFAULT_PERIOD,
     topic: str = DEFAULT_TOPIC,
 ) -> Demonstrations:
@@ -205,7 +205,7 @@ def load_joint_state_bags(
     The fingerprint covers the resampled arrays and the settings, not the paths.
     """
     bags = find_bags(paths_or_dir)
-    names = tuple(joint_names)
+    names = tuple(default_profile().arm_joints if joint_names is None else joint_names)  # None: the Panda's
     tracks = [read_joint_state_bag(b, names, topic) for b in bags]
     trajectories = [resample(tr.times, tr.positions, sample_period) for tr in tracks]
     source = f"joint_state_bags:{bags[0].parent if len(bags) > 1 else bags[0]}"

@@ -7,15 +7,15 @@ bundled action maps, so the package needs no external data.
 
 Any arm with a robot profile (robot/profile.py; default the Panda) and a gripper the sim
 simulates: `make_cup_demos(..., profile="ur5")` uses that arm's kinematics at its grasp point
-(profile.GRASP_FRAME; the Panda keeps `panda_hand_tcp`), its home pose, joints and limits, the
+(profile.GRASP_FRAME; the Panda keeps its profile's grasp frame), its home pose, joints and limits, the
 scene placed for it (sim/scene.py load_scene_for: the xArm7's at 0.9 scale) and
 PandaSim(profile=...) for the collision checks. The Panda's demos are bit-identical to those
 made before profiles existed (their fingerprint did not change).
 
 How a demo is made:
-- Via-points are poses of the grip point (`panda_hand_tcp`, between the fingertips) taken
+- Via-points are poses of the grip point (the Panda's between the fingertips) taken
   from the scene config, not hard-coded: heights follow from the objects' tops and the
-  cup's height. The hand points down (as at READY_POSE) except while pouring, when it
+  cup's height. The hand points down (as at home) except while pouring, when it
   rotates about a horizontal axis through the grip point (so the cup stays over the
   container).
 - Human-like variation from one seeded generator: segment durations ±20 %, via-point
@@ -43,8 +43,7 @@ from pathlib import Path
 import numpy as np
 
 from ..robot.kinematics import ArmKinematics
-from ..robot.panda import READY_POSE, panda_profile
-from ..robot.profile import GRASP_FRAME, RobotProfile
+from ..robot.profile import GRASP_FRAME, RobotProfile, default_profile
 from ..sim.scene import SceneConfig, SceneObject, load_scene, load_scene_for, resolve_profile
 from ..sim.task_reach import CARRY_CLEARANCE, GRASP_DEPTH, RELEASE_DROP
 from .demos import Demonstrations
@@ -52,7 +51,6 @@ from .demos import Demonstrations
 log = logging.getLogger(__name__)
 
 SOURCE = "scripted_cup_task"
-GRIP_FRAME = "panda_hand_tcp"
 GENERATOR_VERSION = 1  # bump when the script changes: it is part of the fingerprint
 
 # Geometry of the script (m): why each value is what it is. The grasp depth, carry clearance
@@ -115,14 +113,22 @@ class ScriptError(RuntimeError):
 
 
 # --- the arm ------------------------------------------------------------------------------------
+def __getattr__(name: str):
+    """GRIP_FRAME: the frame the Panda's demos move (its profile's grasp frame), as before profiles."""
+    if name == "GRIP_FRAME":
+        return default_profile().grasp.frame
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
 def _is_panda(profile: RobotProfile) -> bool:
-    return profile == panda_profile()
+    return profile == default_profile()
 
 
 def grip_frame(profile: RobotProfile | str | None = None) -> str:
-    """The frame the script moves: the Panda's `panda_hand_tcp` (as before profiles), else the
-    profile's grasp point."""
-    return GRIP_FRAME if _is_panda(resolve_profile(profile)) else GRASP_FRAME
+    """The frame the script moves: the Panda's grasp frame (as before profiles), else the
+    profile's grasp point (GRASP_FRAME: the grasp frame moved by its offset)."""
+    profile = resolve_profile(profile)
+    return profile.grasp.frame if _is_panda(profile) else GRASP_FRAME
 
 
 def grip_kinematics(profile: RobotProfile | str | None = None) -> ArmKinematics:
@@ -131,9 +137,8 @@ def grip_kinematics(profile: RobotProfile | str | None = None) -> ArmKinematics:
 
 
 def _home_of(profile: RobotProfile, home: np.ndarray | None) -> np.ndarray:
-    """`home`, or the arm's own home for None (and for READY_POSE, the Panda's default, on
-    another arm)."""
-    if home is None or (home is READY_POSE and not _is_panda(profile)):
+    """`home`, or the arm's own home for None."""
+    if home is None:
         return profile.home_pose()
     return np.asarray(home, dtype=float)
 
@@ -167,11 +172,11 @@ def pour_axis(scene: SceneConfig) -> np.ndarray:
     return np.array([-d[1], d[0], 0.0])
 
 
-def cup_task_via_points(scene: SceneConfig | None = None, home: np.ndarray = READY_POSE,
+def cup_task_via_points(scene: SceneConfig | None = None, home: np.ndarray | None = None,
                         pour_angle: float = np.radians(75.0), *,
                         profile: RobotProfile | str | None = None) -> list[ViaPoint]:
     """The nominal via-points of the task in the scene (no random variation) for the arm of
-    `profile` (default the Panda; its home when `home` is left at READY_POSE).
+    `profile` (default the Panda) from `home` (None: the arm's home).
 
     Heights: the grip point holds the cup GRASP_DEPTH below its rim, so the carried cup's
     bottom hangs `cup height - GRASP_DEPTH` below the grip point; it is carried
@@ -365,7 +370,7 @@ def make_cup_demos(
 
     Deterministic for given arguments. `profile`: the arm (a RobotProfile, a bundled robot's
     name or a profile file; default the Panda); `scene` None: scene_for(profile); `home` None:
-    the arm's home (the Panda's READY_POSE). The joint trajectories are in the profile's
+    the arm's home (the profile's). The joint trajectories are in the profile's
     arm-joint order, start at `home` and are sampled every `sample_period` s.
     `offset_scale` scales the via-points' random offsets (0: the nominal via-points, exactly).
     """
@@ -513,7 +518,7 @@ def plot_demos(demos: Demonstrations | Sequence[np.ndarray], path: str | Path,
 
 
 __all__ = [
-    "GRIP_FRAME", "SOURCE", "DemoReport", "ViaPoint", "cup_task_via_points", "grip_frame", "grip_kinematics",
+    "SOURCE", "DemoReport", "ViaPoint", "cup_task_via_points", "grip_frame", "grip_kinematics",
     "hand_paths", "scene_for",
     "make_cup_demos", "plot_demos", "pour_axis", "scripted_cup_demos", "tilt_angle",
 ]

@@ -52,8 +52,7 @@ import torch
 from torch import Tensor, nn
 
 from .. import __version__
-from ..robot.panda import ARM_JOINTS
-from ..robot.profile import RobotProfile, load_profile
+from ..robot.profile import RobotProfile, default_profile, load_profile
 from ..safety.model_check import FileBytes, check_model_bytes
 from .lipschitz import strip_power_vectors
 from .models import DECODERS, parameter_count
@@ -289,8 +288,12 @@ class ActionMap:
 # ---------------------------------------------------------------- loading and validation
 
 
+# The loaders' default `joint_names`: the default arm's (the Panda's), looked up at load time.
+DEFAULT_JOINTS: tuple[str, ...] = ("<the default arm's joints>",)
+
+
 def load_map(
-    path: Path | str, joint_names: Sequence[str] | None = ARM_JOINTS, *,
+    path: Path | str, joint_names: Sequence[str] | None = DEFAULT_JOINTS, *,
     robot: RobotProfile | None = None, driver: str = "the loader", max_bytes: int = MODEL_MAX_BYTES,
 ) -> ActionMap:
     """Load and validate a model file; joint_names=None skips the joint-name check.
@@ -358,7 +361,7 @@ def _descriptor_path(fd: int, path: Path) -> Path:
 
 
 def load_map_bytes(
-    data: bytes, path: Path | str, joint_names: Sequence[str] | None = ARM_JOINTS, *,
+    data: bytes, path: Path | str, joint_names: Sequence[str] | None = DEFAULT_JOINTS, *,
     robot: RobotProfile | None = None, driver: str = "the loader",
 ) -> ActionMap:
     """Load and validate a map from the bytes of a model file; `path` names it in errors.
@@ -368,6 +371,8 @@ def load_map_bytes(
     """
     path = Path(path)
     data = bytes(data)
+    if joint_names is DEFAULT_JOINTS:
+        joint_names = default_profile().arm_joints
     problem = _archive_problem(data)
     if problem:
         raise ModelFileError(path, [problem])
@@ -739,7 +744,7 @@ def load_trusted_map(
 
 
 def load_node_map(
-    path: str, params: dict, logger, joint_names: Sequence[str] = ARM_JOINTS,
+    path: str, params: dict, logger, joint_names: Sequence[str] = DEFAULT_JOINTS,
     robot: RobotProfile | None = None, driver: str = "this node",
 ) -> ActionMap:
     """How a node loads its map: `load_trusted_map` with the node's `verify_model`,

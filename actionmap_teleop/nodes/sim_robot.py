@@ -6,19 +6,19 @@ simulated) or a profile YAML file. Everything below that says Panda is then that
 command has one value per arm joint, /joint_states carries the arm joints then the finger
 joints (the generic two-finger gripper of a `gripper: generic` arm: `<robot>_finger_joint1/2`,
 0-0.04 m as the Panda's), /hand_pose is the profile's hand frame, frames are in the URDF's
-root link (panda_link0, base_link, link_base), the scene is placed for the arm (its profile's
+root link (the Panda's link 0, base_link, link_base), the scene is placed for the arm (its profile's
 `scene:`; an explicit `scene_file` as is) and /robot_description is its URDF (with the generic
 gripper's links appended). `home_pose` left at the Panda's ready pose means the arm's own
 home. At start-up, in a scene with the cup task (cup, red_container, green_bin), the task's
 grasp, pour and drop poses must be reachable by IK from the profile's home
 (sim/task_reach.py), else the node exits with one line naming the arm and the pose.
 
-Subscribes to std_msgs/Float64MultiArray joint velocities (7 values, rad/s, ARM_JOINTS
-order; the ros2_control forward-command controller's interface) and std_msgs/Bool
+Subscribes to std_msgs/Float64MultiArray joint velocities (7 values, rad/s, the profile's
+arm-joint order; the ros2_control forward-command controller's interface) and std_msgs/Bool
 gripper commands (True = close). At `rate_hz` it integrates the newest command over
 dt = 1 / rate_hz with `PandaSim` (velocity and position limits, collision refusal) and
 publishes sensor_msgs/JointState (arm + finger joints) and the hand pose
-(geometry_msgs/PoseStamped in panda_link0), both stamped with the node clock.
+(geometry_msgs/PoseStamped in the root link), both stamped with the node clock.
 
 Modes: kinematic (the default) integrates the command exactly (q <- q + dt * qdot); with
 `dynamics: true` the arm moves by what its joint velocity servos achieve over the tick
@@ -75,9 +75,9 @@ VELOCITY_SCALED, OK.
 
 For viewers (robot_state_publisher, RViz, Foxglove), both latched (transient local):
 the URDF it simulates as std_msgs/String on `robot_description_topic` (mesh paths as
-absolute file:// URIs, robot.panda.robot_description; its joints are the JointState's),
+absolute file:// URIs, sim.scene.robot_description; its joints are the JointState's),
 once at start-up; the scene (table, objects, the cup where it is, its contents) as a
-visualization_msgs/MarkerArray in panda_link0 on `scene_markers_topic`, at start-up, on
+visualization_msgs/MarkerArray in the root link on `scene_markers_topic`, at start-up, on
 every reset and whenever the cup or its contents moved (checked at MARKERS_RATE_HZ).
 """
 
@@ -95,8 +95,8 @@ from std_msgs.msg import Bool, Float64MultiArray, String
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
-from actionmap_teleop.robot.panda import READY_POSE, missing_meshes, robot_description
-from actionmap_teleop.robot.profile import RobotProfile, bundled_robots, load_profile
+from actionmap_teleop.robot.profile import RobotProfile, bundled_robots, load_profile, parameter_home
+from actionmap_teleop.robot.urdf import missing_meshes
 from actionmap_teleop.ros import topics
 from actionmap_teleop.ros.markers import marker_array, shape_markers
 from actionmap_teleop.ros.node import PackageNode
@@ -113,7 +113,6 @@ from actionmap_teleop.sim.scene import robot_description as arm_description
 from actionmap_teleop.sim.scene_shapes import cup_shapes, cups_state, static_shapes
 from actionmap_teleop.sim.task_reach import check_task_reach, has_cup_task
 
-BASE_FRAME = "panda_link0"
 MARKERS_RATE_HZ = 10.0  # how often the scene markers are checked for a moved cup
 MARKERS_TOLERANCE = 1e-3  # m (and quaternion components): smaller moves are not republished
 COMMANDERS_CHECK_HZ = 1.0  # how often the publishers on command_topic are listed
@@ -176,7 +175,7 @@ PARAMS = [
           None, True),
     Param("command_topic", str, "joint velocity commands in (std_msgs/Float64MultiArray)", None, True),
     Param("joint_state_topic", str, "joint states out (sensor_msgs/JointState)", None, True),
-    Param("hand_pose_topic", str, "panda_hand pose out (geometry_msgs/PoseStamped)", None, True),
+    Param("hand_pose_topic", str, "hand frame pose out (geometry_msgs/PoseStamped)", None, True),
     Param("gripper_topic", str, "gripper command in (std_msgs/Bool, True = close)", None, True),
     Param("reset_service", str, "reset to the home pose (std_srvs/Trigger)", None, True),
     Param("cup_object", str, "the scene's cup whose state is published; empty: none", None, True),
@@ -194,7 +193,7 @@ class SimRobotNode(PackageNode):
         request_realtime(p["realtime_priority"], self.get_logger())
         profile = load_profile(p["robot"])
         self.sim = self._make_sim(profile, p)
-        self.base_frame = BASE_FRAME if self.sim.robot.is_panda else self.sim.robot.root_bodies[0]
+        self.base_frame = self.sim.robot.root_bodies[0]
         self.tracking_error = 0.0  # dynamic mode: of the latest tick (rad/s)
         self.tracking_error_max = 0.0  # the largest since start-up or the last reset
         self.dt = 1.0 / p["rate_hz"]
@@ -248,9 +247,7 @@ class SimRobotNode(PackageNode):
     def _make_sim(profile: RobotProfile, p: dict) -> PandaSim:
         """The sim of the profile's arm in its scene, the cup task's poses checked reachable."""
         sim_robot(profile)  # refuses a gripper the sim lacks before anything is built
-        home = np.array(p["home_pose"], dtype=float)
-        if profile.name != "panda" and home.shape == READY_POSE.shape and np.array_equal(home, READY_POSE):
-            home = profile.home_pose()  # the parameter's default is the Panda's ready pose
+        home = parameter_home(profile, p["home_pose"])  # its default is the Panda's ready pose
         scene = load_scene_for(profile, p["scene_file"])
         if has_cup_task(scene):
             check_task_reach(profile, scene, scene_name=p["scene_file"] or f"{profile.name}'s scene")
@@ -446,8 +443,8 @@ class SimRobotNode(PackageNode):
 
     def _check_commanders(self) -> None:
         """WARN when more than one publisher commands the arm (timer at COMMANDERS_CHECK_HZ)."""
-        topic = self.params["command_topic"]
-        infos = self.get_publishers_info_by_topic(self.resolve_topic_name(topic))
+        topic = self.resolve_topic_name(self.params["command_topic"])  # as remapped, in this namespace
+        infos = self.get_publishers_info_by_topic(topic)
         names = tuple(sorted(
             (i.node_namespace.rstrip("/") + "/" + i.node_name) if i.node_name else "(unknown node)"
             for i in infos))
@@ -465,7 +462,7 @@ class SimRobotNode(PackageNode):
 
     # --- viewers: /robot_description, /scene_markers -----------------------------------------------
     def _advertise_viewer_topics(self, p: dict) -> None:
-        description = robot_description() if self.sim.robot.is_panda else arm_description(self.sim.profile)
+        description = arm_description(self.sim.profile)
         missing = missing_meshes(description)
         if missing:
             self.get_logger().warn(f"{len(missing)} mesh file(s) of the URDF not found, e.g. {missing[0]}")

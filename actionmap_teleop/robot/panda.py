@@ -1,26 +1,28 @@
 """The Franka Panda: where its URDF lives, its joints and limits, and its kinematics.
 
 The Panda's robot profile is config/robots/panda.yaml (robot/profile.py); this module
-keeps the names the package has always used for it. Every part of the package that
-needs forward kinematics, a Jacobian or inverse kinematics of the hand uses
-`PandaKinematics` (ArmKinematics on the Panda profile); every part that needs joint
-names or limits uses `ARM_JOINTS` and `JointLimits`. The constants below are checked
+keeps the names robot/ and the tests have always used for it (`ARM_JOINTS`, `READY_POSE`,
+`PandaKinematics`: ArmKinematics on the Panda profile, ...). No module outside robot/
+imports it: those read the profile (`default_profile()`, profile.arm_joints, .hand_frame,
+.home; test/test_no_panda_names_outside_robot.py checks). The constants below are checked
 against the profile (`panda_profile()`), so the two cannot drift apart.
 """
 
 from __future__ import annotations
 
-import re
 from functools import lru_cache
 from pathlib import Path
-from urllib.parse import unquote, urlparse
 
 import numpy as np
 
 from .kinematics import ArmKinematics, reduced_model
+from .kinematics import quaternion_to_rotation as quaternion_to_rotation  # importable from here, as before
 from .limits import JointLimits, MotionLimits
-from .profile import RobotProfile, load_profile
-from .urdf import find_in_share, share_dir_of  # share_dir_of: importable from here, as before
+from .profile import RobotProfile, default_profile
+from .urdf import find_in_share
+from .urdf import mesh_uris as mesh_uris  # importable from here, as before
+from .urdf import missing_meshes as missing_meshes
+from .urdf import share_dir_of as share_dir_of
 
 ARM_JOINTS: tuple[str, ...] = tuple(f"panda_joint{i}" for i in range(1, 8))
 FINGER_JOINTS: tuple[str, ...] = ("panda_finger_joint1", "panda_finger_joint2")
@@ -41,9 +43,6 @@ def find_panda_urdf() -> Path:
     return find_in_share(_URDF_RELATIVE, "Panda URDF of example-robot-data")
 
 
-_MESH_FILENAME = re.compile(r'<mesh\b[^>]*\bfilename="([^"]+)"')
-
-
 def robot_description(urdf: Path | None = None) -> str:
     """The URDF as robot_state_publisher, RViz and Foxglove read it from /robot_description.
 
@@ -56,25 +55,10 @@ def robot_description(urdf: Path | None = None) -> str:
     return urdf.read_text().replace("package://", share_dir_of(urdf).as_uri() + "/")
 
 
-def mesh_uris(description: str) -> list[str]:
-    """Every mesh filename in a URDF's text, in document order."""
-    return _MESH_FILENAME.findall(description)
-
-
-def missing_meshes(description: str) -> list[str]:
-    """The mesh URIs of a URDF that are not `file://` paths of existing files."""
-    missing = []
-    for uri in mesh_uris(description):
-        parsed = urlparse(uri)
-        if parsed.scheme != "file" or not Path(unquote(parsed.path)).is_file():
-            missing.append(uri)
-    return missing
-
-
 @lru_cache(maxsize=1)
 def panda_profile() -> RobotProfile:
     """config/robots/panda.yaml, checked against this module's constants."""
-    profile = load_profile("panda")
+    profile = default_profile()
     ours = {
         "urdf": find_panda_urdf(), "arm_joints": ARM_JOINTS, "gripper.joints": FINGER_JOINTS,
         "hand_frame": HAND_FRAME, "home": tuple(READY_POSE),
@@ -114,18 +98,3 @@ class PandaKinematics(ArmKinematics):
 
     def __init__(self, frame: str = HAND_FRAME) -> None:
         super().__init__(panda_profile(), frame)
-
-
-def quaternion_to_rotation(quat_wxyz: np.ndarray) -> np.ndarray:
-    """Rotation matrices (..., 3, 3) of quaternions (..., 4), scalar first; normalised here."""
-    q = np.asarray(quat_wxyz, dtype=float)
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    w, x, y, z = np.moveaxis(q, -1, 0)
-    return np.stack(
-        [
-            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], axis=-1),
-            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=-1),
-            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=-1),
-        ],
-        axis=-2,
-    )

@@ -177,7 +177,36 @@ def bundled_robots() -> list[str]:
     return sorted(p.stem for p in _bundled_dir().glob("*.yaml"))
 
 
-def load_profile(name_or_path: str | Path = "panda") -> RobotProfile:
+# The arm a node or tool uses when it is given none: the one the bundled maps, the bundled
+# demo and RoboTasks9 (recorded on a real Panda) are of.
+DEFAULT_ROBOT = "panda"
+
+
+def default_profile() -> RobotProfile:
+    """The default arm's profile (config/robots/panda.yaml), read and checked once.
+
+    What code outside robot/ reads the Panda's joint names, frames and home pose from."""
+    return bundled_profile(DEFAULT_ROBOT)
+
+
+@lru_cache(maxsize=16)
+def bundled_profile(name: str) -> RobotProfile:
+    """load_profile(name) of a bundled robot, read and checked once (the same object after)."""
+    return load_profile(name)
+
+
+def parameter_home(profile: RobotProfile, value) -> np.ndarray:
+    """A node's `home_pose` parameter for the arm of `profile`: as given, or the arm's own home
+    where it is left at its default, the default arm's home, on another arm."""
+    home = np.array(value, dtype=float)
+    default = default_profile()
+    left_at_default = home.shape == (default.n_joints,) and np.array_equal(home, default.home)
+    if profile.name != default.name and left_at_default:
+        return profile.home_pose()
+    return home
+
+
+def load_profile(name_or_path: str | Path = DEFAULT_ROBOT) -> RobotProfile:
     """A bundled profile by name (see bundled_robots()) or a profile YAML file by path.
 
     Checks every key against the URDF and the home pose with check_home(); raises

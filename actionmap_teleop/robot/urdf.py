@@ -15,6 +15,7 @@ import site
 import sys
 import sysconfig
 from pathlib import Path
+from urllib.parse import unquote, urlparse
 
 _PACKAGE_URI = re.compile(r"package://([^/\"'<>\s]+)/")
 _VISUAL = re.compile(r"<visual\b[^>]*>.*?</visual>", flags=re.DOTALL)
@@ -22,6 +23,7 @@ _ROBOT_TAG = re.compile(r"(<robot\b[^>]*>)")
 # Keep the fixed links (tool frames, TCPs) as bodies so their poses can be read directly,
 # and mesh paths as written (they are absolute once resolved).
 _MUJOCO_EXTENSION = '<mujoco><compiler fusestatic="false" strippath="false"/></mujoco>'
+_MESH_FILENAME = re.compile(r'<mesh\b[^>]*\bfilename="([^"]+)"')
 
 
 def candidate_share_dirs() -> list[Path]:
@@ -97,3 +99,18 @@ def mjcf_urdf(urdf: Path) -> str:
     text = _VISUAL.sub("", urdf.read_text())
     text = resolve_package_uris(text, urdf, as_uri=False)
     return _ROBOT_TAG.sub(r"\1" + _MUJOCO_EXTENSION, text, count=1)
+
+
+def mesh_uris(description: str) -> list[str]:
+    """Every mesh filename in a URDF's text, in document order."""
+    return _MESH_FILENAME.findall(description)
+
+
+def missing_meshes(description: str) -> list[str]:
+    """The mesh URIs of a URDF that are not `file://` paths of existing files."""
+    missing = []
+    for uri in mesh_uris(description):
+        parsed = urlparse(uri)
+        if parsed.scheme != "file" or not Path(unquote(parsed.path)).is_file():
+            missing.append(uri)
+    return missing

@@ -27,8 +27,8 @@ from collections.abc import Sequence
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 
-from actionmap_teleop.robot.panda import MotionLimits, motion_limits
-from actionmap_teleop.robot.profile import bundled_robots
+from actionmap_teleop.robot.limits import MotionLimits
+from actionmap_teleop.robot.profile import bundled_robots, default_profile
 from actionmap_teleop.ros import topics
 from actionmap_teleop.ros.messages import velocity_command
 from actionmap_teleop.ros.params import Param
@@ -59,7 +59,8 @@ class CommandOutput:
         self.dt = dt
         self.pub = topics.advertise(node, Float64MultiArray, topic, topics.CONTROL_QOS)
         self.topic_name = self.pub.topic_name
-        self.stage = OutputStage(limits or motion_limits(), dt, params["zero_repeats"], params["shaper"],
+        limits = limits or default_profile().motion_limits()
+        self.stage = OutputStage(limits, dt, params["zero_repeats"], params["shaper"],
                                  params["shaper_limit_scale"])
         self._msg = Float64MultiArray()  # refilled every period: publish serialises it at once
         self._limited = False

@@ -18,7 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from actionmap_teleop.robot.panda import ARM_JOINTS, JointLimits
+from actionmap_teleop.robot.limits import JointLimits
+from actionmap_teleop.robot.profile import default_profile
 
 
 @dataclass(frozen=True)
@@ -60,9 +61,14 @@ def _joint_name(names: Sequence[str], i: int) -> str:
     return names[i] if i < len(names) else str(i)
 
 
+def _names(joint_names: Sequence[str] | None) -> Sequence[str]:
+    """The limited robot's joint names; None: the default arm's (the Panda's)."""
+    return default_profile().arm_joints if joint_names is None else joint_names
+
+
 def safe_velocity(
     q: np.ndarray, qdot: np.ndarray, limits: JointLimits, margin: float, dt: float,
-    joint_names: Sequence[str] = ARM_JOINTS,
+    joint_names: Sequence[str] | None = None,
 ) -> SafeVelocity:
     """qdot scaled uniformly to the velocity limits, then uniformly away from near bounds;
     `joint_names` (the robot's, in order) name the limited joints."""
@@ -70,7 +76,7 @@ def safe_velocity(
     p_scale, joints = joint_limit_scale(q, v, limits, margin, dt)
     if p_scale < 1.0:
         v = v * p_scale
-    names = tuple(_joint_name(joint_names, i) for i in joints)
+    names = tuple(_joint_name(_names(joint_names), i) for i in joints)
     return SafeVelocity(velocity=v, velocity_scale=v_scale, limit_scale=p_scale, limited_joints=names)
 
 
@@ -85,13 +91,13 @@ class VelocityLimiter:
     """
 
     def __init__(self, limits: JointLimits, margin: float, dt: float,
-                 joint_names: Sequence[str] = ARM_JOINTS) -> None:
+                 joint_names: Sequence[str] | None = None) -> None:
         self.lower = limits.lower.tolist()
         self.upper = limits.upper.tolist()
         self.vmax = limits.velocity.tolist()
         self.margin = float(margin)
         self.dt = float(dt)
-        self.names = tuple(_joint_name(joint_names, i) for i in range(len(self.vmax)))
+        self.names = tuple(_joint_name(_names(joint_names), i) for i in range(len(self.vmax)))
 
     def __call__(self, q, qdot) -> SafeVelocity:
         v, v_scale, p_scale, over = self.limit(q, qdot)

@@ -36,7 +36,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from actionmap_teleop.robot.panda import MotionLimits
+from actionmap_teleop.robot.limits import MotionLimits
 from actionmap_teleop.safety.halt import ZeroLatch
 
 

@@ -34,13 +34,13 @@ The model:
 - the achieved velocity is kept within the URDF's velocity limits after every substep (the
   Panda's own velocity limiter; a coupled joint can otherwise overshoot its command briefly).
 
-Gains, KV (N m s/rad): kv_j = sum_k |M_jk(READY_POSE)| / TAU_NOMINAL, the row sums of the
+Gains, KV (N m s/rad): kv_j = sum_k |M_jk(home)| / TAU_NOMINAL, the row sums of the
 joint-space inertia matrix (armature included) at the ready pose over TAU_NOMINAL = 8 ms,
 rounded:
 
     joint           1      2      3      4      5      6      7
     kv            150    305    205    240     35     41     15
-    row sum of M  1.20   2.45   1.66   1.92   0.283  0.330  0.122   (kg m^2, READY_POSE)
+    row sum of M  1.20   2.45   1.66   1.92   0.283  0.330  0.122   (kg m^2, at home)
     M_jj          0.630  1.654  1.084  1.056  0.143  0.154  0.107
 
 Row sums rather than the diagonal because the joints are coupled (M is far from diagonal):
@@ -51,7 +51,7 @@ saturated servo does not chatter at 1 kHz) and 29 ms. Gains from the diagonal (M
 left coupled modes of 17-55 ms: the greedy SCN user (lockstep, seeds 0 and 1) then got stuck
 at the pour and took 10 and 17 s longer over the task.
 
-Measured from rest at READY_POSE (test/test_sim_dynamics.py checks these bounds): a step of
+Measured from rest at the home pose (test/test_sim_dynamics.py checks these bounds): a step of
 0.2 rad/s on one joint reaches 63 % in 4-8 ms (time constant, joint 1..7: 4, 6, 6, 5, 5, 5,
 8 ms) and stays within 5 % (every joint, the others' coupled motion included) from 14-23 ms
 on; a step of 1 rad/s saturates each servo (87 or 12 N m) and is within 5 % in 18-25 ms;
@@ -81,14 +81,13 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from actionmap_teleop.robot.panda import FINGER_JOINTS, joint_limits
 from actionmap_teleop.robot.profile import RobotProfile
 from actionmap_teleop.sim.scene import panda_mjcf_urdf, resolve_profile, sim_robot
 
 DT_PHYSICS = 0.001  # s: the physics step, 1 kHz
-TAU_NOMINAL = 0.008  # s: the slowest servo time constant at READY_POSE the gains are chosen for
+TAU_NOMINAL = 0.008  # s: the slowest servo time constant at home (the ready pose) the gains are chosen for
 ARMATURE = 0.1  # kg m^2 per arm joint: the drives' rotor inertia (MuJoCo Menagerie's Panda), not in the URDF
-# kv_j = sum_k |M_jk(READY_POSE)| / TAU_NOMINAL, rounded (module docstring), N m s/rad
+# kv_j = sum_k |M_jk(home)| / TAU_NOMINAL, rounded (module docstring), N m s/rad
 KV: tuple[float, ...] = (150.0, 305.0, 205.0, 240.0, 35.0, 41.0, 15.0)
 
 
@@ -118,7 +117,8 @@ def arm_spec(kv=KV, urdf: Path | None = None, armature: float = ARMATURE,
     spec.modelname = "actionmap_teleop_arm_dynamics"
     for equality in list(spec.equalities):  # the fingers' mimic joint
         spec.delete(equality)
-    others = FINGER_JOINTS if _is_panda(profile) else [j.name for j in spec.joints if j.name not in joints]
+    panda = _is_panda(profile)
+    others = profile.gripper.joints if panda else [j.name for j in spec.joints if j.name not in joints]
     for name in others:  # welded: the sim moves the fingers kinematically
         spec.delete(spec.joint(name))
     for body in spec.bodies:
@@ -126,7 +126,7 @@ def arm_spec(kv=KV, urdf: Path | None = None, armature: float = ARMATURE,
     spec.option.timestep = DT_PHYSICS
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT | mujoco.mjtDisableBit.mjDSBL_LIMIT
-    velocity = joint_limits().velocity if _is_panda(profile) else profile.joint_limits().velocity
+    velocity = profile.joint_limits().velocity
     for i, name in enumerate(joints):
         joint = spec.joint(name)
         if not _is_panda(profile):  # compensated by the drive, as gravity is (module docstring)
@@ -225,7 +225,7 @@ class ArmDynamics:
         self.forcerange = np.array(m.actuator_forcerange)
         self.effort = np.array(m.jnt_actfrcrange[:, 1])
         self.ctrlrange = np.array(m.actuator_ctrlrange)
-        limits = joint_limits() if _is_panda(profile) else profile.joint_limits()
+        limits = profile.joint_limits()
         self.velocity_limit = limits.velocity.copy()
         self._ctrl_lo, self._ctrl_hi = self.ctrlrange[:, 0].copy(), self.ctrlrange[:, 1].copy()
         self._vel_lo, self._vel_hi = -self.velocity_limit, self.velocity_limit.copy()

@@ -3,7 +3,7 @@
 Deterministic and cheap (a few µs a step), no contact dynamics. The model:
 
 - Grasp (a weld, not a physical grasp). The cup is *between the fingers* when the grip
-  point (`panda_hand_tcp`, between the fingertips; another arm's grasp point, where scene.py's
+  point (the Panda's between the fingertips; another arm's grasp point, where scene.py's
   generic gripper closes along the y axis it is given) is within `GRASP_RADIUS` of the cup's
   axis, at a height along the axis within the cup (`GRASP_BELOW_RIM_MIN` below the rim
   at least, `GRASP_ABOVE_BOTTOM` above the bottom), and the fingers close across the axis

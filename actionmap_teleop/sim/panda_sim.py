@@ -17,7 +17,7 @@ Which contacts count: those MuJoCo reports (the model already excludes neighbour
 links, link0 on the table and the fingers touching each other) that involve the robot
 or the cup it holds, except a finger touching a `graspable` object (the cup: the
 fingers must be able to close on it) and the hand touching the cup it holds. The palm
-(panda_hand) touching a cup it does not hold counts; so does a held cup pressing more
+(the hand frame's body) touching a cup it does not hold counts; so does a held cup pressing more
 than HELD_TOLERANCE (2 mm) into the scene or touching the arm's links. Contacts
 between objects (the cup standing on the box) do not concern the arm. A step that
 only keeps or reduces the penetration of an unheld cup is allowed, so a cup that
@@ -52,8 +52,8 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from actionmap_teleop.robot.panda import ARM_JOINTS, FINGER_JOINTS, READY_POSE, JointLimits, joint_limits
-from actionmap_teleop.robot.profile import RobotProfile
+from actionmap_teleop.robot.limits import JointLimits
+from actionmap_teleop.robot.profile import RobotProfile, default_profile
 from actionmap_teleop.safety.limits import scale_text
 from actionmap_teleop.sim.arm_dynamics import ArmDynamics
 from actionmap_teleop.sim.cup import HELD_TOLERANCE, Cup
@@ -70,11 +70,16 @@ from actionmap_teleop.sim.scene import (
 from actionmap_teleop.status_codes import Problem, StatusCode
 from actionmap_teleop.task.snapshot import TaskSnapshot
 
-GRIP_BODY = "panda_hand_tcp"  # the Panda's grip point, between the fingertips (SimRobot.grip_body)
-
 FINGER_OPEN = 0.04
 FINGER_CLOSED = 0.0
-JOINT_NAMES: tuple[str, ...] = ARM_JOINTS + FINGER_JOINTS  # the Panda's; any arm's: PandaSim.joint_names
+
+
+def __getattr__(name: str):
+    """JOINT_NAMES: the Panda's /joint_states names, arm then fingers (any arm's: PandaSim.joint_names)."""
+    if name == "JOINT_NAMES":
+        profile = default_profile()
+        return profile.arm_joints + profile.gripper.joints
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 @dataclass(frozen=True)
@@ -152,12 +157,12 @@ def _why(result_fields: dict) -> tuple[str, ...]:
 class PandaSim:
     """An arm's joint state in the scene (the profile's; default the Panda's), stepped by joint
     velocities (kinematic, or through the arm's velocity servos with `dynamics`: the module
-    docstring). `home` None: the profile's home pose (the Panda's is READY_POSE)."""
+    docstring). `home` None: the profile's home pose."""
 
     def __init__(
         self,
         scene: SceneConfig | None = None,
-        home: np.ndarray | None = READY_POSE,
+        home: np.ndarray | None = None,
         finger_speed: float = 0.1,
         dynamics: bool = False,
         profile: RobotProfile | str | None = None,
@@ -168,12 +173,12 @@ class PandaSim:
         self.n = self.profile.n_joints
         self.arm_joints, self.joint_names = r.arm_joints, r.joint_names
         self.finger_open, self.finger_closed = r.finger_open, r.finger_closed
-        if home is None or (home is READY_POSE and not r.is_panda):  # the default: the arm's own home
+        if home is None:  # the default: the arm's own home
             home = self.profile.home_pose()
         self.scene = scene or (load_scene() if r.is_panda else load_scene_for(self.profile))
         self.model = build_model(self.scene, self.profile)  # shared and cached: not to be modified
         self.data = mujoco.MjData(self.model)
-        self.limits: JointLimits = joint_limits() if r.is_panda else self.profile.joint_limits()
+        self.limits: JointLimits = self.profile.joint_limits()
         if not (np.isfinite(finger_speed) and finger_speed > 0):
             raise ValueError(f"finger_speed must be positive, got {finger_speed}")
         self.finger_speed = float(finger_speed)
@@ -279,7 +284,7 @@ class PandaSim:
         return self._result(np.zeros(self.n), np.zeros(self.n_fingers), {})
 
     def hand_pose(self) -> tuple[np.ndarray, np.ndarray]:
-        """Position (3,) and quaternion (w, x, y, z) of the hand (panda_hand) in the base frame, now."""
+        """Position (3,) and quaternion (w, x, y, z) of the hand frame in the base frame, now."""
         return self.data.xpos[self._hand].copy(), self.data.xquat[self._hand].copy()
 
     def state(self) -> StepResult:
@@ -305,7 +310,7 @@ class PandaSim:
                 self.data.mocap_pos[self._mocap[name]] = cup.particle_positions()
 
     def _hand_pose_now(self) -> tuple[np.ndarray, np.ndarray]:
-        """panda_hand's position and rotation matrix at the configuration in data."""
+        """The hand's position and rotation matrix at the configuration in data."""
         return self.data.xpos[self._hand].copy(), self.data.xmat[self._hand].reshape(3, 3).copy()
 
     def _grip_pose(self) -> tuple[np.ndarray, np.ndarray]:

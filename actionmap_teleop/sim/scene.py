@@ -2,7 +2,7 @@
 
 The arm is example-robot-data's panda.urdf compiled by MuJoCo (its collision STL
 meshes; the DAE visuals are dropped because MuJoCo cannot read them). World = the
-robot base frame = `panda_link0`, standing on the table top at z = 0, so body poses
+robot base frame = the URDF's root link, standing on the table top at z = 0, so body poses
 read from MuJoCo are in the frame `PandaKinematics` uses. The objects (a blue box
 with a cup on it, a red container, a green bin) are described in `config/scene.yaml`.
 
@@ -38,15 +38,10 @@ import yaml
 
 from actionmap_teleop.resources import config_file
 from actionmap_teleop.robot import urdf as urdf_files
-from actionmap_teleop.robot.panda import find_panda_urdf, panda_profile, share_dir_of
-from actionmap_teleop.robot.profile import RobotProfile, load_profile
+from actionmap_teleop.robot.profile import RobotProfile, default_profile, load_profile
 
 TABLE_BODY = "table"
 FLOOR_GEOM = "floor"
-HAND_BODY = "panda_hand"
-FINGER_BODIES: tuple[str, ...] = ("panda_leftfinger", "panda_rightfinger")
-ARM_BODIES: tuple[str, ...] = tuple(f"panda_link{i}" for i in range(9)) + (HAND_BODY,)
-ROBOT_BODIES: tuple[str, ...] = ARM_BODIES + FINGER_BODIES
 SHAPES = ("box", "cylinder", "container")
 _OBJECT_KEYS = {"name", "shape", "size", "xy", "stands_on", "rgba", "graspable", "wall", "contents"}
 _CONTENTS_KEYS = {"count", "fill", "radius", "rgba"}
@@ -99,7 +94,7 @@ class SimRobot:
 def resolve_profile(profile: RobotProfile | str | None) -> RobotProfile:
     """A profile, a bundled robot's name or a profile file, or None: the Panda's."""
     if profile is None:
-        return panda_profile()
+        return default_profile()
     return profile if isinstance(profile, RobotProfile) else load_profile(profile)
 
 
@@ -111,10 +106,8 @@ def sim_robot(profile: RobotProfile | str | None = None) -> SimRobot:
 @lru_cache(maxsize=16)
 def _sim_robot(profile: RobotProfile) -> SimRobot:
     kind = profile.gripper.kind
-    if profile == panda_profile():
-        return SimRobot(profile, True, profile.arm_joints, profile.gripper.joints, HAND_BODY,
-                        "panda_hand_tcp", HAND_BODY, FINGER_BODIES, ROBOT_BODIES, ROBOT_BODIES,
-                        ("panda_link0",), ("panda_link7", "panda_link8", HAND_BODY) + FINGER_BODIES)
+    if profile == default_profile():
+        return _panda_robot(profile)
     if kind != "generic":
         what = f"gripper joints {list(profile.gripper.joints)}" if kind == "joints" else "no gripper"
         raise ValueError(
@@ -136,6 +129,23 @@ def _sim_robot(profile: RobotProfile) -> SimRobot:
     )
 
 
+def _panda_robot(profile: RobotProfile) -> SimRobot:
+    """The Panda's bodies, read from its URDF as MuJoCo compiles it: the fingers are the bodies
+    the gripper joints move, the hand closes them, and the grasp frame (panda.yaml's grasp) is
+    a body without geometry that counts as none of the robot's."""
+    model = _panda_arm_model(profile.urdf_path())
+    names = [model.body(i).name for i in range(model.nbody)]
+    fingers = tuple(names[model.jnt_bodyid[model.joint(j).id]] for j in profile.gripper.joints)
+    bodies = tuple(n for n in names[1:] if n != profile.grasp.frame)
+    roots = tuple(names[i] for i in range(1, model.nbody) if model.body_parentid[i] == 0)
+    last = model.jnt_bodyid[model.joint(profile.arm_joints[-1]).id]
+    wrist = tuple(names[i] for i in range(1, model.nbody) if _moved_only_by(model, i, last))
+    wrist = tuple(b for b in wrist if b != profile.grasp.frame) + fingers
+    hand = profile.hand_frame
+    return SimRobot(profile, True, profile.arm_joints, profile.gripper.joints, hand, profile.grasp.frame,
+                    hand, fingers, bodies, bodies, roots, wrist)
+
+
 def _moved_only_by(model: mujoco.MjModel, body: int, joint_body: int) -> bool:
     """Whether `body` is `joint_body` or a descendant of it joined to it by fixed links only."""
     while body != joint_body:
@@ -143,6 +153,13 @@ def _moved_only_by(model: mujoco.MjModel, body: int, joint_body: int) -> bool:
             return False
         body = model.body_parentid[body]
     return True
+
+
+def __getattr__(name: str):
+    """ROBOT_BODIES: the Panda's bodies (SimRobot.robot_bodies), read on first use."""
+    if name == "ROBOT_BODIES":
+        return sim_robot().robot_bodies
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def _check_keys(entry: dict, allowed: set[str], what: str) -> None:
@@ -318,13 +335,13 @@ def scaled_scene(scene: SceneConfig, scale: float) -> SceneConfig:
 def panda_mjcf_urdf(urdf: Path | None = None) -> str:
     """panda.urdf as MuJoCo can compile it: absolute STL paths, no DAE visuals.
 
-    The <mujoco> extension keeps the fixed links (panda_link8, panda_hand, panda_hand_tcp)
+    The <mujoco> extension keeps the fixed links (the flange, the hand and the grasp point)
     as bodies so the hand pose can be read directly, and keeps mesh paths as written.
     """
-    urdf = urdf or find_panda_urdf()
+    urdf = urdf or default_profile().urdf_path()
     text = urdf.read_text()
     text = re.sub(r"<visual>.*?</visual>", "", text, flags=re.DOTALL)
-    text = text.replace("package://", str(share_dir_of(urdf)) + "/")
+    text = text.replace("package://", str(urdf_files.share_dir_of(urdf)) + "/")
     extension = '<mujoco><compiler fusestatic="false" strippath="false"/></mujoco>'
     return re.sub(r"(<robot\b[^>]*>)", r"\1" + extension, text, count=1)
 
@@ -401,11 +418,12 @@ def _add_looks(spec: mujoco.MjSpec, robot: SimRobot | None = None) -> None:
     floor.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "checker"
     spec.add_material(name="panda_white", rgba=[0.92, 0.92, 0.95, 1], specular=0.5, shininess=0.5)
     spec.add_material(name="panda_dark", rgba=[0.2, 0.2, 0.22, 1], specular=0.3, shininess=0.3)
-    bodies = ROBOT_BODIES if robot is None else robot.robot_bodies
-    dark = (FINGER_BODIES + ("panda_link7",)) if robot is None or robot.is_panda else robot.gripper_bodies
+    robot = robot or sim_robot()
+    # The Panda's fingers and its last link (wrist_bodies[0], the last arm joint's body) are dark.
+    dark = (robot.finger_bodies + robot.wrist_bodies[:1]) if robot.is_panda else robot.gripper_bodies
     for geom in spec.geoms:
         body = geom.parent.name
-        if body in bodies:
+        if body in robot.robot_bodies:
             geom.material = "panda_dark" if body in dark else "panda_white"
     for pos, direction in (([1.5, -1.0, 2.5], [-0.5, 0.35, -1]), ([-1.0, 1.2, 2.0], [0.5, -0.5, -1])):
         spec.worldbody.add_light(
@@ -414,7 +432,7 @@ def _add_looks(spec: mujoco.MjSpec, robot: SimRobot | None = None) -> None:
         )
 
 
-def _name_robot_geoms(spec: mujoco.MjSpec, bodies: tuple[str, ...] = ROBOT_BODIES) -> None:
+def _name_robot_geoms(spec: mujoco.MjSpec, bodies: tuple[str, ...]) -> None:
     """The URDF's collision geoms are unnamed: call them <link>_collision<k> for messages."""
     count: dict[str, int] = {}
     for geom in spec.geoms:
@@ -529,17 +547,34 @@ def build_spec(scene: SceneConfig | None = None, urdf: Path | None = None,
 def neighbour_pairs(robot: SimRobot | None = None) -> list[tuple[str, str]]:
     """Body pairs whose contacts never count: touching by construction, not collisions.
 
-    Consecutive links (their collision meshes overlap at every joint angle), link7 and
-    the hand (panda_link8 between them has no geometry), the hand and its fingers, the
-    two fingers (their pads touch when closed) and link0 standing on the table.
+    The Panda's (None): consecutive links from the base to the last arm joint's (their
+    collision meshes overlap at every joint angle), the wrist's links (the last link and the
+    geometry-less flange) with the hand, the hand and its fingers, the two fingers (their
+    pads touch when closed) and the base standing on the table. Another arm's: _generic_pairs.
     """
-    pairs = [(f"panda_link{i}", f"panda_link{i + 1}") for i in range(7)]
-    pairs += [("panda_link7", HAND_BODY), ("panda_link8", HAND_BODY)]
-    pairs += [(HAND_BODY, f) for f in FINGER_BODIES] + [FINGER_BODIES]
-    pairs += [("panda_link0", TABLE_BODY)]
-    if robot is None or robot.is_panda:
-        return pairs
-    return _generic_pairs(robot)
+    robot = robot or sim_robot()
+    if not robot.is_panda:
+        return _generic_pairs(robot)
+    hand, fingers = robot.hand_body, robot.finger_bodies
+    chain = robot.root_bodies + tuple(_joint_bodies(robot.profile.urdf_path(), robot.arm_joints))
+    wrist = [b for b in robot.wrist_bodies if b != hand and b not in fingers]
+    pairs = list(zip(chain[:-1], chain[1:], strict=True))
+    pairs += [(w, hand) for w in wrist]
+    pairs += [(hand, f) for f in fingers] + [fingers]
+    pairs += [(root, TABLE_BODY) for root in robot.root_bodies]
+    return pairs
+
+
+@lru_cache(maxsize=2)
+def _panda_arm_model(urdf: Path) -> mujoco.MjModel:
+    """The Panda's URDF alone, compiled (shared: not to be modified)."""
+    return mujoco.MjSpec.from_string(panda_mjcf_urdf(urdf)).compile()
+
+
+def _joint_bodies(urdf: Path, joints: tuple[str, ...]) -> list[str]:
+    """The MuJoCo body each of the Panda's joints moves, in the joints' order."""
+    model = _panda_arm_model(urdf)
+    return [model.body(model.jnt_bodyid[model.joint(j).id]).name for j in joints]
 
 
 def _generic_pairs(robot: SimRobot) -> list[tuple[str, str]]:

@@ -1,7 +1,7 @@
 """The study scene as plain shapes, for viewers: what `/scene_markers` draws (ROS-free).
 
-The same geometry scene.py compiles into MuJoCo, in the base frame (`panda_link0`, or
-another arm's root link: the shapes do not depend on the arm):
+The same geometry scene.py compiles into MuJoCo, in the base frame (the arm's root link:
+the shapes do not depend on the arm):
 the table (its top at z = 0), each box and static cylinder, each container as its floor
 and four walls, each graspable cup as a cylinder at its current pose and its contents
 as spheres where they are (in the cup, falling or landed). Sizes are full extents

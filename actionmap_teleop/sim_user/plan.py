@@ -3,7 +3,7 @@
 The targets are the scripted demos' via-points (`cup_task_via_points`: pre-grasp, grasp,
 lift, over the red container, tilt to pour, untilt, over the green bin, lower), so the
 user aims where the demonstrations went. Each is a pose of the grip point (the robot
-profile's grasp point: the Panda's `panda_hand_tcp`) with its own tolerances. The
+profile's grasp point: the Panda's is between its fingertips) with its own tolerances. The
 via-points' positions come from the scene alone; the orientation is the grip point's at
 the arm's home (pointing down). The gripper button is pressed once the grasp
 pose is reached (close) and once the release pose is reached (open); the pour target is
@@ -31,19 +31,24 @@ from actionmap_teleop.data.scripted_demos import (
     pour_axis,
 )
 from actionmap_teleop.robot.kinematics import ArmKinematics
-from actionmap_teleop.robot.panda import READY_POSE, panda_profile
-from actionmap_teleop.robot.profile import GRASP_FRAME, RobotProfile
+from actionmap_teleop.robot.profile import GRASP_FRAME, RobotProfile, default_profile
 from actionmap_teleop.sim.scene import SceneConfig, load_scene
 from actionmap_teleop.task.snapshot import FALLING, IN_CUP, TaskSnapshot
 
-GRIP_FRAME = "panda_hand_tcp"
 CLOSE, OPEN = "close", "open"
+
+
+def __getattr__(name: str):
+    """GRIP_FRAME: the Panda's grip frame (its profile's grasp frame), as before profiles."""
+    if name == "GRIP_FRAME":
+        return default_profile().grasp.frame
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def grip_kinematics(profile: RobotProfile | None = None) -> ArmKinematics:
     """Kinematics of the arm's grip point (None: the Panda's). A grasp point without an offset
-    is the grasp frame itself (the Panda's panda_hand_tcp: bit-identical to before profiles)."""
-    profile = profile or panda_profile()
+    is the grasp frame itself (the Panda's: bit-identical to before profiles)."""
+    profile = profile or default_profile()
     grasp = profile.grasp
     return profile.kinematics(grasp.frame if not any(grasp.offset) else GRASP_FRAME)
 
@@ -143,7 +148,7 @@ def cup_task_plan(
     the arm of `profile` (None: the Panda) starting at `home` (None: the profile's home)."""
     scene = scene or load_scene()
     c = config or PlanConfig()
-    profile = profile or panda_profile()
+    profile = profile or default_profile()
     home = profile.home_pose() if home is None else np.asarray(home, dtype=float)
     down = grip_kinematics(profile).forward(home)[1]  # the hand points down at home
     tilted = rotation_about(pour_axis(scene), c.pour_angle) @ down
@@ -159,7 +164,7 @@ def cup_task_plan(
     }
     out = []
     # Past [0] (home, the Panda's grip point there) the via-points depend on the scene only.
-    for vp in cup_task_via_points(scene, READY_POSE, pour_angle=c.pour_angle)[1:]:
+    for vp in cup_task_via_points(scene, default_profile().home_pose(), pour_angle=c.pour_angle)[1:]:
         ptol, rtol = tol.get(vp.name, (c.position_tolerance, c.rotation_tolerance))
         out.append(Target(
             name=vp.name, position=np.array(vp.position, dtype=float),

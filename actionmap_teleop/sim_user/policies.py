@@ -8,7 +8,7 @@
   ‖p* − p(q')‖² + w² ‖log(R(q')ᵀ R*)‖².
 - `ModeSwitchingPolicy`: the 6-D error of the hand to where it must be for the grip point
   to reach the target (mode_switch's twists act at the profile's hand frame, the Panda's
-  `panda_hand`); each mode's share of it
+  hand); each mode's share of it
   is the squared error in its two DOFs; it wants the mode with the largest share (switching
   only when that is clearly larger than the current mode's: hysteresis) and deflects the
   stick along the error's projection on the current mode's two axes, proportionally.
@@ -26,8 +26,7 @@ import numpy as np
 
 from actionmap_teleop.cartesian.modes import MODES, Mode
 from actionmap_teleop.maps.model_file import ActionMap
-from actionmap_teleop.robot.panda import panda_profile
-from actionmap_teleop.robot.profile import RobotProfile
+from actionmap_teleop.robot.profile import RobotProfile, default_profile
 from actionmap_teleop.sim_user.plan import Target, grip_kinematics, rotation_error, rotation_errors
 
 
@@ -64,7 +63,7 @@ class GreedyMapPolicy:
         self.config = c = config or GreedyConfig()
         if c.samples < 1 or c.horizon <= 0 or c.action_norm <= 0 or c.steps < 1:
             raise ValueError(f"need samples >= 1, horizon > 0 and action_norm > 0, got {c}")
-        profile = profile or panda_profile()
+        profile = profile or default_profile()
         self.kin = grip_kinematics(profile)
         self.limits = profile.joint_limits()
         meta = action_map.metadata
@@ -152,7 +151,7 @@ class ModeSwitchingPolicy:
 
     def __init__(self, config: ModeConfig | None = None, profile: RobotProfile | None = None) -> None:
         self.config = config or ModeConfig()
-        profile = profile or panda_profile()
+        profile = profile or default_profile()
         self.hand = profile.kinematics()  # mode_switch's twists are at the hand frame
         self.grip = grip_kinematics(profile)
         home = profile.home_pose()

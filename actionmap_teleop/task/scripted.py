@@ -14,10 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from actionmap_teleop.robot.panda import PandaKinematics
+from actionmap_teleop.robot.profile import default_profile
 from actionmap_teleop.task.snapshot import TaskSnapshot
 
-GRIP_FRAME = "panda_hand_tcp"
 AT_REST = 0.002  # m: within this of a via-point's height counts as arrived
 
 
@@ -28,8 +27,10 @@ class GripperSchedule:
 
 
 def grip_path(joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Grip-point positions (T, 3) and the hand's tilt from pointing down (T,), by FK."""
-    kin = PandaKinematics(GRIP_FRAME)
+    """Grip-point positions (T, 3) and the hand's tilt from pointing down (T,), by FK (the Panda's
+    grasp frame)."""
+    profile = default_profile()
+    kin = profile.kinematics(profile.grasp.frame)
     poses = [kin.forward(q) for q in np.asarray(joints)]
     positions = np.array([p for p, _ in poses])
     tilt = np.arccos(np.clip([-r[2, 2] for _, r in poses], -1.0, 1.0))

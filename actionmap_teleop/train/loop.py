@@ -66,7 +66,7 @@ from ..maps.lipschitz import lipschitz_bound, project_lipschitz_
 from ..maps.losses import map_loss
 from ..maps.model_file import MapMetadata
 from ..maps.models import MapConfig, SCLDecoder, build_map
-from ..robot.panda import ARM_JOINTS
+from ..robot.profile import default_profile
 from .data_parallel import DataParallelStep
 from .fused import FusedStep
 from .settings import TrainSettings
@@ -120,15 +120,16 @@ class TrainResult:
         sample_period: float,
         stride: int,
         data_fingerprint: str,
-        joint_names: Sequence[str] = ARM_JOINTS,
+        joint_names: Sequence[str] | None = None,
         max_action_norm: float = 1.0,
     ) -> MapMetadata:
-        """Metadata for export_map (weights hash, parameter count and version are filled there)."""
+        """Metadata for export_map (weights hash, parameter count and version are filled there);
+        `joint_names` None: the default arm's (the Panda's)."""
         n = self.normalisation
         c = self.settings
         return MapMetadata(
             kind=self.kind,
-            joint_names=list(joint_names),
+            joint_names=list(default_profile().arm_joints if joint_names is None else joint_names),
             state_mean=[float(v) for v in n.state_mean],
             state_std=[float(v) for v in n.state_std],
             velocity_scale=n.velocity_scale,
