@@ -1,4 +1,5 @@
 from glob import glob
+from os.path import basename, isdir, isfile
 
 from setuptools import find_packages, setup
 
@@ -24,6 +25,7 @@ EXECUTABLES = {
     "study_sim": "actionmap_teleop.cli.study_sim:main",
     "render": "actionmap_teleop.cli.render:main",
     "cmd_guard": "actionmap_teleop.nodes.cmd_guard:main",
+    "participant_view": "actionmap_teleop.nodes.participant_view:main",
 }
 
 setup(
@@ -37,8 +39,13 @@ setup(
         (f"share/{PACKAGE}/config", glob("config/*.yaml")),
         (f"share/{PACKAGE}/config/profiles", glob("config/profiles/*.yaml")),
         (f"share/{PACKAGE}/config/robots", glob("config/robots/*.yaml")),
-        (f"share/{PACKAGE}/models", [p for p in glob("models/*") if not p.endswith(".md")]),
-        (f"share/{PACKAGE}/bags/demo_joy", glob("bags/demo_joy/*")),
+        (f"share/{PACKAGE}/models", [p for p in glob("models/*") if isfile(p) and not p.endswith(".md")]),
+        # another arm's maps: models/<robot>/ (resources.bundled_map_file)
+        *[(f"share/{PACKAGE}/models/{basename(d)}", [p for p in glob(f"{d}/*") if not p.endswith(".md")])
+          for d in sorted(glob("models/*")) if isdir(d)],
+        # the joystick recordings: bags/demo_joy (the Panda's), bags/demo_joy_<robot>
+        *[(f"share/{PACKAGE}/bags/{basename(d)}", glob(f"{d}/*"))
+          for d in sorted(glob("bags/*")) if isdir(d)],
     ],
     install_requires=["setuptools"],
     # evaluate --ray (optional: the package and its tests run without it); requirements-ray.txt pins it

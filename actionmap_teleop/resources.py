@@ -49,3 +49,36 @@ def config_file(name: str) -> Path:
 
 def model_file(name: str) -> Path:
     return package_file("models", name)
+
+
+DEFAULT_ROBOT = "panda"  # its maps sit in models/ itself (they came first); another arm's in models/<robot>/
+
+
+def bundled_map_file(name: str, robot: str = DEFAULT_ROBOT) -> Path:
+    """The bundled map `name` (e.g. scn.pt) for `robot`; raises naming the arm and the way out."""
+    if robot == DEFAULT_ROBOT:
+        return model_file(name)
+    try:
+        return model_file(f"{robot}/{name}")
+    except FileNotFoundError as err:
+        raise FileNotFoundError(
+            f"no bundled map {name} for robot {robot} ({err}); train one (train --robot {robot} "
+            f"--data scripted-cup:20:0 --map KIND --out my_map.pt) and give it as `model`, "
+            "with its digest in `model_allow_list`") from None
+
+
+DEMO_BAG = "demo_joy"  # the bundled joystick recording, bags/demo_joy (scripts/record_demo_joy_bag.py)
+
+
+def bundled_demo_bag_name(robot: str = DEFAULT_ROBOT) -> str:
+    """bags/demo_joy is the Panda's recording; another arm's is bags/demo_joy_<robot>."""
+    return DEMO_BAG if robot == DEFAULT_ROBOT else f"{DEMO_BAG}_{robot}"
+
+
+def bundled_demo_bag(robot: str = DEFAULT_ROBOT) -> Path:
+    """The bundled joystick recording made on `robot`; raises naming the way out."""
+    try:
+        return package_dir("bags", bundled_demo_bag_name(robot))
+    except FileNotFoundError as err:
+        raise FileNotFoundError(f"no bundled joystick recording for robot {robot} ({err}); use --user sim, "
+                                "or --bag DIR with a recording made on that arm") from None

@@ -2,7 +2,10 @@
 """Record the simulated user doing the cup task as the bundled joystick recording, bags/demo_joy.
 
     python scripts/record_demo_joy_bag.py [--seeds 1,2,0,3] [--out bags/demo_joy] [--force]
-                                        [--replays 2] [--domain-id D]
+                                        [--replays 2] [--domain-id D] [--robot R]
+
+`--robot R` (a bundled profile other than the Panda) records that arm's demo with its bundled
+SCN map (models/R/scn.pt) into bags/demo_joy_R, which `teleop --robot R` replays by default.
 
 The recording is a run of the simulated user doing the whole cup task (pick, pour, drop the
 cup in the bin) with the bundled SCN map through the real live graph: one study_sim trial
@@ -81,14 +84,14 @@ def _describe(outcome: dict | None) -> str:
     return f"{outcome['outcome']} ({times})"
 
 
-def attempt(seed: int, out: Path, replays: int, domain_id: int | None, dt: float) -> bool:
+def attempt(seed: int, out: Path, replays: int, domain_id: int | None, dt: float, robot: str) -> bool:
     """One trial with this seed, its recording written to `out` and replayed: True if all passed."""
     from actionmap_teleop.cli import teleop
     from actionmap_teleop.study.simulated import TrialSpec, run_trial
 
     with tempfile.TemporaryDirectory() as tmp:
         spec = TrialSpec(INTERFACE, seed, time_limit=TIME_LIMIT_S, user_overrides=dict(USER),
-                         domain_id=domain_id, lockstep=True)
+                         domain_id=domain_id, lockstep=True, robot=robot)
         record = run_trial(spec, Path(tmp) / "trial")
         found = problems(record.outcome, _safety_of(record.status))
         print(f"trial: {INTERFACE}, seed {seed}: {_describe(record.outcome)}, {record.elapsed_s:.1f} s "
@@ -108,7 +111,8 @@ def attempt(seed: int, out: Path, replays: int, domain_id: int | None, dt: float
           f"{ {b: int(n) for b, n in enumerate(presses) if n} }", flush=True)
     ok = True
     for i in range(replays):
-        replay = teleop.parse_args(["--map", INTERFACE, "--bag", str(out), "--duration", "300"])
+        replay = teleop.parse_args(["--map", INTERFACE, "--bag", str(out), "--duration", "300",
+                                    "--robot", robot])
         summary = teleop.run(replay)
         found = problems(summary["outcome"], summary["safety"])
         sim = "; sim time " + ", ".join(f"{k} {v:.1f} s" for k, v in summary.get("sim_times", {}).items()
@@ -123,21 +127,24 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--seeds", default=",".join(map(str, SEEDS)),
                         help=f"the simulated user's seeds to try in order ({','.join(map(str, SEEDS))})")
-    parser.add_argument("--out", type=Path, default=ROOT / "bags" / "demo_joy")
+    parser.add_argument("--robot", default="panda", help="a bundled profile (default panda)")
+    parser.add_argument("--out", type=Path, help="default bags/demo_joy (the Panda), bags/demo_joy_R")
     parser.add_argument("--force", action="store_true", help="replace an existing bag")
     parser.add_argument("--replays", type=int, default=2, help="replays through teleop that must succeed (2)")
     parser.add_argument("--domain-id", type=int, help="ROS domain id of the graphs")
     args = parser.parse_args(argv)
+    from actionmap_teleop.graph import sim_tick_s
+    from actionmap_teleop.resources import bundled_demo_bag_name
+
+    args.out = args.out or ROOT / "bags" / bundled_demo_bag_name(args.robot)
     if args.out.exists() and not args.force:
         parser.error(f"{args.out} exists (--force replaces it)")
-
-    from actionmap_teleop.graph import sim_tick_s
 
     dt = sim_tick_s()
     with tempfile.TemporaryDirectory() as tmp:
         candidate = Path(tmp) / "demo_joy"
         for seed in (int(s) for s in args.seeds.split(",")):
-            if attempt(seed, candidate, args.replays, args.domain_id, dt):
+            if attempt(seed, candidate, args.replays, args.domain_id, dt, args.robot):
                 if args.out.exists():
                     shutil.rmtree(args.out)
                 shutil.copytree(candidate, args.out)

@@ -1,5 +1,6 @@
 """models/MANIFEST.json lists every bundled map with the SHA-256 of its bytes, the `train`
-command that made it and its metrics, and they agree with the files themselves."""
+command that made it and its metrics, and they agree with the files themselves: the Panda's
+five in models/, another arm's SCN and AE in models/<robot>/ ("ur5/scn.pt"), trained for it."""
 
 from __future__ import annotations
 
@@ -12,10 +13,13 @@ import pytest
 from actionmap_teleop.cli.train import build_parser
 from actionmap_teleop.data.demos import file_sha256
 from actionmap_teleop.maps.model_file import load_map
+from actionmap_teleop.robot.profile import load_profile
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
-EXPECTED = {"scn.pt": ("scn", False), "scn_loss.pt": ("scn", True), "scl.pt": ("scl", False),
-            "ae.pt": ("ae", False), "ae_loss.pt": ("ae", True)}
+PANDA_MAPS = {"scn.pt": ("scn", False), "scn_loss.pt": ("scn", True), "scl.pt": ("scl", False),
+              "ae.pt": ("ae", False), "ae_loss.pt": ("ae", True)}
+ARMS = ("ur5", "ur10", "xarm7")
+EXPECTED = PANDA_MAPS | {f"{arm}/{name}": PANDA_MAPS[name] for arm in ARMS for name in ("scn.pt", "ae.pt")}
 
 
 @pytest.fixture(scope="module")
@@ -25,7 +29,8 @@ def manifest() -> dict:
 
 def test_manifest_covers_exactly_the_bundled_files(manifest):
     assert manifest["format"] == 1
-    assert set(manifest["files"]) == set(EXPECTED) == {p.name for p in MODELS.glob("*.pt")}
+    assert set(manifest["files"]) == set(EXPECTED) == {
+        p.relative_to(MODELS).as_posix() for p in MODELS.rglob("*.pt")}
 
 
 @pytest.mark.parametrize("name", sorted(EXPECTED))
@@ -39,10 +44,14 @@ def test_entry_matches_its_file(manifest, name):
     words = shlex.split(entry["command"])
     assert words[0] == "train"
     args = build_parser().parse_args(words[1:])  # the command is one `train` can run
-    assert (args.map, args.odd_loss, args.lipschitz, Path(args.out).name) == (kind, odd, None, name)
+    assert (args.map, args.odd_loss, args.lipschitz) == (kind, odd, None)
+    assert Path(args.out).as_posix().endswith(f"models/{name}")
+    arm = name.split("/")[0] if "/" in name else "panda"
+    assert args.robot == arm
     assert args.data.startswith("scripted-cup")
 
-    meta = load_map(path).metadata
+    meta = load_map(path, robot=load_profile(arm)).metadata
+    assert (meta.robot or {"name": "panda"})["name"] == arm  # the Panda's predate robot records
     assert meta.kind == kind and meta.training["odd_loss"] is odd
     assert (meta.training["epochs"], meta.training["seed"], meta.training["data"]) == (
         args.epochs, args.seed, args.data)

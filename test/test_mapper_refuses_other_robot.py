@@ -22,6 +22,7 @@ from ros_graph import RosGraph, next_domain_id, stop_process
 from actionmap_teleop.maps.model_file import MapMetadata, export_map, robot_record
 from actionmap_teleop.maps.models import MapConfig, build_map
 from actionmap_teleop.nodes.mapper import MapperNode
+from actionmap_teleop.resources import model_file
 from actionmap_teleop.robot.profile import load_profile
 from actionmap_teleop.safety.model_check import sha256_file
 
@@ -117,7 +118,8 @@ def test_a_bundled_map_is_a_panda_map(tmp_path) -> None:
 def test_a_bundled_map_is_refused_by_a_ur5_mapper() -> None:
     env = process_env(next_domain_id())
     result = subprocess.run(
-        [sys.executable, "-m", "actionmap_teleop.nodes.mapper", "--ros-args", "-p", "robot:=ur5"],
+        [sys.executable, "-m", "actionmap_teleop.nodes.mapper", "--ros-args", "-p", "robot:=ur5",
+         "-p", f"model:={model_file('scn.pt')}"],  # the Panda's (robot:=ur5 alone loads models/ur5/scn.pt)
         capture_output=True, text=True, encoding="utf-8", timeout=120, env=env,
     )
     log = result.stdout + result.stderr
@@ -125,3 +127,12 @@ def test_a_bundled_map_is_refused_by_a_ur5_mapper() -> None:
     legacy = "map scn.pt was trained for panda (7 joints: panda_joint1…panda_joint7; no robot record"
     assert legacy in log, log
     assert "this mapper drives ur5 (6 joints:" in log and "Traceback" not in log, log
+
+
+@pytest.mark.parametrize("robot", ["ur5", "ur10", "xarm7"])
+def test_a_mapper_on_another_arm_loads_that_arms_bundled_map(robot) -> None:
+    with RosGraph() as g:  # the default model: models/<robot>/scn.pt, trusted by models/MANIFEST.json
+        mapper = g.add(MapperNode(context=g.context, overrides={"robot": robot}))
+        assert mapper.map.path.parent.name == robot and mapper.map.path.name == "scn.pt", mapper.map.path
+        assert mapper.map.metadata.robot["name"] == robot
+        assert mapper.map.metadata.robot["chain_hash"] == load_profile(robot).chain_hash()

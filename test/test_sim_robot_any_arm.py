@@ -80,6 +80,23 @@ def test_sim_robot_runs_a_ur5():
             sim.stop()
 
 
+@pytest.mark.parametrize("robot", ["ur10", "xarm7"])
+def test_robot_description_loads_in_pinocchio_with_the_joint_states_joints(robot):
+    """The other shipped arms (the UR5 above, the Panda in test_sim_robot_description.py)."""
+    profile = load_profile(robot)
+    with RosGraph() as g:
+        listen = Listener(g)
+        sim = NodeProcess("sim_robot", g.domain_id, "-p", f"robot:={robot}")
+        try:
+            assert g.spin_until(lambda: listen.states and listen.descriptions, STARTUP_S), sim.output
+            state = listen.states[-1]
+            assert tuple(state.name[:len(profile.arm_joints)]) == profile.arm_joints
+            model = pin.buildModelFromXML(listen.descriptions[-1].data)
+            assert tuple(model.names[1:]) == tuple(state.name)
+        finally:
+            sim.stop()
+
+
 @pytest.mark.parametrize("robot, says", [
     ("ur3", "unknown robot 'ur3': the bundled robots are panda, so101, ur10, ur5, xarm7"),
     ("so101", "robot so101: the sim cannot simulate its gripper"),

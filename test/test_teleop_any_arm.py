@@ -3,9 +3,10 @@
 The mode-switching simulated user drives the UR5 for 20 s; the run's bag names the robot
 (/run_info "robot": "ur5") and `render` draws the arm the bag names: the video's first frame
 matches a render of the bag on the UR5 much better than one on the Panda. A frame is kept in
-/tmp/teleop_ur5.png to look at. The bundled maps and the bundled recording are the Panda's:
-`--map scn` is refused in the mapper's one line, the bundled bag in teleop's, neither with a
-traceback.
+/tmp/teleop_ur5.png to look at. Each bundled map and recording is one arm's: the Panda's map
+given to a UR5 run is refused in the mapper's one line, and an arm of the user's own profile
+file, which has no bundled recording, is told how to drive it in teleop's, neither with a
+traceback. (test_teleop_arm_demo.py replays the UR5's, UR10's and xArm7's own recordings.)
 """
 
 from __future__ import annotations
@@ -69,7 +70,7 @@ def test_teleop_drives_and_renders_the_ur5(tmp_path: Path) -> None:
 
 
 def test_teleop_refuses_the_panda_map_on_the_ur5(tmp_path: Path) -> None:
-    done = _run(tmp_path, "--robot", "ur5", "--map", "scn")
+    done = _run(tmp_path, "--robot", "ur5", "--map", "scn", "--model", str(REPO / "models" / "scn.pt"))
     assert done.returncode != 0
     assert "Traceback" not in done.stderr, done.stderr
     refusals = [line for line in done.stderr.splitlines() if "refusing it" in line]
@@ -79,10 +80,15 @@ def test_teleop_refuses_the_panda_map_on_the_ur5(tmp_path: Path) -> None:
     assert "this mapper drives ur5" in line, line
 
 
-def test_teleop_refuses_the_bundled_recording_on_the_ur5(tmp_path: Path) -> None:
-    done = _run(tmp_path, "--robot", "ur5", "--map", "mode_switching")
+def test_teleop_wants_a_recording_for_an_arm_of_the_users_own(tmp_path: Path) -> None:
+    profile = tmp_path / "my_arm.yaml"  # the user's own profile: a UR5 under another name
+    text = (REPO / "config" / "robots" / "ur5.yaml").read_text()
+    profile.write_text(text.replace("\nname: ur5\n", "\nname: my_arm\n"))
+    done = _run(tmp_path, "--robot", str(profile), "--map", "mode_switching")
     assert done.returncode != 0
     assert "Traceback" not in done.stderr, done.stderr
     errors = [line for line in done.stderr.splitlines() if line.startswith("teleop:")]
-    assert errors == ["teleop: cannot start: the bundled recording (bags/demo_joy) drove the Panda; on ur5 "
-                      "use --user sim, or --bag DIR with a recording made on that arm"], done.stderr
+    assert len(errors) == 1, done.stderr
+    assert errors[0].startswith("teleop: cannot start: no bundled joystick recording for robot my_arm"), \
+        errors
+    assert errors[0].endswith("use --user sim, or --bag DIR with a recording made on that arm"), errors

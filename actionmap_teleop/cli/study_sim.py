@@ -3,16 +3,18 @@
     study_sim [--trials N] [--interfaces mode_switching,scn,scn_loss,scl,ae,ae_loss]
               [--out DIR] [--seed S] [--time-limit S] [--model MAP=FILE] [--allow-list FILE]
               [--user PARAM=VALUE] [--domain-id D] [--dynamics] [--verbose]
-              [--video] [--video-fps FPS] [--video-size WxH] [--robot R]
+              [--video] [--video-fps FPS] [--video-size WxH] [--robot R] [--lockstep]
 
 Each trial runs the full live graph in this process (sim_user -> joy_input -> mapper, or
 mode_switch -> sim_robot; gripper_button; task_monitor; the study recorder: see
 actionmap_teleop.study.simulated), with the simulated user's strategy chosen by the
 interface (mode switching: the mode-switching user; a learned map: the greedy user through
 that same map file). Trial k of every interface uses seed S + k, so the interfaces see the
-same noise draws. `--robot R` (default panda) runs every trial on another arm (a bundled
-robot profile or a profile file; study.simulated.TrialSpec.robot): the bundled maps are the
-Panda's and are refused on it, so give `mode_switching` or `--model MAP=FILE` maps of that arm.
+same noise draws. `--lockstep` runs each trial in lockstep (one Joy per sim tick, one
+step per command: graph.live_loop), so a run does not depend on the machine's load, and
+reports its times on the sim's clock. `--robot R` (default panda) runs every trial on another
+arm (a bundled robot profile or a profile file; study.simulated.TrialSpec.robot) with that
+arm's bundled maps (models/<robot>/: scn and ae) or `--model MAP=FILE` maps of that arm.
 Writes to DIR:
 
     bags/<interface>_<k>/   the trial's rosbag2 bag (Joy, joint states, hand pose, mode, cup state,
@@ -58,6 +60,9 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--domain-id", type=int, help="ROS domain id of the trial graphs")
     parser.add_argument("--dynamics", action="store_true",
                         help="dynamic sim (sim_robot -p dynamics:=true): the arm follows commands with lag")
+    parser.add_argument("--lockstep", action="store_true",
+                        help="each trial in lockstep on the sim's clock (graph.live_loop): the same run on "
+                             "any machine however loaded; times are the sim's")
     parser.add_argument("--robot", default="panda",
                         help="the arm: a bundled robot profile (panda, ur5, ur10, xarm7) or a profile file")
     parser.add_argument("--verbose", action="store_true", help="let the nodes log at INFO")
@@ -128,7 +133,8 @@ def run(args: argparse.Namespace, say=print) -> list[dict[str, str]]:
         for k in range(args.trials):
             spec = TrialSpec(interface, args.seed + k, args.time_limit, models.get(interface),
                              args.allow_list, user, args.domain_id,
-                             sim={"dynamics": True} if args.dynamics else {}, robot=args.robot)
+                             sim={"dynamics": True} if args.dynamics else {}, robot=args.robot,
+                             lockstep=args.lockstep)
             bag = out / "bags" / f"{interface}_{k}"
             rec = run_trial(spec, bag, quiet=not args.verbose)
             row = results.trial_row(interface, k, spec.seed, rec.outcome, ended_by=rec.ended_by,
@@ -147,7 +153,8 @@ def run(args: argparse.Namespace, say=print) -> list[dict[str, str]]:
     note = (f"Simulated users (actionmap_teleop.sim_user), {args.trials} trial(s) per interface, seeds "
             f"{args.seed}..{args.seed + args.trials - 1}, time limit {args.time_limit:g} s"
             + (f", user settings {user}" if user else "") + (", dynamic sim" if args.dynamics else "")
-            + (f", robot {args.robot}" if args.robot != "panda" else "") + ".")
+            + (f", robot {args.robot}" if args.robot != "panda" else "")
+            + (", in lockstep (times on the sim's clock)" if args.lockstep else "") + ".")
     strips = "" if args.no_strips else _strips(out, rows, say)
     (out / "table.md").write_text(results.table_markdown(summary, note) + strips)
     results.bar_chart(summary, out / "success_rates.png",

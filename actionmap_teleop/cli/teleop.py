@@ -3,7 +3,7 @@
     teleop [--map scn|scn_loss|scl|ae|ae_loss|mode_switching] [--model FILE] [--allow-list FILE]
            [--no-model-check] [--user bag|sim] [--seed N] [--bag DIR] [--wall-clock]
            [--duration S] [--plot PNG] [--viewer] [--dynamics] [--video MP4] [--video-fps FPS]
-           [--video-size WxH] [--record DIR] [--label NAME] [--robot R]
+           [--video-size WxH] [--record DIR] [--label NAME] [--robot R] [--namespace NS]
 
 Starts the sim robot, the chosen interface (joy_input + mapper for a learned map, or
 mode_switch), the gripper button, the task monitor and a joystick source on one executor,
@@ -30,9 +30,15 @@ adds the largest tracking error of the trial.
 `--robot R` (default panda) runs every node on another arm of the bundled profiles
 (config/robots/: ur5, ur10, xarm7) or a profile file: the sim, the interface, the gripper
 button and the simulated user (graph.live_loop's `robot`); the run's bag names it, so the
-video shows that arm. The bundled maps are the Panda's: the mapper refuses them on another
-arm (`--map mode_switching`, or `--map NAME --model FILE` with a map of that arm), and so is
-the bundled recording, a Panda run (`--user sim`, or `--bag DIR` of that arm's stick).
+video shows that arm. Each arm has its own bundled maps (models/<robot>/: scn, ae) and
+recording (bags/demo_joy_<robot>, its simulated user with its SCN map), so `teleop --robot
+ur5 --map scn` replays the UR5's demo as `make demo` replays the Panda's. A map of another
+arm is refused by the mapper in one line; an arm with no bundled recording (a profile file of
+your own) needs `--user sim` or `--bag DIR`.
+
+`--namespace /left` puts every node of the loop in /left (graph.LiveGraph's `namespace`): its
+topics and services are /left/joy, /left/joint_states, ..., so a second `teleop --namespace
+/right` runs another arm beside it on the same ROS domain.
 
 Safety defaults: DDS discovery stays on this machine (ROS_AUTOMATIC_DISCOVERY_RANGE=
 LOCALHOST unless the user set it), and a map file is loaded only if its SHA-256 is in the
@@ -42,7 +48,6 @@ bundled models/MANIFEST.json or in `--allow-list` (`--no-model-check`: developme
 from __future__ import annotations
 
 import argparse
-import bisect
 import re
 import subprocess
 import sys
@@ -58,10 +63,13 @@ from actionmap_teleop.graph import (
     JoySource,
     LiveGraph,
     live_loop,
+    namespace_args,
     sim_tick_s,
 )
+from actionmap_teleop.resources import bundled_demo_bag
+from actionmap_teleop.robot.profile import load_profile
 from actionmap_teleop.status_codes import StatusCode
-from actionmap_teleop.study.simulated import TrialSpec, user_overrides
+from actionmap_teleop.study.simulated import TrialSpec, sim_times, user_overrides
 
 SETTLE_S = 2.0  # after the source is done: a released cup falls, the monitor sees it land
 START_S = 5.0  # wait this long for the task monitor's services
@@ -100,7 +108,13 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                         "(default: panda)")
     parser.add_argument("--label", help="the name the recording and video show instead of the interface "
                         "(a blind label: `study --clips`)")
+    parser.add_argument("--namespace", default="/",
+                        help="ROS namespace of every node, e.g. /left (default: the root, /)")
     args = parser.parse_args(argv)
+    try:
+        namespace_args(args.namespace)
+    except ValueError as err:
+        parser.error(str(err))
     if not re.fullmatch(r"\d+x\d+", args.video_size):
         parser.error(f"--video-size must be WIDTHxHEIGHT, e.g. 640x480; got {args.video_size!r}")
     if args.user == "sim" and (args.bag or args.wall_clock):
@@ -128,25 +142,24 @@ def joy_source(args: argparse.Namespace) -> JoySource:
         if args.no_model_check:
             user["verify_model"] = False
         return JoySource("sim_user", overrides=user)
-    return JoySource("bag", args.bag)  # in lockstep live_loop paces it by the joint states
+    return JoySource("bag", args.bag or arm_demo_bag(args))  # in lockstep live_loop paces it
+
+
+def arm_demo_bag(args: argparse.Namespace) -> str | None:
+    """The bundled recording of another arm (bags/demo_joy_<robot>); None: the joy_player's own
+    default, the Panda's bags/demo_joy, or no recording for this arm (check_bag_robot says so)."""
+    if args.robot == PANDA:
+        return None
+    try:
+        return str(bundled_demo_bag(load_profile(args.robot).name))
+    except FileNotFoundError:
+        return None
 
 
 def check_bag_robot(args: argparse.Namespace) -> None:
-    """The bundled recording is the Panda's stick through the Panda's map: refuse it on another arm."""
+    """Each bundled recording is one arm's stick through that arm's map: refuse the Panda's elsewhere."""
     if args.user == "bag" and not args.bag and args.robot != PANDA:
-        raise ValueError(f"the bundled recording (bags/demo_joy) drove the Panda; on {args.robot} use "
-                         "--user sim, or --bag DIR with a recording made on that arm")
-
-
-def sim_times(stamps: list[float], outcome: dict, dt: float) -> dict:
-    """A lockstep run's times in the sim's: ticks (hand poses, one per tick, stamped in wall
-    time) between the trial's start and each event, times dt."""
-    def ticks_until(t: float) -> int:
-        return bisect.bisect_right(stamps, t) - bisect.bisect_right(stamps, outcome["t_start"])
-
-    times = {k: None if v is None else ticks_until(outcome["t_start"] + v) * dt
-             for k, v in outcome.get("times", {}).items()}
-    return {"sim_s": ticks_until(outcome["t_end"]) * dt, "sim_times": times}
+        bundled_demo_bag(load_profile(args.robot).name)  # FileNotFoundError naming --user sim and --bag
 
 
 def render_command(bag: Path, video: Path, fps: float, size: str, python: str = sys.executable) -> list[str]:
@@ -175,7 +188,7 @@ def run(args: argparse.Namespace) -> dict:
     specs = live_loop(interface, joy, gripper=True, task_monitor=True, hand_path=True,
                       run_recorder=recording, trial_watch=True, sim=sim_overrides(args),
                       lockstep=lockstep(args), shaper=args.shaper, robot=args.robot)
-    with LiveGraph(specs, hold=source) as graph:
+    with LiveGraph(specs, hold=source, namespace=args.namespace) as graph:
         check_bag_robot(args)  # once the graph is built: the mapper's refusal of a Panda map comes first
         recorder, watch = graph["hand_path_recorder"], graph["trial_watch"]
         freeze_startup_objects()

@@ -54,9 +54,8 @@ from sensor_msgs.msg import JointState, Joy
 from std_msgs.msg import String
 
 from actionmap_teleop.maps.model_file import ActionMap, load_node_map
-from actionmap_teleop.resources import model_file
-from actionmap_teleop.robot.panda import READY_POSE
-from actionmap_teleop.robot.profile import RobotProfile, bundled_robots, load_profile
+from actionmap_teleop.resources import bundled_map_file
+from actionmap_teleop.robot.profile import RobotProfile, bundled_robots, load_profile, parameter_home
 from actionmap_teleop.ros import topics
 from actionmap_teleop.ros.lockstep import LockstepTicks
 from actionmap_teleop.ros.messages import joint_problem
@@ -155,7 +154,7 @@ class SimUserNode(PackageNode):
                            gripper_button=p["gripper_button"], n_buttons=p["joy_buttons"], seed=p["seed"],
                            compensate_delay=p["compensate_delay"])
         if p["strategy"] == GREEDY:
-            path = p["model"] or str(model_file(p["default_model"]))
+            path = p["model"] or str(bundled_map_file(p["default_model"], self.robot.name))
             action_map = self._load_model(path)
             policy = GreedyMapPolicy(action_map, GreedyConfig(
                 samples=p["samples"], horizon=p["horizon"], steps=p["steps"], action_norm=p["action_norm"],
@@ -201,9 +200,7 @@ class SimUserNode(PackageNode):
     def _home(profile: RobotProfile, value: list) -> np.ndarray:
         """The plan's start: `home_pose`, or the profile's home where it is left at the Panda's
         ready pose (sim_robot's rule)."""
-        home = np.array(value, dtype=float)
-        if profile.name != "panda" and home.shape == READY_POSE.shape and np.array_equal(home, READY_POSE):
-            return profile.home_pose()
+        home = parameter_home(profile, value)
         if home.shape != (profile.n_joints,) or not np.all(np.isfinite(home)):
             raise ValueError(f"home_pose must be {profile.n_joints} finite joint angles ({profile.name}), "
                              f"got {value}")

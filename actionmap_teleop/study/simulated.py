@@ -19,6 +19,7 @@ done: the cup had time to fall).
 
 from __future__ import annotations
 
+import bisect
 import contextlib
 import json
 import time
@@ -38,6 +39,7 @@ from actionmap_teleop.graph import (
     sim_tick_s,
 )
 from actionmap_teleop.resources import config_file
+from actionmap_teleop.ros import topics
 from actionmap_teleop.ros.params import load_yaml_parameters
 
 INTERFACES = (MODE_SWITCHING, *LEARNED_MAPS)  # in study order: the baseline first
@@ -118,6 +120,29 @@ def _string(text: str):
 LOCKSTEP_WALL_FACTOR = 10.0  # a lockstep trial may take this many times its user time in wall time
 
 
+def sim_times(stamps: list[float], outcome: dict, dt: float) -> dict:
+    """A lockstep run's times in the sim's: ticks (hand poses, one per tick, stamped in wall
+    time) between the trial's start and each event, times dt."""
+    def ticks_until(t: float) -> int:
+        return bisect.bisect_right(stamps, t) - bisect.bisect_right(stamps, outcome["t_start"])
+
+    times = {k: None if v is None else ticks_until(outcome["t_start"] + v) * dt
+             for k, v in outcome.get("times", {}).items()}
+    return {"sim_s": ticks_until(outcome["t_end"]) * dt, "sim_times": times}
+
+
+def in_sim_time(outcome: dict | None, messages: list, dt: float) -> dict | None:
+    """A lockstep trial's outcome with its times on the sim's clock: the task monitor stamps
+    events by the wall clock, which a loaded machine stretches; one joint state per sim tick
+    counts the sim's time (sim_times). The wall-clock figures stay as wall_duration, wall_times."""
+    if outcome is None or "t_start" not in outcome or "t_end" not in outcome:
+        return outcome
+    stamps = [t_ns * 1e-9 for topic, _, t_ns, _ in messages if topic == topics.root_name(topics.JOINT_STATES)]
+    sim = sim_times(stamps, outcome, dt)
+    return {**outcome, "duration": sim["sim_s"], "times": sim["sim_times"],
+            "wall_duration": outcome.get("duration"), "wall_times": outcome.get("times"), "clock": "sim"}
+
+
 def run_trial(spec: TrialSpec, bag: Path | str | None = None, quiet: bool = True) -> TrialRecord:
     """Run one trial (in real time, or in lockstep on the sim's clock); write its bag to `bag`
     (a new folder) unless None."""
@@ -126,7 +151,7 @@ def run_trial(spec: TrialSpec, bag: Path | str | None = None, quiet: bool = True
 
     with LiveGraph(trial_graph(spec), domain_id=spec.domain_id, quiet=quiet, hold=("sim_user",)) as graph:
         study, user = graph["study"], graph["sim_user"]
-        progress = _progress_listener(study, "/sim_user/progress")
+        progress = _progress_listener(study, "sim_user/progress")
         graph.discover()
         graph.spin_until(study.monitor_available, 5.0)
         study.start()
@@ -155,7 +180,10 @@ def run_trial(spec: TrialSpec, bag: Path | str | None = None, quiet: bool = True
         messages = study.stop()
         watch = graph["trial_watch"]
         watch.tally.close(watch.now())
-        record = TrialRecord(spec, study.outcome, dict(progress) or user.progress(), list(study.events),
+        outcome = study.outcome
+        if spec.lockstep:
+            outcome = in_sim_time(outcome, messages, sim_tick_s(spec.sim))
+        record = TrialRecord(spec, outcome, dict(progress) or user.progress(), list(study.events),
                              elapsed, ended_by, 0, "", watch.tally.summary())
     if bag is not None and messages:
         bag = Path(bag)
