@@ -3,13 +3,14 @@
     .venv/bin/python bench/robustness_report.py [--out docs/robustness.md] [--only WORD]
 
 Each row of the table is one attack on the package (bad messages, stamps, floods, a frozen
-or killed node, concurrent resets, bad model files, bad training data, nonsense
-parameters, two commanders) and is *run by the tests that assert it*: the script runs
-their pytest node ids in this process (one pytest session) and reads back what each test
-measured (the `observed` property it records with pytest's `record_property`: stop times,
-memory, messages) and whether it passed. An attack "held" when every test of its row
-passed; a row that did not hold says why (the first line of the failure). So the report
-and the suite cannot disagree: the figures are those of the assertions.
+or killed node, concurrent resets, bad model files, bad training data, nonsense parameters
+and params files, two commanders, a full disk under the recorder) and is *run by the tests
+that assert it*: the script runs their pytest node ids in this process (one pytest
+session) and reads back what each test measured (the `observed` property it records with
+pytest's `record_property`: stop times, memory, messages) and whether it passed. An attack
+"held" when every test of its row passed; a row that did not hold says why (the first line
+of the failure). So the report and the suite cannot disagree: the figures are those of the
+assertions.
 
 It prints the Markdown table and writes it, with a header naming the machine and the date,
 to --out (default docs/robustness.md). About 3 minutes on a 2-core machine.
@@ -98,6 +99,46 @@ ATTACKS = [
            ("test/test_joy_input_axis_beyond.py",)),
     Attack("Two nodes commanding the arm", "sim_robot WARNs naming both publishers' nodes, once per change",
            ("test/test_sim_two_commanders.py",)),
+    # Issue 27, the second round.
+    Attack("Joint training data in degrees, or joint 4 above its URDF limit",
+           "`train` exit 2, one line naming the demo, the joint and the range (suggesting degrees when "
+           "they fit); `--allow-out-of-limits` trains with a WARNING (was: exit 0, no word)",
+           ("test/test_train_implausible_data.py::test_demos_in_degrees_are_refused_suggesting_radians",
+            "test/test_train_implausible_data.py::test_joint_above_its_limit_is_refused_naming_demo_joint_and_range",
+            "test/test_train_implausible_data.py::test_allow_out_of_limits_trains_and_warns")),
+    Attack("Joint training data at an implausible sample period (ms given as s, 20x too fast, 90x too slow)",
+           "`train` exit 2 naming the period, or the joint beyond its velocity limit",
+           ("test/test_train_implausible_data.py::test_an_implausible_sample_period_is_refused",)),
+    Attack("record_demo on a full disk (1 MB tmpfs) or in a read-only folder",
+           "the demo ends with what was committed (it loads), ~/status ERROR with the reason, ~/stop "
+           "success false with it, ~/start refused with the reason until there is room, then records; "
+           "the writer thread lives (was: it died, later demos lost quietly)",
+           ("test/test_record_demo_write_errors.py",)),
+    Attack("Two commanders streaming on the command topic (a second commander beside the first, or a "
+           "running mapper)", "the first keeps the arm (the second's commands are refused by publisher "
+           "GID), CONFLICTING_COMMANDERS (WARN) naming the ignored node, once per change; the second "
+           "takes over after arbitration_timeout (was: 97-131 of ~260 ticks jumped > 0.05 rad/s)",
+           ("test/test_sim_conflicting_commanders.py",)),
+    Attack("Allow-listed map with velocity_scale 9e27, or an SCN map not zero at rest",
+           "refused at load (allow-listed or not), the mapper in one FATAL line; the check off loads "
+           "with an ERROR line (was: loaded, full joint speed at a 1e-9 stick)",
+           ("test/test_model_file_plausibility.py::test_huge_velocity_scale_refused_even_when_allow_listed",
+            "test/test_model_file_plausibility.py::test_scn_not_zero_at_rest_refused",
+            "test/test_model_file_plausibility.py::test_mapper_refuses_implausible_map_in_one_fatal_line",
+            "test/test_model_file_plausibility.py::test_plausibility_off_loads_loudly")),
+    Attack("Model file with code in `__setstate__`",
+           "torch.jit.load runs only on files whose digest is trusted (an untrusted one is refused unread); "
+           "with the check off the log says loading runs the file's code",
+           ("test/test_safety_model_check.py::test_tampered_file_is_refused",
+            "test/test_safety_model_check.py::test_mapper_refuses_an_untrusted_model_and_loads_a_trusted_one",
+            "test/test_model_file_plausibility.py::test_check_off_says_loading_runs_the_files_code")),
+    Attack("Garbage, binary or unreadable params file (`--ros-args --params-file F`)",
+           "one FATAL line naming the file and the parser's reason, exit 1, no traceback (was: an "
+           "RCLError traceback)", ("test/test_params_file_errors.py",)),
+    Attack("`-p model:=` a 3 GB file, or a folder",
+           "refused from its stat, unread (over model_max_bytes, 64 MB; 'is a directory')",
+           ("test/test_model_file_plausibility.py::test_oversized_file_refused_unread",
+            "test/test_model_file_plausibility.py::test_directory_refused_as_a_directory")),
 ]
 
 
@@ -173,7 +214,8 @@ def main(argv: list[str] | None = None) -> int:
             "# Robustness report\n\n"
             "What the package does under attack: bad messages and stamps, floods, a frozen or killed\n"
             "node, concurrent resets, bad model files, bad training data, nonsense parameters and\n"
-            "two commanders. Each row is run by the tests that assert it (listed in\n"
+            "params files, two commanders, a full disk under the recorder. Each row is run by the\n"
+            "tests that assert it (listed in "
             "`bench/robustness_report.py`, which generated this file: "
             "`.venv/bin/python bench/robustness_report.py`);\n"
             "*observed* holds the figures those tests measured on this run, *held* says every test of\n"

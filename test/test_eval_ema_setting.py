@@ -10,6 +10,7 @@ from actionmap_teleop.cli.evaluate import parse_args, settings_from
 from actionmap_teleop.data.preprocess import GAMMA, default_ema, ema_label, parse_ema
 from actionmap_teleop.eval.experiments.datasets import DataSizes, ema_of, load_dataset
 from actionmap_teleop.eval.experiments.suite import Lab
+from actionmap_teleop.robot.profile import load_profile
 from actionmap_teleop.train.pipeline import prepare_data
 from actionmap_teleop.train.sources import parse_source
 
@@ -58,7 +59,8 @@ def test_maps_of_other_preprocessing_get_other_cache_files(tmp_path):
 
 
 def _npz(path, rng):
-    trajs = {f"demo{i}": np.cumsum(rng.normal(scale=0.01, size=(200, 7)), axis=0) for i in range(3)}
+    home = load_profile("panda").home_pose()  # a walk from home stays within the joint limits
+    trajs = {f"demo{i}": home + np.cumsum(rng.normal(scale=0.01, size=(200, 7)), axis=0) for i in range(3)}
     np.savez(path, sample_period=0.01, **trajs)
     return path
 

@@ -106,7 +106,7 @@ def test_directory_refused_as_a_directory(tmp_path: Path) -> None:
         load_map(tmp_path)
 
 
-def test_oversized_file_refused_unread(tmp_path: Path) -> None:
+def test_oversized_file_refused_unread(tmp_path: Path, record_property) -> None:
     big = tmp_path / "big.pt"
     subprocess.run(["truncate", "-s", "3G", str(big)], check=True)  # sparse: no disk used
     script = textwrap.dedent(f"""
@@ -128,6 +128,8 @@ def test_oversized_file_refused_unread(tmp_path: Path) -> None:
     assert "over the limit of 67108864" in values["REFUSED"], out
     assert int(values["GROWTH_KB"]) < 20_000, out  # unread: not the 3 GB, nor 64 MB of it
     assert float(values["SECONDS"]) < 1.0, out
+    record_property("observed", f"3 GB model file refused unread in {float(values['SECONDS']) * 1e3:.1f} ms, "
+                                f"RSS +{int(values['GROWTH_KB']) / 1024:.1f} MB (was: 14 s, 3.3 GB)")
 
 
 @pytest.mark.parametrize("name", BUNDLED)

@@ -72,7 +72,8 @@ def _run(arbitration_timeout: float):
     return probe, statuses, fight, alone
 
 
-def test_the_first_commander_keeps_the_arm_and_the_second_takes_over_after_the_timeout() -> None:
+def test_the_first_commander_keeps_the_arm_and_the_second_takes_over_after_the_timeout(
+        record_property) -> None:
     probe, statuses, (f0, f1), (a0, a1) = _run(0.5)
     during = _velocities(probe, f0 + 0.05, f1)
     assert len(during) > 50
@@ -94,9 +95,13 @@ def test_the_first_commander_keeps_the_arm_and_the_second_takes_over_after_the_t
     assert len(after) > 30
     np.testing.assert_allclose(after, np.tile(SECOND, (len(after), 1)), atol=1e-9)
     assert any(line.startswith("no conflicting commander") for line in probe.logs), probe.logs
+    record_property("observed", f"two commanders, arbitration on: largest per-tick jump {jump:.3g} rad/s "
+                                f"over {len(during)} ticks (the first's command only), "
+                                "CONFLICTING_COMMANDERS (WARN) naming /intruder, 1 log line; the second "
+                                "takes over after the timeout")
 
 
-def test_without_arbitration_the_commanders_fight() -> None:
+def test_without_arbitration_the_commanders_fight(record_property) -> None:
     """The baseline (`arbitration_timeout: 0`, the old behaviour): the newest command wins each tick."""
     probe, statuses, (f0, f1), _ = _run(0.0)
     during = _velocities(probe, f0 + 0.05, f1)
@@ -104,6 +109,8 @@ def test_without_arbitration_the_commanders_fight() -> None:
     print(f"arbitration off: largest per-tick velocity jump {jumps.max():.3g} rad/s; "
           f"{int(np.sum(jumps > 0.05))} of {len(jumps)} ticks jumped by more than 0.05 rad/s")
     assert jumps.max() > 0.5  # between FIRST and SECOND
+    record_property("observed", f"baseline, arbitration off: largest jump {jumps.max():.3g} rad/s, "
+                                f"{int(np.sum(jumps > 0.05))} of {len(jumps)} ticks jumped > 0.05 rad/s")
     assert not any(read_status(m)[0] == StatusCode.CONFLICTING_COMMANDERS for m in statuses)
 
 

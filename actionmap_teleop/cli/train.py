@@ -16,12 +16,13 @@ SHA-256, command and metrics, as models/MANIFEST.json): a mapper allow list for 
 Not a ROS node: it reads data, trains (train.pipeline.train_to_file, the fast loop of
 train.loop, with the arguments as one train.settings.TrainSettings, checked there) and
 writes <file.pt>, <stem>.report.json and <stem>.loss.png (each atomically). Bad data are
-refused before training (exit 2), as is a run whose loss turns NaN/Inf (exit 2, nothing
-written). Processes, the native step and the GEMM precision are chosen for this CPU unless
-given (train.autotune: its features and a short, cached calibration; one log line says what
-and why). Ctrl-C finishes the current epoch and exports the best model so far (exit 130,
-the only way to get 130); a second Ctrl-C stops at once, still exporting the best finished
-epoch.
+refused before training (exit 2), data beyond the arm's joint limits or at an implausible
+period among them (data.plausibility; --allow-out-of-limits trains anyway, warning), as is
+a run whose loss turns NaN/Inf (exit 2, nothing written). Processes, the native step and
+the GEMM precision are chosen for this CPU unless given (train.autotune: its features and
+a short, cached calibration; one log line says what and why). Ctrl-C finishes the current
+epoch and exports the best model so far (exit 130, the only way to get 130); a second Ctrl-C
+stops at once, still exporting the best finished epoch.
 """
 
 from __future__ import annotations
@@ -71,6 +72,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--robot", default="panda",
                         help="the arm the data are of and the map drives: a robot profile's name "
                         "(config/robots/) or file (default panda)")
+    parser.add_argument("--allow-out-of-limits", action="store_true",
+                        help="train on joint data beyond the robot's position or velocity limits or at an "
+                        "implausible sample period (refused by default: degrees, a period in ms); "
+                        "each problem is logged as a WARNING")
     parser.add_argument("--odd-loss", action="store_true",
                         help='add the odd regulariser (the "(Loss)" variants)')
     parser.add_argument("--lipschitz", type=float, default=None, metavar="λ",
@@ -178,7 +183,8 @@ def main(args: list[str] | None = None) -> int:
     previous = signal.signal(signal.SIGINT, on_sigint)
     try:
         split = prepare_data(settings.data, seed=settings.seed, batch_size=settings.batch_size,
-                             robot=ns.robot)
+                             robot=ns.robot, allow_out_of_limits=ns.allow_out_of_limits,
+                             log=lambda text: print(f"train: WARNING: {text}", file=sys.stderr, flush=True))
         if stop.is_set():
             print("train: interrupted before training; nothing written", file=sys.stderr)
             return EXIT_INTERRUPTED

@@ -6,6 +6,7 @@ Subscribes  `joint_state_topic` (sensor_msgs/JointState) of the sim or of a real
             e.g. one in gravity compensation moved by hand (kinesthetic teaching);
             `joy_topic` (sensor_msgs/Joy) when `record_button` >= 0.
 Services    ~/start, ~/stop (std_srvs/Trigger): begin / end a demonstration.
+Publishes   ~/status (diagnostic_msgs/DiagnosticStatus): IDLE, RECORDING or ERROR (write errors).
 
 Segmentation: a demonstration starts on ~/start or a press of `record_button` (press
 edges toggle: press to start, press again to stop) and ends on ~/stop or the next press.
@@ -35,6 +36,15 @@ the demo is dropped. When a demo ends the bag is closed (metadata.yaml written):
 (SIGINT, SIGTERM) while recording, the current demo is saved and the node waits for the
 writer before it is destroyed.
 
+Write errors (a full disk, a read-only folder): ~/start opens the bag before it replies, so
+it fails with the reason when the bag cannot be made. A write or commit that fails later
+ends the demo then and there with what was committed (the bag is left unfinished, which
+joint_bags reads), logs one ERROR and turns `~/status` to ERROR with the reason; the next
+~/stop replies success: false with it, and the next ~/start tries again (it works once there
+is room). ~/stop replies once the bag is closed, with the outcome. The writer thread
+survives any error. `~/status` (diagnostic_msgs/DiagnosticStatus, on a change and every
+second): IDLE or RECORDING (level OK), or ERROR until a demo starts again.
+
 Which joints: `robot` (read-only, default panda) names the arm's profile (robot/profile.py);
 with `joint_names` left at the Panda's seven (the default) on another robot, its profile's
 arm joints are recorded, the columns `train --robot <robot> --data bags:...` reads.
@@ -48,11 +58,14 @@ from __future__ import annotations
 
 import gc
 import queue
+import shutil
 import threading
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState, Joy
 from std_srvs.srv import Trigger
@@ -60,17 +73,20 @@ from std_srvs.srv import Trigger
 from actionmap_teleop.data.joint_bags import MotionDetector, demo_name, next_demo_index
 from actionmap_teleop.joy.bag import JOINT_STATE_TYPE, BagStream, stamp_ns
 from actionmap_teleop.joy.msgs import JOY_QOS
-from actionmap_teleop.robot.panda import ARM_JOINTS
-from actionmap_teleop.robot.profile import load_profile
+from actionmap_teleop.robot.profile import default_profile, load_profile
+from actionmap_teleop.ros import topics
 from actionmap_teleop.ros.node import PackageNode
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.runner import run_node
+from actionmap_teleop.ros.status import HARDWARE_ID
 from actionmap_teleop.ros.throttled_log import ThrottledLogger
 
 NODE_NAME = "record_demo"
 SPEED_WINDOW = 0.05  # s over which auto-segmentation measures joint speed
 STALE_WARNING = 1.0  # s without a usable joint state while recording -> warn
 COMMIT_PERIOD = 0.25  # s between commits of the bag being recorded: what a crash can lose
+WRITER_WAIT = 30.0  # s a start or stop waits for the writer to open or close its bag
+STATUS_PERIOD = 1.0  # s between ~/status messages that repeat the state (a change goes at once)
 
 PARAMS = [
     Param("output_dir", str, "directory of the demo_NNN bags ('~' expanded; created if missing)",
@@ -114,6 +130,10 @@ class _Segment:
     held: list | None = None  # auto: samples since a rest began, (arrival ns, JointState, sample ns)
     started_ns: int = 0  # node clock
     failed: bool = field(default=False, compare=False)  # writer thread: the bag could not be written
+    error: str = ""  # why, for the service reply and ~/status
+    opened: threading.Event = field(default_factory=threading.Event, compare=False)  # writer: open tried
+    done: threading.Event = field(default_factory=threading.Event, compare=False)  # writer: closed
+    result: tuple[bool, str] = (False, "")  # the close's outcome, once done
 
 
 def _rejection(msg: JointState, names: tuple[str, ...]) -> str | None:
@@ -134,7 +154,7 @@ def recorded_joints(robot: str, joint_names) -> tuple[str, ...]:
     """The joints to record: `joint_names`, or the robot's arm joints where they are left at
     the Panda's default and the robot is another arm."""
     names = tuple(str(n) for n in joint_names)
-    if names == tuple(ARM_JOINTS) and robot != "panda":
+    if names == default_profile().arm_joints and robot != default_profile().name:
         return load_profile(robot).arm_joints
     return names
 
@@ -145,7 +165,8 @@ class RecordDemoNode(PackageNode):
         self.throttled = ThrottledLogger(self.get_logger())
         self.params = p = declare_parameters(self, PARAMS, f"{NODE_NAME}.yaml", overrides)
         self.output_dir = Path(p["output_dir"]).expanduser()
-        self.topic = p["joint_state_topic"]
+        self.topic = self.resolve_topic_name(p["joint_state_topic"])  # as logged: /left/joint_states
+        self.bag_name = topics.root_name(self.topic)  # the demo loaders read /joint_states in any namespace
         self.joint_names = recorded_joints(p["robot"], p["joint_names"])
         if not self.joint_names:
             raise ValueError("record_demo: joint_names is empty")
@@ -169,6 +190,9 @@ class RecordDemoNode(PackageNode):
         self._writer.start()
         self.skipped = 0  # all skipped messages since start-up
         self.received = 0
+        self.error = ""  # the last write error, until a demo starts again: ~/status says ERROR
+        self._status_pub = topics.advertise(self, DiagnosticStatus, "~/status", topics.STATUS_QOS)
+        self._status_sent: tuple[str, str, int] | None = None  # (code, reason, monotonic ns)
 
         qos = QoSProfile(
             history=HistoryPolicy.KEEP_LAST,
@@ -215,9 +239,17 @@ class RecordDemoNode(PackageNode):
             self._reserved.add(index)
             now = self._now()
             self._segment = seg = _Segment(index, demo_name(index), trigger, started_ns=now)
+            self._queue.put(("open", seg))  # before any write of it
             for item in pre_roll or ():
                 self._emit(seg, item)
             self._last_motion_ns = now
+        if not seg.opened.wait(WRITER_WAIT):
+            self._write_failed(seg, None, f"the writer did not open {seg.name} in {WRITER_WAIT:g} s")
+        if seg.failed:
+            with self._lock:
+                self._reserved.discard(index)
+                self._armed = False  # auto: try again after the next rest, not on every moving sample
+            return False, f"cannot record {seg.name}: {seg.error}"
         text = f"recording {demo_name(index)} ({trigger})"
         self.get_logger().info(text)
         return True, text
@@ -226,7 +258,7 @@ class RecordDemoNode(PackageNode):
         with self._lock:
             seg, self._segment = self._segment, None
             if seg is None:
-                return False, "not recording"
+                return False, f"not recording: {self.error}" if self.error else "not recording"
             self._armed = False  # a demo stopped mid-motion must not restart by itself at once
             held, seg.held = seg.held or [], None
             if not trim:  # the rest held back is part of the demo after all
@@ -240,9 +272,12 @@ class RecordDemoNode(PackageNode):
                 return False, text
             duration = (seg.last_t - seg.first_t) * 1e-9
             self._queue.put(("close", seg, duration))
-        text = f"stopped {seg.name} ({reason}): writing {seg.samples} samples, {duration:.1f} s"
-        self.get_logger().info(text)
-        return True, text
+        self.get_logger().info(f"stopped {seg.name} ({reason}): writing {seg.samples} samples, "
+                               f"{duration:.1f} s")
+        if not seg.done.wait(WRITER_WAIT):
+            return False, f"stopped {seg.name} ({reason}): the writer did not finish it in {WRITER_WAIT:g} s"
+        ok, outcome = seg.result
+        return ok, f"stopped {seg.name} ({reason}): {outcome}"
 
     def _emit(self, seg: _Segment, item: tuple) -> None:
         """Send one sample to the writer (under the lock)."""
@@ -254,79 +289,103 @@ class RecordDemoNode(PackageNode):
 
     # --- writer thread ---------------------------------------------------------------------------
     def _write_loop(self) -> None:
-        """Write, commit and close bags in queue order; commit at least every COMMIT_PERIOD.
+        """Open, write, commit and close bags in queue order; commit at least every COMMIT_PERIOD.
 
         Writes commit when a commit is due; the node's tick (every 0.05 s) sends a "tick"
-        while recording, so a bag is committed on time when messages stop coming too.
+        while recording, so a bag is committed on time when messages stop coming too. A
+        write or commit that fails ends that demo (`_write_failed`); nothing ends the loop
+        but the None of close().
         """
-        streams: dict[str, BagStream] = {}
+        streams: dict[str, tuple[_Segment, BagStream]] = {}
         while True:
             op = self._queue.get()
             if op is None:
                 return
-            if op[0] == "tick":
-                for st in streams.values():
-                    self._guard(st.path.name, st.commit_if_due)
-                continue
-            self._guard(op[1].name, self._handle, op, streams)
+            try:
+                if op[0] == "tick":
+                    for seg, st in list(streams.values()):
+                        self._disk(seg, st, streams, st.commit_if_due)
+                else:
+                    self._handle(op, streams)
+            except Exception as err:  # noqa: BLE001 - the writer thread must keep going
+                self.get_logger().error(f"record_demo writer: {op[0]}: {err!r}")
 
-    def _handle(self, op: tuple, streams: dict[str, BagStream]) -> None:
+    def _handle(self, op: tuple, streams: dict[str, tuple[_Segment, BagStream]]) -> None:
         kind, seg = op[0], op[1]
-        if kind == "write":
-            if seg.failed:
-                return
-            stream = streams.get(seg.name)
-            if stream is None:
-                stream = streams[seg.name] = self._open_stream(seg)
-            if stream is not None:
-                t_ns, msg, _ = op[2]
-                try:
-                    stream.write(self.topic, JOINT_STATE_TYPE, t_ns, msg)
-                except Exception as err:  # noqa: BLE001 - keep what is committed, say so, go on
-                    seg.failed = True
-                    self.get_logger().error(f"failed to write {seg.name} ({stream.committed} samples "
-                                            f"committed and kept in {stream.path}): {err}")
+        if kind == "open":
+            try:
+                stream = self._open_stream(seg)
+                if stream is not None:
+                    streams[seg.name] = (seg, stream)
+                    with self._lock:
+                        self.error = ""  # a bag opened: recording again (a later failure says so)
+            finally:
+                seg.opened.set()
             return
-        stream = streams.pop(seg.name, None)
+        if kind == "write":
+            entry = streams.get(seg.name)
+            if entry is not None and not seg.failed:
+                t_ns, msg, _ = op[2]
+                self._disk(seg, entry[1], streams, entry[1].write, self.bag_name, JOINT_STATE_TYPE, t_ns, msg)
+            return
+        entry = streams.pop(seg.name, None)
         try:
             if kind == "discard":
-                if stream is not None:
-                    stream.discard()
+                if entry is not None:
+                    entry[1].discard()
                 return
-            self._finish(seg, stream, op[2])
+            seg.result = self._finish(seg, entry[1] if entry else None, op[2])
         finally:
             with self._lock:
                 self._reserved.discard(seg.index)
+            seg.done.set()
+
+    def _disk(self, seg: _Segment, stream: BagStream, streams: dict, action, *args) -> None:
+        """Run a write or commit of `seg`'s bag; one that fails ends the demo with what was committed."""
+        try:
+            action(*args)
+        except Exception as err:  # noqa: BLE001 - sqlite3/OSError: disk full, read-only, gone
+            streams.pop(seg.name, None)
+            stream.abandon()
+            self._write_failed(seg, stream, f"{err}")
 
     def _open_stream(self, seg: _Segment) -> BagStream | None:
         path = self.output_dir / seg.name
         try:
             return BagStream(path, COMMIT_PERIOD)
         except Exception as err:  # noqa: BLE001 - a failed open must be reported, not kill the thread
-            seg.failed = True
-            self.get_logger().error(f"failed to save {seg.name} to {path}: {err}")
+            shutil.rmtree(path, ignore_errors=True)  # nothing was committed to it
+            self._write_failed(seg, None, f"cannot create a bag in {path}: {err}")
             return None
 
-    def _finish(self, seg: _Segment, stream: BagStream | None, duration: float) -> None:
+    def _write_failed(self, seg: _Segment, stream: BagStream | None, why: str) -> None:
+        """End `seg` for good: ERROR on ~/status, the reason for the next service reply and the log."""
+        if stream is not None:
+            why = (f"writing {seg.name} failed: {why}; the demo ended with its {stream.committed} committed "
+                   f"sample(s), kept in {stream.path} (an unfinished bag: train's bags: source reads it)")
+        with self._lock:
+            seg.failed, seg.error = True, why
+            if self._segment is seg:
+                self._segment = None
+                self._armed = False
+            self.error = why
+        self.get_logger().error(why)
+
+    def _finish(self, seg: _Segment, stream: BagStream | None, duration: float) -> tuple[bool, str]:
+        """Close `seg`'s bag: (saved, what to reply)."""
         if stream is None or seg.failed:
-            if stream is not None:
-                self._guard(seg.name, stream.close)
-            return  # the error was logged when it happened
+            return False, seg.error or f"{seg.name} has no bag"
         try:
             samples = stream.close()
         except Exception as err:  # noqa: BLE001 - a failed write must be reported, not kill the thread
-            self.get_logger().error(f"failed to save {seg.name} to {stream.path}: {err}")
-            return
+            stream.abandon()
+            self._write_failed(seg, stream, f"closing it: {err}")
+            return False, seg.error
         skipped = f", {seg.skipped} message(s) skipped" if seg.skipped else ""
         self.saved.append(SavedDemo(seg.name, stream.path, samples, duration, seg.skipped))
-        self.get_logger().info(
-            f"saved {seg.name}: {samples} samples, {duration:.1f} s{skipped} -> {stream.path}")
-
-    def _guard(self, name: str, action, *args) -> None:
-        try:
-            action(*args)
-        except Exception as err:  # noqa: BLE001 - the writer thread must keep going
-            self.get_logger().error(f"writing {name}: {err}")
+        text = f"saved {seg.name}: {samples} samples, {duration:.1f} s{skipped} -> {stream.path}"
+        self.get_logger().info(text)
+        return True, text
 
     # --- callbacks -------------------------------------------------------------------------------
     def _now(self) -> int:
@@ -397,8 +456,30 @@ class RecordDemoNode(PackageNode):
         response.success, response.message = self.stop_demo("stop service")
         return response
 
+    def _publish_status(self) -> None:
+        """~/status: IDLE or RECORDING (OK), or ERROR with the last write error until a demo
+        starts again; at once on a change, else every STATUS_PERIOD."""
+        seg = self._segment
+        if self.error:
+            level, code, reason = DiagnosticStatus.ERROR, "ERROR", self.error
+        elif seg is not None:
+            level, code, reason = DiagnosticStatus.OK, "RECORDING", f"recording {seg.name} ({seg.trigger})"
+        else:
+            level, code, reason = DiagnosticStatus.OK, "IDLE", f"{len(self.saved)} demo(s) saved"
+        now = time.monotonic_ns()
+        sent = self._status_sent
+        if sent is not None and sent[:2] == (code, reason) and now - sent[2] < STATUS_PERIOD * 1e9:
+            return
+        self._status_sent = (code, reason, now)
+        values = {"code": code, "recording": seg.name if seg is not None else "",
+                  "saved": str(len(self.saved))}
+        self._status_pub.publish(DiagnosticStatus(
+            level=level, name=self.get_fully_qualified_name(), message=f"{code}: {reason}",
+            hardware_id=HARDWARE_ID, values=[KeyValue(key=k, value=v) for k, v in values.items()]))
+
     def _tick(self) -> None:
         now = self._now()
+        self._publish_status()
         seg = self._segment
         if seg is None:
             return

@@ -15,17 +15,21 @@ import signal
 import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from actionmap_teleop.ros.lean_executor import make_executor, raise_as_shutdown_if_dead
+from actionmap_teleop.ros.params import ParamsFileError, check_params_file, params_files, rcl_init_reason
 
 SHUTDOWN_POLL_S = 0.1
 SIGNAL_SHUTDOWN_WAIT_S = 1.0  # the longest wait for it (a KeyboardInterrupt of no signal: nothing shuts down)
+RCLError = _rclpy.RCLError
 
 
 def freeze_startup_objects() -> None:
@@ -122,12 +126,22 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None) -> in
     """Init rclpy, build the node, spin it until Ctrl-C; return the process exit code.
 
     A node that cannot start (bad model file, bad parameter) logs why in one FATAL line
-    of its own logger and exits 1, so nothing is left commanding the robot. SIGINT and
-    SIGTERM end the spin; then, and after an error in spin, the node's `on_exit` runs
-    while it can still publish (the module docstring), and the exit code is 0.
+    of its own logger and exits 1 (a garbage, binary or unreadable --params-file, or other
+    arguments rcl refuses, before any node exists: the executable's logger), so nothing is
+    left commanding the robot. SIGINT and SIGTERM end the spin; then, and after an error in
+    spin, the node's `on_exit` runs while it can still publish (the module docstring), and the exit code is 0.
     """
     stop = StopSignal()
-    rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+    args = args if args is not None else sys.argv
+    try:
+        for path in params_files(args):
+            check_params_file(path)
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except (ParamsFileError, RCLError) as err:  # before any node: the executable's name is its logger
+        reason = err if isinstance(err, ParamsFileError) else rcl_init_reason(err)
+        logger = rclpy.logging.get_logger(Path(args[0]).stem if args else "actionmap_teleop")
+        logger.fatal(f"cannot start: {reason}")
+        return 1
     node = None
     try:
         node = make_node()

@@ -40,7 +40,7 @@ import numpy as np
 import torch
 
 from ..data.demos import Demonstrations, file_sha256
-from ..data.preprocess import EMA_AUTO, GAMMA, TupleSplit, default_ema, parse_ema, split_tuples
+from ..data.preprocess import EMA_AUTO, GAMMA, STRIDE, TupleSplit, default_ema, parse_ema, split_tuples
 from ..maps.lipschitz import max_jacobian_norm
 from ..maps.losses import oddness_residual
 from ..maps.model_file import ActionMap, export_map, load_map, robot_record
@@ -49,7 +49,7 @@ from ..robot.profile import RobotProfile, load_profile
 from .atomic import atomic_write, remove_stale, scratch_dir
 from .loop import EpochStats, TrainResult, train_map
 from .settings import TrainSettings
-from .sources import DataError, load_source, parse_source
+from .sources import DataError, check_plausible, load_source, parse_source
 
 REPORT_FORMAT = 1
 # Below this (rad per stride, on every joint of every training tuple) the demonstrations do not
@@ -74,18 +74,22 @@ def report_paths(out: Path | str) -> tuple[Path, Path]:
 
 def prepare_data(
     data: str | Demonstrations, *, seed: int = 0, batch_size: int = 256, joint_space: bool = True,
-    ema: str = EMA_AUTO, robot: RobotProfile | str = "panda",
+    ema: str = EMA_AUTO, robot: RobotProfile | str = "panda", allow_out_of_limits: bool = False,
+    log: Callable[[str], None] | None = None,
 ) -> TupleSplit:
     """Checked, preprocessed and split tuples; DataError (with the reason) for unusable data.
 
     robot: the arm the data are of (a profile or its name, robot/profile.py): joint-space data
     must name its arm joints, in order. ema: "auto" (the source's SOURCE_EMA default; γ = 0.2
-    for Demonstrations given as such), "none" or a γ."""
+    for Demonstrations given as such), "none" or a γ. Joint-space data beyond the arm's limits, or
+    at an implausible period (data.plausibility), are refused unless allow_out_of_limits, which
+    passes each reason to `log` (default: a logging warning) instead."""
     label = data.source if isinstance(data, Demonstrations) else data
     try:
         profile = robot if isinstance(robot, RobotProfile) else load_profile(robot)
     except (ValueError, FileNotFoundError, OSError) as err:
         raise DataError(f"--data {label!r}: --robot {robot}: {err}") from err
+    src = None
     if isinstance(data, Demonstrations):
         demos, label, gamma = data, data.source, GAMMA
     else:
@@ -108,6 +112,8 @@ def prepare_data(
             f"--data {label!r}: columns {demos.joint_names or f'({demos.dim} unnamed)'} are not the "
             f"{_arm_name(profile)}'s arm joints {', '.join(profile.arm_joints)}"
         )
+    if joint_space:
+        check_plausible(demos, src, profile, label, stride=STRIDE, allow=allow_out_of_limits, log=log)
     try:
         split = split_tuples(demos, gamma=gamma, seed=seed, min_train_tuples=batch_size)
     except ValueError as err:
