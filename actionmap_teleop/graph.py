@@ -77,14 +77,14 @@ class NodeSpec:
     def build(self, context) -> Any:
         return node_class(self.name)(context=context, overrides=dict(self.overrides) or None)
 
-    def command(self, python: str = sys.executable) -> list[str]:
-        """The node as its own process, as its executable would run it, overrides as `-p`."""
+    def command(self, python: str = sys.executable, namespace: str = "/") -> list[str]:
+        """The node as its own process, as its executable would run it, overrides as `-p`,
+        in `namespace` (`-r __ns:=...`)."""
+        ros_args = namespace_args(namespace)[1:]  # without its "--ros-args": one for all below
+        for key, value in self.overrides.items():
+            ros_args += ["-p", f"{key}:={_ros_arg_value(value)}"]
         cmd = [python, "-m", f"actionmap_teleop.nodes.{NODES[self.name][0]}"]
-        if self.overrides:
-            cmd.append("--ros-args")
-            for key, value in self.overrides.items():
-                cmd += ["-p", f"{key}:={_ros_arg_value(value)}"]
-        return cmd
+        return cmd + ["--ros-args", *ros_args] if ros_args else cmd
 
 
 def _ros_arg_value(value: Any) -> str:
@@ -265,6 +265,20 @@ def with_overrides(specs: Iterable[NodeSpec], overrides: dict[str, dict[str, Any
 # --- running a graph in this process -------------------------------------------------------------
 
 
+def namespace_args(namespace: str = "/") -> list[str]:
+    """The ROS arguments that put a process's (or a context's) nodes in `namespace`; none for the root.
+    Raises ValueError for a name ROS would refuse (rcl's own check, so the message is ROS's)."""
+    if namespace in ("", "/"):
+        return []
+    from rclpy.validate_namespace import validate_namespace
+
+    try:
+        validate_namespace(namespace)
+    except Exception as err:  # rclpy's InvalidNamespaceException
+        raise ValueError(f"namespace {namespace!r}: {str(err).splitlines()[0]}") from None
+    return ["--ros-args", "-r", f"__ns:={namespace}"]
+
+
 def keep_discovery_local() -> None:
     """Teleop traffic stays on this machine unless the user chose otherwise."""
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -294,12 +308,16 @@ class LiveGraph:
     Nodes are built in the order given; if one fails to build, those already built are
     destroyed and the error propagates. `hold` names nodes that are built but not added to
     the executor until `start(name)` (a simulated user whose clock starts with the trial).
+    `namespace` (e.g. "/left") puts every node there, as `-r __ns:=/left` would: their relative
+    topics and services move with it (/left/joy, /left/joint_states, ...), so two graphs run
+    side by side on one domain.
     """
 
     def __init__(self, specs: Iterable[NodeSpec] = (), *, domain_id: int | None = None,
-                 quiet: bool = False, hold: Iterable[str] = ()) -> None:
+                 quiet: bool = False, hold: Iterable[str] = (), namespace: str = "/") -> None:
         self.specs = list(specs)
         self.domain_id = domain_id
+        self.namespace = namespace
         self.quiet = quiet
         self.hold = set(hold)
         self.nodes: list = []
@@ -314,7 +332,7 @@ class LiveGraph:
         self._quiet = quiet_loggers() if self.quiet else contextlib.nullcontext()
         self._quiet.__enter__()
         self.context = Context()
-        rclpy.init(args=[], context=self.context, domain_id=self.domain_id)
+        rclpy.init(args=namespace_args(self.namespace), context=self.context, domain_id=self.domain_id)
         self.executor = make_executor(self.context)
         try:
             for spec in self.specs:
@@ -385,12 +403,13 @@ class LiveGraph:
 
 
 def start_processes(specs: Iterable[NodeSpec], env: dict[str, str] | None = None,
-                    logs: dict[str, IO] | None = None) -> dict[str, subprocess.Popen]:
-    """Each node as its own process (stdout and stderr to logs[name], else discarded)."""
+                    logs: dict[str, IO] | None = None, namespace: str = "/") -> dict[str, subprocess.Popen]:
+    """Each node as its own process in `namespace` (stdout and stderr to logs[name], else discarded)."""
     env = dict(os.environ if env is None else env)
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     procs = {}
     for spec in specs:
         out = (logs or {}).get(spec.name, subprocess.DEVNULL)
-        procs[spec.name] = subprocess.Popen(spec.command(), env=env, stdout=out, stderr=subprocess.STDOUT)
+        procs[spec.name] = subprocess.Popen(spec.command(namespace=namespace), env=env, stdout=out,
+                                            stderr=subprocess.STDOUT)
     return procs

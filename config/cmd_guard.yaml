@@ -3,7 +3,7 @@
 cmd_guard:
   ros__parameters:
     input_topic: "~/commands"   # /cmd_guard/commands (follows the node's name and namespace)
-    output_topic: /forward_velocity_controller/commands
+    output_topic: forward_velocity_controller/commands
     timeout: 0.1                # s without a valid command -> zeros; older commands (DDS source stamp) refused
     check_rate_hz: 200.0        # watchdog checks: the arm stops within timeout + one check period
     zero_repeats: 3             # zeros sent when the stream stops, one per check period, then nothing

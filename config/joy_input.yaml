@@ -2,8 +2,8 @@
 # The action has as many components as `axes` lists (2 for the learned maps).
 joy_input:
   ros__parameters:
-    joy_topic: /joy
-    action_topic: /action
+    joy_topic: joy
+    action_topic: action
     realtime_priority: 0      # SCHED_FIFO priority (1-99) of the process; 0 = normal scheduling
     axes: [0, 1]              # Joy axis of each action component (-1: component is 0)
     scale: [1.0, 1.0]         # per component, after the dead zone

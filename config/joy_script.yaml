@@ -7,7 +7,7 @@ joy_script:
       [2.0, [0.8, 0.0], []], [2.0, [0.5, 0.5], []], [0.5, [0.0, 0.0], []]]"
     script_file: ""           # YAML/JSON file with the script; when set, used instead of script
     rate_hz: 50.0
-    topic: /joy
+    topic: joy
     loop: false
     wait_for_subscribers: 1
     frame_id: joy

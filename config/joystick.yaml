@@ -7,5 +7,5 @@ joystick:
     deadzone: 0.05            # of the [-1, 1] range; the rest is rescaled to reach ±1
     autorepeat_rate: 20.0     # Hz; keeps the stream fresh for mapper/mode_switch timeouts (0.2 s)
     coalesce_interval: 0.001  # s; axis events this close together go out as one message
-    topic: /joy
+    topic: joy
     frame_id: joy

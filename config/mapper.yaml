@@ -20,7 +20,7 @@ mapper:
     zero_offset: true         # AE only: subtract f(x, 0) so a released stick is zero
     shaper: true              # bound each command's change by the arm's acceleration/jerk limits; a halt decelerates
     shaper_limit_scale: 1.0   # fraction of those limits (and of the velocity limits) the shaper allows
-    action_topic: /action
-    joint_state_topic: /joint_states
-    command_topic: /forward_velocity_controller/commands
-    robot_status_topic: /sim_robot/status
+    action_topic: action
+    joint_state_topic: joint_states
+    command_topic: forward_velocity_controller/commands
+    robot_status_topic: sim_robot/status

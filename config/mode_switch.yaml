@@ -18,12 +18,12 @@
 mode_switch:
   ros__parameters:
     robot: panda              # the arm's profile (config/robots/): its joints, limits, kinematics
-    joy_topic: /joy
-    joint_state_topic: /joint_states
-    command_topic: /forward_velocity_controller/commands
-    mode_topic: /mode_switch/mode
-    reset_service: /reset
-    robot_status_topic: /sim_robot/status   # relays the sim's COLLISION_REFUSED
+    joy_topic: joy
+    joint_state_topic: joint_states
+    command_topic: forward_velocity_controller/commands
+    mode_topic: mode_switch/mode
+    reset_service: reset
+    robot_status_topic: sim_robot/status   # relays the sim's COLLISION_REFUSED
 
     axis_horizontal: 0        # stick left/right
     axis_vertical: 1          # stick forward/back

@@ -15,13 +15,13 @@ sim_robot:
     scene_file: ""            # empty = the package's config/scene.yaml
     viewer: false             # MuJoCo passive viewer; needs a DISPLAY
     dynamics: false           # true: the arm follows commands through its velocity servos (URDF inertias, 1 kHz), with lag
-    command_topic: /forward_velocity_controller/commands
-    joint_state_topic: /joint_states
-    hand_pose_topic: /hand_pose
-    gripper_topic: /gripper/command
-    reset_service: /reset
+    command_topic: forward_velocity_controller/commands
+    joint_state_topic: joint_states
+    hand_pose_topic: hand_pose
+    gripper_topic: gripper/command
+    reset_service: reset
     cup_object: cup           # the scene's cup whose task state is published ("" = none)
-    cup_state_topic: /cup_state  # std_msgs/String JSON (actionmap_teleop.task.snapshot), for task_monitor
-    cup_pose_topic: /cup_pose    # geometry_msgs/PoseStamped in panda_link0
-    robot_description_topic: /robot_description  # std_msgs/String URDF, latched (robot_state_publisher's)
-    scene_markers_topic: /scene_markers          # visualization_msgs/MarkerArray in panda_link0, latched
+    cup_state_topic: cup_state  # std_msgs/String JSON (actionmap_teleop.task.snapshot), for task_monitor
+    cup_pose_topic: cup_pose    # geometry_msgs/PoseStamped in panda_link0
+    robot_description_topic: robot_description  # std_msgs/String URDF, latched (robot_state_publisher's)
+    scene_markers_topic: scene_markers          # visualization_msgs/MarkerArray in panda_link0, latched

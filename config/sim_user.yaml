@@ -38,7 +38,7 @@ sim_user:
     press_s: 0.08             # a press: 80 ms down, 80 ms up
     joy_axes: 6               # the Logitech Extreme 3D Pro's layout (config/mode_switch.yaml)
     joy_buttons: 12
-    joy_topic: /joy
-    joint_state_topic: /joint_states
-    cup_state_topic: /cup_state
-    mode_topic: /mode_switch/mode
+    joy_topic: joy
+    joint_state_topic: joint_states
+    cup_state_topic: cup_state
+    mode_topic: mode_switch/mode

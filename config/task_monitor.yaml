@@ -2,13 +2,13 @@
 # the scoring rules: actionmap_teleop/task/monitor.py).
 task_monitor:
   ros__parameters:
-    snapshot_topic: /cup_state        # sim_robot's cup_state_topic (std_msgs/String, JSON)
-    mode_topic: /mode_switch/mode     # std_msgs/String, latched; label changes are mode switches
-    events_topic: /task/events        # std_msgs/String, one JSON object per event
-    outcome_topic: /task/outcome      # std_msgs/String, JSON, latched; one per finished trial
-    end_trial_service: /task/end_trial
+    snapshot_topic: cup_state        # sim_robot's cup_state_topic (std_msgs/String, JSON)
+    mode_topic: mode_switch/mode     # std_msgs/String, latched; label changes are mode switches
+    events_topic: task/events        # std_msgs/String, one JSON object per event
+    outcome_topic: task/outcome      # std_msgs/String, JSON, latched; one per finished trial
+    end_trial_service: task/end_trial
     reset_trial_service: ~/reset_trial  # = /task_monitor/reset_trial
-    robot_reset_service: /reset       # called by reset_trial; "" = reset_trial leaves the robot alone
+    robot_reset_service: reset       # called by reset_trial; "" = reset_trial leaves the robot alone
     start_on_launch: true             # trial 1 starts when the node starts
     first_trial: 1                    # the first trial's number (the study passes its own)
     pour_target: red_container

@@ -24,7 +24,7 @@ def key(qos: QoSProfile) -> tuple:
 
 
 def test_every_topic_has_its_documented_profile(tmp_path) -> None:
-    table = {row.topic: row for row in topics.QOS_TABLE}
+    table = {topics.root_name(row.topic): row for row in topics.QOS_TABLE}  # the rows are relative
     with RosGraph() as g:
         nodes = [g.add(SimRobotNode(context=g.context)), g.add(JoyInputNode(context=g.context)),
                  g.add(MapperNode(context=g.context, overrides=mapper_overrides(tmp_path))),
@@ -72,7 +72,8 @@ def test_incompatible_peers_are_reported(tmp_path) -> None:
         test.create_subscription(JointState, topics.JOINT_STATES, lambda m: None, latched)  # sim is volatile
 
         def warned(node: str, topic: str, policy: str) -> bool:
-            return any(m.name == node and m.level == Log.WARN and f"incompatible QoS on {topic}" in m.msg
+            return any(m.name == node and m.level == Log.WARN
+                       and f"incompatible QoS on {topics.root_name(topic)}:" in m.msg
                        and policy in m.msg and "NO messages" in m.msg for m in logs)
 
         assert g.spin_until(lambda: warned("mapper", topics.ACTION, "RELIABILITY"), 5.0), \

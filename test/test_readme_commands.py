@@ -33,6 +33,9 @@ def not_runnable(reason: str) -> tuple[str, str]:
 
 CLI = "test_ros2_cli_drives_the_arm.py::"
 ROS_PATH = covered(CLI + "test_ros2_run_topic_pub_service_call_and_params")  # the same steps, in a temp dir
+# The same processes and CLI call in a test, the nodes started as `python -m` (ros2 run's entry points)
+TWO_ARMS = covered("test_two_namespaces.py::test_a_stick_on_left_joy_moves_only_the_left_arm")
+TWO_TELEOPS = covered("test_two_namespaces.py::test_two_teleops_run_side_by_side")  # --duration 6
 HOW: dict[str, tuple[str, str]] = {
     # Quick start
     "make demo": covered("test_teleop_main_job.py::test_the_main_job_does_the_task"),
@@ -63,6 +66,15 @@ HOW: dict[str, tuple[str, str]] = {
     "ros2 run actionmap_teleop mapper": ROS_PATH,
     "ros2 run actionmap_teleop joy_player": not_runnable(
         "the same `ros2 run` as the three above (tested there); the player itself: test_joy_processes.py"),
+    # Two arms side by side
+    "ros2 run actionmap_teleop sim_robot --ros-args -r __ns:=/left": TWO_ARMS,
+    "ros2 run actionmap_teleop joy_input --ros-args -r __ns:=/left": TWO_ARMS,
+    "ros2 run actionmap_teleop mapper --ros-args -r __ns:=/left": TWO_ARMS,
+    "ros2 run actionmap_teleop sim_robot --ros-args -r __ns:=/right": TWO_ARMS,
+    "ros2 topic pub -w 1 -r 20 -t 60 /left/joy sensor_msgs/msg/Joy "
+    '"{header: {stamp: now}, axes: [0.0, 0.8]}"': TWO_ARMS,
+    ".venv/bin/teleop --namespace /left --map scn --user sim": TWO_TELEOPS,
+    ".venv/bin/teleop --namespace /right --map mode_switching --user sim": TWO_TELEOPS,
     # ... and from /opt/ros/jazzy
     "source /opt/ros/jazzy/setup.bash": not_runnable("no /opt/ros/jazzy here: ROS comes from the wheels"),
     "python3 -m venv --system-site-packages ~/ws/venv": not_runnable("the /opt/ros path (no ROS here)"),
@@ -112,8 +124,8 @@ HOW: dict[str, tuple[str, str]] = {
     ".venv/bin/evaluate all --ray ray://HEAD:10001 --threads 1 --out out/eval_all": not_runnable(
         "needs a cluster at HEAD and the hours of a full run"),
     # Your own arm
-    ".venv/bin/teleop --robot ur5 --map mode_switching --user sim":
-        covered("test_teleop_any_arm.py::test_teleop_drives_and_renders_the_ur5"),
+    ".venv/bin/teleop --robot ur5 --map scn":
+        covered("test_teleop_arm_demo.py::test_teleop_does_the_cup_task_on_the_arm"),
     # Layout: where RoboTasks9 comes from
     "git clone --depth 1 https://github.com/sayantanauddy/clfd-snode.git": not_runnable(
         "needs the network; the tests read the shared copy"),

@@ -135,10 +135,11 @@ def test_ros2_run_renamed_namespaced_remapped_with_a_params_file(ws: Workspace, 
     params.write_text("/**:\n  ros__parameters:\n    speed_scale: 0.5\n")
     log = tmp_path / "mapper.log"
     proc = ws.start("ros2 run actionmap_teleop mapper --ros-args -r __node:=mapper2 -r __ns:=/arm "
-                    f"-r /action:=/stick --params-file {params}", log)
+                    f"-r action:=/stick --params-file {params}", log)
     try:
         assert wait_for_log(log, "loaded SCN map", STARTUP_S, proc), log.read_text()
-        assert "/stick + /joint_states -> /forward_velocity_controller/commands" in log.read_text()
+        # The namespace moves the relative names; the remapped one goes where the rule says.
+        assert "/stick + /arm/joint_states -> /arm/forward_velocity_controller/commands" in log.read_text()
         got = ws.param("get", "/arm/mapper2", "speed_scale")
         assert got.returncode == 0 and "0.5" in got.stdout, got.stdout + got.stderr
     finally:

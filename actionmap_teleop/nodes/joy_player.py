@@ -16,7 +16,7 @@ then exits, while an embedding process (teleop) watches `finished` itself.
 Playback waits until `wait_for_subscribers` subscriptions have matched, so the first
 messages are not lost to DDS discovery.
 
-Paced playback (`pace_topic`, e.g. the sim's /joint_states): the player's clock is not the
+Paced playback (`pace_topic`, e.g. the sim's joint_states): the player's clock is not the
 node clock but advances `pace_period` s per message on that topic (one sim tick: the sim
 integrates a fixed 1 / rate_hz per tick), and the messages due are published right after
 each one. A recording of a run through the sim, timed in the sim's ticks, then replays
@@ -41,6 +41,7 @@ from sensor_msgs.msg import JointState, Joy
 from actionmap_teleop.joy.bag import read_joy_bag
 from actionmap_teleop.joy.msgs import JOY_QOS, make_joy
 from actionmap_teleop.resources import package_dir
+from actionmap_teleop.ros import topics
 from actionmap_teleop.ros.finite_joy_source import FiniteJoySource
 from actionmap_teleop.ros.lockstep import TICK_QOS, LockstepTicks
 from actionmap_teleop.ros.params import Param, declare_parameters
@@ -80,9 +81,10 @@ class JoyPlayerNode(FiniteJoySource):
         super().__init__(NODE_NAME, context=context, shutdown_when_finished=shutdown_when_finished)
         p = declare_parameters(self, PARAMS, f"{NODE_NAME}.yaml", overrides)
         self.bag_path = Path(p["bag_path"]) if p["bag_path"] else package_dir("bags", DEFAULT_BAG)
-        self.samples = read_joy_bag(self.bag_path, p["topic"])
+        bag_topic = topics.root_name(p["topic"])  # a bag holds root names (`joy` is /joy there)
+        self.samples = read_joy_bag(self.bag_path, bag_topic)
         if not self.samples:
-            raise ValueError(f"bag {self.bag_path} has no messages on {p['topic']}")
+            raise ValueError(f"bag {self.bag_path} has no messages on {bag_topic}")
         t0 = self.samples[0].t_ns
         # Due times relative to the start of a pass, already divided by the rate.
         self._offsets = [int((s.t_ns - t0) / p["rate"]) for s in self.samples]

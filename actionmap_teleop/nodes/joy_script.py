@@ -6,8 +6,10 @@
 Publishes   `topic` (sensor_msgs/Joy) at `rate_hz`, header stamped with the node clock.
 
 The script is a list of segments [duration_s, axes, buttons] (see actionmap_teleop.joy.script).
-On the command line, quote it twice as above: ROS parses a bare `[[...]]` as a YAML array,
-which is not a string. Timing runs on the node clock from the first message; a segment
+On the command line, quote it twice as above: ROS parses a bare `[[...]]` as a YAML array
+and flattens its nesting (rcl reads `[[1.0, [0.0, 1.0], []]]` as `[0.0, 1.0]`), so the
+script is lost before the node sees it; such a value is refused with the quoted form to use
+(SCRIPT_FORM). Timing runs on the node clock from the first message; a segment
 lasts until its share of the script has elapsed, so each message shows the segment of its
 time. At the end it publishes one all-zero Joy, logs "finished", sets `finished` and
 completes `done` (the executable exits), unless `loop` restarts it.
@@ -21,10 +23,13 @@ from sensor_msgs.msg import Joy
 from actionmap_teleop.joy.msgs import JOY_QOS, make_joy
 from actionmap_teleop.joy.script import ScriptedJoy, load_script_file, parse_script
 from actionmap_teleop.ros.finite_joy_source import FiniteJoySource
-from actionmap_teleop.ros.params import Param, declare_parameters
+from actionmap_teleop.ros.params import Param, ParameterError, declare_parameters
 from actionmap_teleop.ros.runner import run_node
 
 NODE_NAME = "joy_script"
+SCRIPT_FORM = ("the script is YAML in one string: quote it twice, "
+               "-p script:=\"'[[1.0, [0.0, 1.0], []], [0.5, [0.0, 0.0], [1]]]'\", "
+               "or put it in a file: -p script_file:=my_script.yaml")
 
 PARAMS = [
     Param("script", str, "YAML/JSON list of [duration_s, axes, buttons]", read_only=True),
@@ -52,10 +57,15 @@ class JoyScriptNode(FiniteJoySource):
         super().__init__(NODE_NAME, context=context, shutdown_when_finished=shutdown_when_finished)
         try:
             p = declare_parameters(self, PARAMS, f"{NODE_NAME}.yaml", overrides)
+        except ParameterError as err:
+            if err.name != "script":
+                raise
+            # rcl has already flattened a bare [[...]]: what arrived is not the script, so no
+            # guess at it; say how to pass it.
+            raise ValueError(f"parameter script is not a string (ROS read it as {err.value!r}): "
+                             f"{SCRIPT_FORM}") from None
         except InvalidParameterTypeException as err:
-            raise ValueError(
-                f"{err}; pass the script as a string, e.g. -p script:=\"'[[1.0, [0.0, 1.0], []]]'\""
-            ) from None
+            raise ValueError(f"{err}; {SCRIPT_FORM}") from None
         # A script file, when given, wins over the `script` string (which has a demo default).
         segments = load_script_file(p["script_file"]) if p["script_file"] else parse_script(p["script"])
         self.script = ScriptedJoy(segments)
@@ -92,6 +102,7 @@ class JoyScriptNode(FiniteJoySource):
         if state is None:
             self._finish()
             return
+        self.debug_every("segment", lambda: f"t = {t:.2f} s: axes {state[0]}, buttons {state[1]}")
         self.pub.publish(make_joy(now.to_msg(), *state, self.frame_id))
         self.published += 1
 

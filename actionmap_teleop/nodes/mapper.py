@@ -28,9 +28,11 @@ clock (the sim waits for the answer; a slow source must not change the run).
 The model file is loaded only after its SHA-256 is found in the bundled
 models/MANIFEST.json or in `model_allow_list` (actionmap_teleop.safety.model_check);
 `verify_model: false` skips that, with an error-level log line, for development only (loading
-then runs the file's code). A file over `model_max_bytes` or a folder is refused from its stat,
-unread. A map must also be plausible (maps.model_file.check_plausible: scales in range, probed
-velocities within a multiple of the limits, zero at a = 0 as its kind promises), trusted or
+then runs the file's code). An untrusted file stops the node with one FATAL line that says how
+to trust it (untrusted_hint: `sha256sum ... >> my_maps.txt`, `model_allow_list`). A file
+over `model_max_bytes` or a folder is refused from its stat, unread. A map must also be
+plausible (maps.model_file.check_plausible: scales in range, probed velocities within a
+multiple of the limits, zero at a = 0 as its kind promises), trusted or
 not; `map_plausibility_check: false` skips that, loudly.
 The file is read once: the digest checked and the map loaded are of the same bytes, and
 the log names the real path (symlinks resolved) of the file they came from.
@@ -53,7 +55,7 @@ from sensor_msgs.msg import JointState, Joy
 
 from actionmap_teleop.control.map_command import MapCommand
 from actionmap_teleop.maps.model_file import ActionMap, load_node_map
-from actionmap_teleop.resources import model_file
+from actionmap_teleop.resources import bundled_map_file
 from actionmap_teleop.robot.profile import load_profile
 from actionmap_teleop.ros import topics
 from actionmap_teleop.ros.command_output import ROBOT_PARAM, SHAPER_PARAMS, CommandOutput
@@ -64,6 +66,7 @@ from actionmap_teleop.ros.realtime import REALTIME_PRIORITY, CycleMonitor, reque
 from actionmap_teleop.ros.runner import run_node
 from actionmap_teleop.ros.status import StatusCode, StatusPublisher, fresh_refusal, read_status
 from actionmap_teleop.ros.throttled_log import ThrottledLogger
+from actionmap_teleop.safety.model_check import ModelCheckError
 from actionmap_teleop.safety.motion_status import motion_status
 
 PARAMS = [
@@ -101,6 +104,13 @@ PARAMS = [
 Halt = tuple[StatusCode, str]
 
 
+def untrusted_hint(path: str) -> str:
+    """How to trust a map of one's own (`train` prints its sha256), for the refusal's FATAL line."""
+    return (f"to trust it, list its digest: `sha256sum {path} >> my_maps.txt` (train printed it; "
+            "a `train --all-kinds` folder's MANIFEST.json also serves), then "
+            "`-p model_allow_list:=my_maps.txt`; `-p verify_model:=false` skips the check (development only)")
+
+
 class MapperNode(PackageNode):
     def __init__(self, *, context=None, overrides: dict | None = None) -> None:
         super().__init__("mapper", context=context)
@@ -111,7 +121,9 @@ class MapperNode(PackageNode):
         # One state per step: extra intra-op threads only spin and steal the other nodes' CPU.
         torch.set_num_threads(1)
         self.robot = load_profile(p["robot"])
-        path = p["model"] or str(model_file(p["default_model"]))
+        path = p["model"] or str(bundled_map_file(p["default_model"], self.robot.name))
+        self.get_logger().debug(f"model {path}: " + ("the `model` parameter" if p["model"] else
+                                f"`model` is empty, so the bundled default_model {p['default_model']}"))
         self.map = self._load_model(path)  # refuses another robot's map: nothing published yet
         self.joints = list(self.robot.arm_joints)  # the map's too (checked on load)
         self.command = MapCommand(self.map, p["speed_scale"], p["zero_offset"],
@@ -156,6 +168,7 @@ class MapperNode(PackageNode):
         if "input_timeout" in changes:
             self.timeout = changes["input_timeout"]
         self.output.apply(changes)
+        self.get_logger().debug(f"applied {', '.join(changes)} to the command and its output")
         # step_on_input is read from self.params, which declare_parameters keeps current.
 
     @property
@@ -173,7 +186,10 @@ class MapperNode(PackageNode):
     def _load_model(self, path: str) -> ActionMap:
         """Read the model file once; check the digest of those bytes and load the map from them,
         if it was trained for this robot (maps.model_file.check_robot)."""
-        return load_node_map(path, self.params, self.get_logger(), robot=self.robot, driver="this mapper")
+        try:
+            return load_node_map(path, self.params, self.get_logger(), robot=self.robot, driver="this mapper")
+        except ModelCheckError as err:  # name the way out: the allow list (or, for development, no check)
+            raise ModelCheckError(f"{err}; {untrusted_hint(path)}") from None
 
     def _on_action(self, msg: Joy) -> None:
         # The latest to arrive wins; its stamp, and the time it arrived, decide whether it is used.
@@ -249,6 +265,16 @@ class MapperNode(PackageNode):
         if resumed:
             self.get_logger().info("input fresh: commanding motion")
         self._report_motion(command, shaped.scale, now)
+        self.debug_every("move", lambda: self._motion_debug(inputs[1], shaped.scale, now))
+
+    def _motion_debug(self, action: np.ndarray, accel_scale: float, now: Time) -> str:
+        """Why the mapper moves: fresh inputs (their ages against the timeout) and the command's scales."""
+        age = "" if self.lockstep else (
+            f"action {(now - Time.from_msg(self.action.header.stamp)).nanoseconds * 1e-9:.3f} s old, "
+            f"joint state {(now - Time.from_msg(self.state.header.stamp)).nanoseconds * 1e-9:.3f} s old "
+            f"(timeout {self.timeout:g} s), ")
+        return (f"moving: inputs fresh, {age}a = {np.round(action, 3).tolist()}, "
+                f"shaper scale {accel_scale:.3g}")
 
     def _report_motion(self, command, accel_scale: float, now: Time) -> None:
         refused = fresh_refusal(self.robot_status, now, self.timeout)
@@ -268,6 +294,8 @@ class MapperNode(PackageNode):
         elif code != self.halt_code:  # once per change of why, not per new age in the same reason
             self.get_logger().info(f"halted: {reason}")
         self.halt_reason, self.halt_code = reason, code
+        self.debug_every("halt", lambda: f"halted ({code.name}): {reason}"
+                         + ("; decelerating" if decelerating else ""))
         if decelerating:
             self.status.publish(code, reason, decelerating="true")
         else:

@@ -8,10 +8,11 @@ Publishes   joint velocities (std_msgs/Float64MultiArray, one per arm joint of t
             latched (transient local), on every change and once a second.
 Calls       the reset service (std_srvs/Trigger) on the reset button, asynchronously.
 
-Buttons act on press edges: `next_mode_button` / `previous_mode_button` cycle through
-the six modes (wrapping around), `reset_button` resets the robot. After a reset the
-node holds still until the stick has been centred, so a stick that is still deflected
-does not drive the freshly reset robot away. `enable_button` (-1: none) is a deadman.
+Buttons act on press edges, as joy_teleop counts them: a press is the first message with the
+button down, so one already held in the first Joy counts. `next_mode_button` /
+`previous_mode_button` cycle through the six modes (wrapping around), `reset_button` resets
+the robot. After a reset the node holds still until the stick has been centred, so a stick
+that is still deflected does not drive the freshly reset robot away. `enable_button` (-1: none) is a deadman.
 The stick-to-twist mapping of each mode is documented in `actionmap_teleop.cartesian.modes`.
 
 Stopping: when the joystick input goes stale (no Joy for `input_timeout` s, by arrival
@@ -218,6 +219,7 @@ class ModeSwitchNode(PackageNode):
         the shaper's on (ros.command_output)."""
         self._check_buttons({**self._p, **changes})
         self._output.apply(changes)
+        self.get_logger().debug(f"applied {', '.join(changes)} (read where used, from the next message)")
 
     def on_exit(self) -> None:
         """ros.runner, before the context goes: decelerate, then zeros (ros.command_output).
@@ -268,17 +270,19 @@ class ModeSwitchNode(PackageNode):
             self._request_reset()
         step = int(self._param("next_mode_button") in pressed)
         step -= int(self._param("previous_mode_button") in pressed)
+        if pressed:
+            self.get_logger().debug(f"buttons pressed: {sorted(pressed)}")
         if step:
-            self._mode = next_mode(self._mode, step)
+            before, self._mode = self._mode, next_mode(self._mode, step)
+            self.get_logger().debug(f"mode {before.label} -> {self._mode.label}: "
+                                    + ("next" if step > 0 else "previous") + "_mode_button pressed")
             self.get_logger().info(f"mode {self._mode.label}")
             self._publish_mode()
 
     def _pressed_edges(self, buttons: list[int]) -> set[int]:
-        """Buttons that went down since the last message; none on the first message,
-        so a button already held when the node starts does not fire."""
-        if self._prev_buttons is None:
-            return set()
-        prev = self._prev_buttons
+        """Buttons that went down since the last message. Before the first message every button
+        counts as up (joy_teleop's convention): a button held in the first Joy is a press."""
+        prev = self._prev_buttons or []
         return {i for i, b in enumerate(buttons) if b and not (i < len(prev) and prev[i])}
 
     def _on_joint_state(self, msg: JointState) -> None:
@@ -403,12 +407,16 @@ class ModeSwitchNode(PackageNode):
         if status.warning is not None:
             self.throttled.warn(*status.warning)
         self.status.publish(status.code, status.reason, **status.values)
+        self.debug_every("move", lambda: f"moving in mode {self._mode.label}: inputs fresh, stick "
+                         f"({self._h:.3f}, {self._v:.3f}), twist {np.round(twist, 3).tolist()}, "
+                         f"status {status.code.name}")
 
     def _halt(self, code: StatusCode, reason: str) -> None:
         """Decelerate within the limits, then zero `zero_repeats` times (one per period), then
         nothing."""
         if not self._output.halted:
             self.get_logger().info(f"stopping: {reason}")
+        self.debug_every("halt", lambda: f"halted ({code.name}): {reason}")
         self._hold.reset()  # moving again latches a fresh reference
         if self._stop():
             self.status.publish(code, reason, decelerating="true")

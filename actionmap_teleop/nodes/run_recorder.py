@@ -34,14 +34,14 @@ RECORD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=
 
 RECORDED: tuple[tuple[type, str, str, QoSProfile], ...] = (
     (JointState, topics.JOINT_STATES, "sensor_msgs/msg/JointState", RECORD_QOS),
-    (String, run_log.CUP_STATE, "std_msgs/msg/String", RECORD_QOS),
+    (String, topics.CUP_STATE, "std_msgs/msg/String", RECORD_QOS),
     (Joy, topics.JOY, "sensor_msgs/msg/Joy", JOY_QOS),
     (Joy, topics.ACTION, "sensor_msgs/msg/Joy", RECORD_QOS),
     (Bool, topics.GRIPPER_COMMAND, "std_msgs/msg/Bool", RECORD_QOS),
     (String, topics.MODE, "std_msgs/msg/String", topics.MODE_QOS),
     (DiagnosticStatus, topics.ROBOT_STATUS, "diagnostic_msgs/msg/DiagnosticStatus", RECORD_QOS),
-    (String, run_log.TASK_EVENTS, "std_msgs/msg/String", RECORD_QOS),
-    (String, run_log.TASK_OUTCOME, "std_msgs/msg/String", RECORD_QOS),
+    (String, topics.TASK_EVENTS, "std_msgs/msg/String", RECORD_QOS),
+    (String, topics.TASK_OUTCOME, "std_msgs/msg/String", RECORD_QOS),
 )
 
 
@@ -49,13 +49,17 @@ class RunRecorderNode(PackageNode):
     def __init__(self, *, context=None, overrides: dict | None = None) -> None:
         super().__init__(NODE_NAME, context=context)
         self.info: dict[str, Any] = {"source": "teleop", **(overrides or {})}
+        if self.get_namespace() != "/":  # the bag's topics are the root names (topics.root_name)
+            self.info.setdefault("namespace", self.get_namespace())
         self.messages: list[tuple[str, str, int, Any]] = []
         for msg_type, topic, type_name, qos in RECORDED:
             self.create_subscription(msg_type, topic, self._recorder(topic, type_name), qos)
 
     def _recorder(self, topic: str, type_name: str):
+        name = topics.root_name(topic)  # the bag's name in any namespace (render reads /joint_states)
+
         def on_message(msg) -> None:
-            self.messages.append((topic, type_name, self.get_clock().now().nanoseconds, msg))
+            self.messages.append((name, type_name, self.get_clock().now().nanoseconds, msg))
 
         return on_message
 

@@ -23,10 +23,10 @@ from actionmap_teleop.ros.node import PackageNode
 from actionmap_teleop.ros.status import StatusTally, read_status
 
 NODE_NAME = "trial_watch"
-RESET_TRIAL_SERVICE = "/task_monitor/reset_trial"  # config/task_monitor.yaml's ~/reset_trial
-END_TRIAL_SERVICE = "/task/end_trial"
-EVENTS_TOPIC = "/task/events"
-OUTCOME_TOPIC = "/task/outcome"
+RESET_TRIAL_SERVICE = "task_monitor/reset_trial"  # config/task_monitor.yaml's ~/reset_trial
+END_TRIAL_SERVICE = "task/end_trial"
+EVENTS_TOPIC = topics.TASK_EVENTS
+OUTCOME_TOPIC = topics.TASK_OUTCOME
 
 
 class TrialWatchNode(PackageNode):
@@ -56,8 +56,12 @@ class TrialWatchNode(PackageNode):
             self.outcome = doc
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
-        t = self.now()
+        # /diagnostics is one topic for the whole system: tally only this graph's namespace
+        # (a status is named by its node's fully qualified name), not an arm beside it.
+        t, namespace = self.now(), self.get_namespace()
         for status in msg.status:
+            if (status.name.rpartition("/")[0] or "/") != namespace:
+                continue
             code, _ = read_status(status)
             if code is not None:
                 self.tally.add(status.name, code, t)

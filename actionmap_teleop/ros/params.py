@@ -15,7 +15,11 @@ What `ros2 param` says is what the node does:
   changes (the hook raises ValueError to refuse them; it must leave the node as it was
   then), updates the dict it returned at start-up and logs old -> new;
 - every other parameter is declared read-only and a set is refused with
-  "read-only: restart the node to change it".
+  "read-only: restart the node to change it";
+- `use_sim_time` is read-only and false (SIM_TIME_REASON): `-p use_sim_time:=true` stops the
+  node with one FATAL line, and a set is refused with that reason.
+
+At `--log-level debug` each parameter's value and where it came from is logged, and each refusal.
 
 A value outside `range` is impossible and refused; a value inside it but outside `sane` is
 merely odd (e.g. a joystick scale of 1e9): it is accepted with a WARN naming the parameter,
@@ -32,6 +36,7 @@ parameters the node does not declare get a warning naming them.
 from __future__ import annotations
 
 import array
+import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -45,6 +50,12 @@ from rclpy.parameter import Parameter
 from actionmap_teleop.resources import config_file
 
 READ_ONLY_REASON = "read-only: restart the node to change it"
+USE_SIM_TIME = "use_sim_time"
+# Why every node here refuses sim time: their staleness checks and sim_robot's command age
+# compare stamps with the wall clock, and nothing here publishes /clock (the timers would stop).
+SIM_TIME_REASON = ("use_sim_time is read-only and false: this package runs on the wall clock "
+                   "(its input timeouts compare stamps with it; nothing here publishes /clock, "
+                   "so its timers would stop)")
 
 # Parameter names the ROS client library handles itself (rclpy's TimeSource, QoS overrides).
 _ROS_OWN = ("use_sim_time", "start_type_description_service")
@@ -191,6 +202,71 @@ def load_yaml_parameters(path: Path, node_name: str | None = None) -> dict[str, 
     return params
 
 
+class ParamsFileError(ValueError):
+    """A `--params-file` that cannot be read as ROS parameters: names the file and why."""
+
+
+def params_files(args: list[str]) -> list[str]:
+    """The files given as `--params-file F` among the ROS arguments (after --ros-args)."""
+    files, ros = [], False
+    for i, word in enumerate(args):
+        if word == "--ros-args":
+            ros = True
+        elif word == "--":
+            ros = False
+        elif ros and word == "--params-file" and i + 1 < len(args):
+            files.append(args[i + 1])
+    return files
+
+
+def check_params_file(path: str) -> None:
+    """ParamsFileError unless `path` is readable UTF-8 YAML whose top level maps node names to
+    sections (rcl checks the sections). rcl's own message for such a file ("Error parsing a
+    event near line 0") names neither the byte nor the problem; an unreadable one is only
+    "Error opening YAML file"; a top level that is a plain string it accepts and ignores."""
+    try:
+        data = Path(path).read_bytes()
+    except OSError as err:
+        raise ParamsFileError(f"params file {path}: cannot read it: {err.strerror or err}") from err
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise ParamsFileError(f"params file {path}: not text (a binary file?): byte "
+                              f"0x{data[err.start]:02x} at offset {err.start} is not UTF-8") from err
+    try:
+        doc = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        problem = getattr(err, "problem", None) or str(err).splitlines()[0]
+        raise ParamsFileError(f"params file {path}: not YAML: {problem}{where}") from err
+    if doc is not None and not isinstance(doc, dict):
+        raise ParamsFileError(f"params file {path}: its top level is a {type(doc).__name__}, not node names "
+                              "mapping to ros__parameters (e.g. 'mapper: {ros__parameters: {rate_hz: 500}}')")
+    _check_sections(doc or {}, path, [])
+
+
+def _check_sections(doc: dict, path: str, keys: list[str]) -> None:
+    """Every value above `ros__parameters` is a mapping (namespaces, node names), as rcl needs;
+    said here so the line names the key (rcl: "Cannot have a value before ros__parameters")."""
+    for key, value in doc.items():
+        if key == "ros__parameters" and keys:
+            continue
+        where = "/".join(map(str, [*keys, key]))
+        if not isinstance(value, dict):
+            raise ParamsFileError(f"params file {path}: {where} holds {_show(value)[:60]}, not a node "
+                                  "section (node names, then ros__parameters, then the parameters)")
+        _check_sections(value, path, [*keys, str(key)])
+
+
+def rcl_init_reason(err: Exception) -> str:
+    """rcl's message for arguments it refused at init, without its C source locations."""
+    text = str(err).strip().removeprefix("failed to initialize rcl: ")
+    text = re.sub(r",? at /\S+:\d+", "", text)
+    m = re.match(r"Couldn't parse params file: '--params-file (.*?)'\. Error: (.*)", text, re.S)
+    return f"params file {m.group(1)}: {m.group(2).strip()}" if m else text
+
+
 ApplyHook = Callable[[dict[str, Any]], None]
 
 
@@ -209,11 +285,15 @@ def declare_parameters(
     missing = [p.name for p in params if p.name not in defaults]
     if missing:
         raise KeyError(f"config/{yaml_name} has no value for parameter(s) {', '.join(missing)}")
+    hold_wall_clock(node)
     command_line = _command_line_overrides(node)
     _warn_unknown(node, params, command_line, overrides or {})
     values: dict[str, Any] = {}
     for p in params:
         value = command_line[p.name].value if p.name in command_line else defaults[p.name]
+        source = ("command line" if p.name in command_line
+                  else "override" if p.name in (overrides or {}) else f"config/{yaml_name}")
+        node.get_logger().debug(f"parameter {p.name} = {_show(value)} (from the {source})")
         value = p.check(value, defaults[p.name])
         # The value is checked and typed here, so rclpy's own override (an int for a float
         # parameter would fail its type check) is not applied a second time.
@@ -223,6 +303,18 @@ def declare_parameters(
             node.get_logger().warn(odd)
     _LiveParameters(node, {p.name: p for p in params}, values, apply).register()
     return values
+
+
+def hold_wall_clock(node: Node) -> None:
+    """Refuse `use_sim_time:=true` at start-up and make it read-only (SIM_TIME_REASON), so a
+    `ros2 param set ... use_sim_time true` is refused instead of freezing the node."""
+    if not node.has_parameter(USE_SIM_TIME):
+        return
+    if node.get_parameter(USE_SIM_TIME).value is True:
+        raise ParameterError(USE_SIM_TIME, True, "is not supported", f"false ({SIM_TIME_REASON})")
+    if not node.describe_parameter(USE_SIM_TIME).read_only:  # a node may declare parameters twice
+        node.set_descriptor(USE_SIM_TIME, ParameterDescriptor(
+            type=Parameter.Type.BOOL.value, description=SIM_TIME_REASON, read_only=True))
 
 
 def _command_line_overrides(node: Node) -> Mapping[str, Parameter]:
@@ -286,6 +378,7 @@ class _LiveParameters:
             try:
                 changes[prm.name] = spec.check(prm.value, self.values[prm.name])
             except ParameterError as err:
+                self.node.get_logger().debug(f"refused to set {prm.name}: {err}")
                 return SetParametersResult(successful=False, reason=str(err))
         if not changes:
             return SetParametersResult(successful=True)
@@ -294,6 +387,7 @@ class _LiveParameters:
                 self.apply(changes)
             except ValueError as err:
                 names = ", ".join(changes)
+                self.node.get_logger().debug(f"the node refused {names}: {err}")
                 return SetParametersResult(successful=False, reason=f"refused {names}: {err}")
         for name, new in changes.items():
             old = self.values[name]
@@ -316,6 +410,10 @@ class _LiveParameters:
             if (not result.successful and check_read_only and parameter.name in self.specs
                     and not self.specs[parameter.name].live):
                 result.reason = f"{parameter.name} is {READ_ONLY_REASON}"
+            elif not result.successful and check_read_only and parameter.name == USE_SIM_TIME:
+                result.reason = SIM_TIME_REASON
+            if not result.successful:
+                node.get_logger().debug(f"refused to set {parameter.name}: {result.reason}")
             return result
 
         node._apply_descriptor = apply_descriptor

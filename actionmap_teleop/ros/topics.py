@@ -1,8 +1,13 @@
 """Default topic and service names and the QoS profiles every node uses.
 
-Names follow the ROS conventions: `/joy` from the joy driver, `/joint_states`, and
+Names follow the ROS conventions: `joy` from the joy driver, `joint_states`, and
 the ros2_control forward-command controller's `commands` topic for joint velocities.
-Every name is also a node parameter, so these are only the defaults.
+They are relative, so `-r __ns:=/left` moves a whole graph (`/left/joy`, `/left/joint_states`,
+...) and `-r joy:=/my_joy` remaps one; in the root namespace each resolves to the absolute
+name of before (`/joy`). Only /diagnostics stays absolute: diagnostic_updater publishes there
+and diagnostic_aggregator reads it, one topic for the whole system (each status is named by
+its node's fully qualified name, so /left/mapper and /right/mapper stay apart).
+Bags are files about one arm: their topics keep the root-namespace names (`root_name`).
 """
 
 from __future__ import annotations
@@ -30,19 +35,31 @@ from rclpy.type_support import check_is_valid_msg_type
 
 from actionmap_teleop.joy.msgs import JOY_QOS  # depth 10 like the joy driver: presses are not overwritten
 
-JOY = "/joy"
-ACTION = "/action"  # sensor_msgs/Joy with exactly n axes: the map's input
-JOINT_STATES = "/joint_states"
-JOINT_VELOCITY_COMMAND = "/forward_velocity_controller/commands"
-HAND_POSE = "/hand_pose"
-GRIPPER_COMMAND = "/gripper/command"  # std_msgs/Bool: True closes the fingers
-RESET_SERVICE = "/reset"
-MODE = "/mode_switch/mode"
+JOY = "joy"
+ACTION = "action"  # sensor_msgs/Joy with exactly n axes: the map's input
+JOINT_STATES = "joint_states"
+JOINT_VELOCITY_COMMAND = "forward_velocity_controller/commands"
+HAND_POSE = "hand_pose"
+GRIPPER_COMMAND = "gripper/command"  # std_msgs/Bool: True closes the fingers
+RESET_SERVICE = "reset"
+MODE = "mode_switch/mode"  # mode_switch's ~/mode, seen from its namespace
 STATUS = "~/status"  # diagnostic_msgs/DiagnosticStatus of every node that commands motion
-ROBOT_STATUS = "/sim_robot/status"  # the sim's status, read by mapper and mode_switch
+ROBOT_STATUS = "sim_robot/status"  # the sim's ~/status, read by mapper and mode_switch
 DIAGNOSTICS = "/diagnostics"  # diagnostic_msgs/DiagnosticArray: the same statuses, for diagnostic_aggregator
-ROBOT_DESCRIPTION = "/robot_description"  # std_msgs/String: the URDF the sim simulates (latched)
-SCENE_MARKERS = "/scene_markers"  # visualization_msgs/MarkerArray: the study scene (latched)
+ROBOT_DESCRIPTION = "robot_description"  # std_msgs/String: the URDF the sim simulates (latched)
+SCENE_MARKERS = "scene_markers"  # visualization_msgs/MarkerArray: the study scene (latched)
+CUP_STATE = "cup_state"  # std_msgs/String JSON: the sim's task state, for task_monitor
+TASK_EVENTS = "task/events"  # std_msgs/String JSON: task_monitor's events
+TASK_OUTCOME = "task/outcome"  # std_msgs/String JSON: task_monitor's outcome of a trial (latched)
+
+
+def root_name(topic: str) -> str:
+    """`topic` as a node in the root namespace resolves it (`joint_states` -> `/joint_states`).
+
+    Bags record each topic under this name whatever namespace recorded it: a bag is one arm's
+    run, and render, analyze and the demo loaders read it (and every older bag) by these names."""
+    return topic if topic.startswith("/") else "/" + topic
+
 
 # Control streams keep only the newest message: a late command is never worth queueing.
 CONTROL_QOS = QoSProfile(
@@ -98,16 +115,16 @@ QOS_TABLE: tuple[TopicQoS, ...] = (
              {"mapper": CONTROL_QOS, "mode_switch": SENSOR_QOS}, ("sim_robot",)),
     TopicQoS(JOINT_VELOCITY_COMMAND, "std_msgs/Float64MultiArray", CONTROL_QOS,
              {"sim_robot": CONTROL_QOS}, ("mapper", "mode_switch", "cmd_guard")),
-    TopicQoS("/cmd_guard/commands", "std_msgs/Float64MultiArray", CONTROL_QOS, {"cmd_guard": CONTROL_QOS},
+    TopicQoS("cmd_guard/commands", "std_msgs/Float64MultiArray", CONTROL_QOS, {"cmd_guard": CONTROL_QOS},
              ("mapper", "mode_switch")),
-    TopicQoS("/cmd_guard/status", "diagnostic_msgs/DiagnosticStatus", STATUS_QOS, {}, ("cmd_guard",)),
+    TopicQoS("cmd_guard/status", "diagnostic_msgs/DiagnosticStatus", STATUS_QOS, {}, ("cmd_guard",)),
     TopicQoS(HAND_POSE, "geometry_msgs/PoseStamped", CONTROL_QOS, {}, ("sim_robot",)),
     TopicQoS(GRIPPER_COMMAND, "std_msgs/Bool", CONTROL_QOS, {"sim_robot": CONTROL_QOS}, ()),
     TopicQoS(MODE, "std_msgs/String", MODE_QOS, {}, ("mode_switch",)),
-    TopicQoS("/cup_state", "std_msgs/String (JSON)", STATUS_QOS, {}, ("sim_robot",)),
-    TopicQoS("/cup_pose", "geometry_msgs/PoseStamped", CONTROL_QOS, {}, ("sim_robot",)),
-    TopicQoS("/mapper/status", "diagnostic_msgs/DiagnosticStatus", STATUS_QOS, {}, ("mapper",)),
-    TopicQoS("/mode_switch/status", "diagnostic_msgs/DiagnosticStatus", STATUS_QOS, {}, ("mode_switch",)),
+    TopicQoS(CUP_STATE, "std_msgs/String (JSON)", STATUS_QOS, {}, ("sim_robot",)),
+    TopicQoS("cup_pose", "geometry_msgs/PoseStamped", CONTROL_QOS, {}, ("sim_robot",)),
+    TopicQoS("mapper/status", "diagnostic_msgs/DiagnosticStatus", STATUS_QOS, {}, ("mapper",)),
+    TopicQoS("mode_switch/status", "diagnostic_msgs/DiagnosticStatus", STATUS_QOS, {}, ("mode_switch",)),
     TopicQoS(ROBOT_STATUS, "diagnostic_msgs/DiagnosticStatus", STATUS_QOS,
              {"mapper": STATUS_QOS, "mode_switch": STATUS_QOS}, ("sim_robot",)),
     TopicQoS(DIAGNOSTICS, "diagnostic_msgs/DiagnosticArray", STATUS_QOS, {},
@@ -129,7 +146,8 @@ def _incompatible_warning(node: Node, topic: str, qos: QoSProfile, other: str) -
     def warn(event) -> None:
         policy = qos_policy_name_from_kind(event.last_policy_kind)
         node.get_logger().warn(
-            f"incompatible QoS on {topic}: a {other} with a different {policy} policy was found; "
+            f"incompatible QoS on {node.resolve_topic_name(topic)}: "
+            f"a {other} with a different {policy} policy was found; "
             f"this node uses ({describe_qos(qos)}); NO messages will flow between them "
             f"(total incompatible {other}s: {event.total_count})"
         )

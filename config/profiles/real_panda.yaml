@@ -17,8 +17,8 @@ mapper:
     shaper: true
     shaper_limit_scale: 0.5   # half of Franka's velocity, acceleration and jerk limits
     zero_repeats: 10          # 10 ms of zeros at 1 kHz
-    command_topic: /cmd_guard/commands  # cmd_guard forwards them to the controller
-    joint_state_topic: /joint_states
+    command_topic: cmd_guard/commands  # cmd_guard forwards them to the controller
+    joint_state_topic: joint_states
 
 mode_switch:
   ros__parameters:
@@ -32,7 +32,7 @@ mode_switch:
     shaper: true
     shaper_limit_scale: 0.5
     zero_repeats: 10
-    command_topic: /cmd_guard/commands
+    command_topic: cmd_guard/commands
 
 joy_input:
   ros__parameters:
@@ -40,6 +40,6 @@ joy_input:
 
 cmd_guard:
   ros__parameters:
-    input_topic: /cmd_guard/commands
-    output_topic: /forward_velocity_controller/commands
+    input_topic: cmd_guard/commands
+    output_topic: forward_velocity_controller/commands
     timeout: 0.1              # s without a command -> zeros (the controller has no timeout)
