@@ -11,6 +11,8 @@ HEADINGS = [
     "# User study report",
     "## Success rates (per participant)",
     "### Pooled trials (Wilson intervals)",
+    "## Completion time (full successes)",
+    "## Trials not scored",
     "## NASA-TLX",
     "## Likert items",
     "## Friedman test (within subjects, the default analysis)",

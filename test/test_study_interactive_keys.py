@@ -48,7 +48,7 @@ def test_keys_and_typed_questionnaire(tmp_path: Path) -> None:
 
     typist = threading.Thread(target=experimenter, daemon=True)
     typist.start()
-    typed = iter(["", "y", "", "45", "35", "30", "25", "40", "20", "x", "6", "5", "4", "3", "2"])
+    typed = iter(["", "y", "", "n", "45", "35", "30", "25", "40", "20", "x", "6", "5", "4", "3", "2"])
     prompts: list[str] = []
 
     def input_fn(prompt: str) -> str:
@@ -70,6 +70,7 @@ def test_keys_and_typed_questionnaire(tmp_path: Path) -> None:
     os.close(write_fd)
     assert prompts[0].startswith("Press Enter to start trial 1/1 (training, 01:00)")
     assert "Redo it?" in prompts[1] and prompts[2].startswith("Press Enter to start trial 1/1")
+    assert "Redo it?" in prompts[3]  # a late e offers the redo too (answered n: scored, labelled)
     assert "r + Enter = reset" in shown and "reset: back to the home pose" in shown
     assert "unknown key 'x': r + Enter = reset" in shown  # the stray key got a hint
     assert "e + Enter again ends it" in shown  # the early e asked first
@@ -77,7 +78,7 @@ def test_keys_and_typed_questionnaire(tmp_path: Path) -> None:
     (trial,) = result.trials  # the early-ended attempt is no result
     assert trial.row["ended_by"] == "experimenter" and 5.0 <= float(trial.row["elapsed_s"]) < 30.0
     assert trial.row["study_resets"] == "0"  # the reset was in the attempt that was redone
-    trial_dir = result.folder.root / "trials" / "01_ae"
+    trial_dir = result.folder.root / "trials" / "01_A"
     assert (trial_dir / "bag.redone1").is_dir() and (trial_dir / "redone1.json").is_file()
     with result.folder.outcomes.open() as f:
         assert len(list(csv.DictReader(f))) == 1

@@ -19,7 +19,7 @@ TRIAL = Trial(7, "scl", "B", 3, TESTING, 3, 180.0)
 
 def _row(outcome):
     return outcome_row(
-        4, TRIAL, outcome, elapsed_s=179.96, ended_by="time", study_resets=1, bag="trials/07_scl/bag"
+        4, TRIAL, outcome, elapsed_s=179.96, ended_by="time", study_resets=1, bag="trials/07_B/bag"
     )
 
 
@@ -62,7 +62,7 @@ def test_missing_and_malformed_keys_are_named_not_guessed() -> None:
 def test_csv_and_folder_layout(tmp_path: Path) -> None:
     folder = participant_dir(tmp_path, 4)
     assert folder.root.name == "participant_04"
-    assert folder.bag(TRIAL) == folder.root / "trials" / "07_scl" / "bag"
+    assert folder.bag(TRIAL) == folder.root / "trials" / "07_B" / "bag"  # named by the blind label
     folder.root.mkdir()
     (folder.root / "schedule.json").write_text("{}")
     (tmp_path / "participant_x").mkdir()

@@ -59,14 +59,17 @@ def test_two_participants_on_a_terminal(tmp_path: Path) -> None:
     term = Terminal(argv(1, "--resume"))
     term.expect("picking up at trial 1 of 2: interface A, trial 1/2 (training)")
     term.expect("Press Enter to start trial 1/2")
-    term.send("e\n")  # typed at the prompt: the Enter starts the trial, the e is no key of the trial
+    term.send("e\n")  # typed at the prompt: only Enter on an empty line starts the trial
+    term.expect("'e' does not start the trial: Enter alone starts it")
+    term.expect("Press Enter to start trial 1/2")
+    term.send("\n")
     term.expect(": go!")
     time.sleep(2.0)
     term.send("\x03")
     assert term.wait() == 130
-    assert "its recording so far is kept in trials/01_ae/bag.interrupted1" in term.screen()
+    assert "its recording so far is kept in trials/01_A/bag.interrupted1" in term.screen()  # blind
     transcript.append(term.screen())
-    partial = study / "participant_01" / "trials" / "01_ae"
+    partial = study / "participant_01" / "trials" / "01_A"
     assert "/joint_states" in bag_topics(partial / "bag.interrupted1")
     assert (partial / "interrupted1.json").is_file()
     assert not (study / "participant_01" / "outcomes.csv").exists()

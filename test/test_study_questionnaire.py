@@ -115,3 +115,15 @@ def test_scripted_input(tmp_path: Path) -> None:
     f.write_text("questionnaires:\n  A: {tlx: {mental: 10}, likert: {}}\n")
     with pytest.raises(ValueError, match="answers.yaml: A: tlx missing"):
         ScriptedInput.load(f)
+
+
+def test_typed_answers_are_ascii_integers_and_can_be_corrected() -> None:
+    # '1e2', '４０' (full-width), '٤' (Arabic-Indic), '4.0' and ' 40x' are refused; 'b' goes back.
+    typed = iter(["1e2", "\uff14\uff10", "40", "31", "b", "30", "25", "20", "35", "15",
+                  "\u0664", "4.0", "5", "4", "6", "5", "7"])
+    shown: list[str] = []
+    answers = ask("interface B", lambda prompt: next(typed), shown.append)
+    assert answers == GOOD  # the 31 was corrected to 30
+    assert sum("whole number from 0 to 100" in s for s in shown) == 2
+    assert sum("whole number from 1 to 7" in s for s in shown) == 2
+    assert any("previous answer was 31" in s for s in shown)

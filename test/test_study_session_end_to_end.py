@@ -101,7 +101,7 @@ def test_one_participant_end_to_end(tmp_path: Path, capfd) -> None:
         ("4", "scn", "A", "testing"),
     ]
     assert [r["study_resets"] for r in rows] == ["0", "1", "0", "0"]
-    for r, trial in zip(rows, ("01_mode_switching", "02_mode_switching", "03_scn", "04_scn"), strict=True):
+    for r, trial in zip(rows, ("01_mode_switching", "02_mode_switching", "03_A", "04_A"), strict=True):
         bag = folder / "trials" / trial / "bag"
         assert r["bag"] == f"trials/{trial}/bag" and float(r["elapsed_s"]) == pytest.approx(1.5, abs=0.1)
         topics = bag_topics(bag)

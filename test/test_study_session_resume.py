@@ -81,8 +81,8 @@ def test_resume_runs_only_what_is_left(tmp_path: Path, capfd) -> None:
 
     with folder.outcomes.open() as f:
         rows = list(csv.DictReader(f))
-    assert [r["trial"] for r in rows] == ["1", "2", "3", "4"] and rows[3]["bag"] == "trials/04_scl/bag"
-    assert [p.name for p in (folder.root / "trials").iterdir()] == ["04_scl"]
+    assert [r["trial"] for r in rows] == ["1", "2", "3", "4"] and rows[3]["bag"] == "trials/04_A/bag"
+    assert [p.name for p in (folder.root / "trials").iterdir()] == ["04_A"]
     with folder.questionnaire.open() as f:
         q = list(csv.DictReader(f))
     assert [(r["label"], r["likert_undo"]) for r in q] == [("mode switching", "4"), ("A", "6")]

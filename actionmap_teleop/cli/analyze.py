@@ -12,10 +12,12 @@ significant. The paper's Kruskal–Wallis and Dunn tests follow, labelled as tre
 interfaces as independent groups, Dunn also only after a significant omnibus test.
 Success rates are per participant (mean over participants, 95 % t-interval; pooled-trial
 Wilson intervals are kept in a table labelled pooled); NASA-TLX and Likert tables show
-medians [IQR]. Too few participants for the tests to reach p < alpha (the smallest
-possible p is computed) is a warning, on stderr and in the report. `--demo-data` first
-generates a synthetic study folder in DIR (made-up data, for trying the analysis) and
-analyses that. Not a ROS node: it only reads files.
+medians [IQR]. Completion time of full successes: median [IQR] per interface, and the same
+within-subjects tests on each participant's median. Runs marked no_input are skipped and
+counted; trials ended by the experimenter are reported apart, not scored. Too few
+participants for the tests to reach p < alpha (the smallest possible p is computed) is a
+warning, on stderr and in the report. `--demo-data` first generates a synthetic study
+folder in DIR (made-up data, for trying the analysis) and analyses that. Not a ROS node: it only reads files.
 """
 
 from __future__ import annotations

@@ -1,18 +1,28 @@
 """`study`: runs the user-study protocol with one participant (docs/METHOD.md §6).
 
     study --participant N [--study-dir study] [--seed S] [--joy joystick|bag|script|sim_user]
-          [--participant-input FILE] [--trial-seconds S] [--resume] [--show-schedule]
-          [--clips [--clip-size WxH] [--clip-fps FPS]]
+          [--joy-file FILE] [--participant-input FILE] [--trial-seconds S] [--resume]
+          [--silence-limit S] [--start-wait S] [--show-schedule]
+          [--clips [--clip-size WxH] [--clip-fps FPS]] [--robot R]
+          [--view | --no-view] [--view-size WxH] [--view-fps FPS] [--view-screen N] [--view-display D]
 
 Mode switching first, then the data-driven maps in the participant's balanced, randomised,
 single-blind order (shown only as "interface A/B/C"); per interface two training and two
 testing trials; a reset to the home pose at any time (type r + Enter; e + Enter ends a
-trial early); every trial recorded to a bag as it runs, with the task monitor's events and
-outcome; a questionnaire (NASA-TLX, Likert) after each interface. A trial starts once the
-joystick is live. Results go to STUDY_DIR/participant_<N>/ (see actionmap_teleop.study.layout;
-the nodes' ROS logs to its ros.log). The session itself is actionmap_teleop.study.session;
-each trial's graph comes from actionmap_teleop.graph. `--joy sim_user` lets the simulated
+trial early and offers to redo it); every trial recorded to a bag as it runs, with the task
+monitor's events and outcome; a questionnaire (NASA-TLX, Likert) after each interface. Enter
+starts a trial once the joystick is live; its clock starts when the stick moves; a run
+without input (--start-wait, --silence-limit) is marked no_input and offered again. Results
+go to STUDY_DIR/participant_<N>/ (see actionmap_teleop.study.layout; the nodes' ROS logs to
+its ros.log). The session itself is actionmap_teleop.study.session;
+each trial's graph comes from actionmap_teleop.graph (on `--robot R`'s arm, default panda, with
+its bundled maps, models/<robot>/, unless --model gives one). `--joy sim_user` lets the simulated
 participant (actionmap_teleop.sim_user) drive every trial: a dry run that does the task.
+
+`--view` (on by default when there is a DISPLAY) opens the participant's window for the whole
+session, in a process of its own (actionmap_teleop.study.view): the live arm from the trial's
+topics, the blind label and the time left, nothing else; `--view-screen`/`--view-display` put
+it on the participant's screen.
 
 `--clips` prepares the session instead of running it: for each data-driven map of the
 participant's schedule a short clip, STUDY_DIR/participant_<N>/clips/<label>.mp4, of what the
@@ -50,6 +60,10 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--training-trials", type=int, help="training trials per interface")
     parser.add_argument("--testing-trials", type=int, help="testing trials per interface")
     parser.add_argument("--trial-seconds", type=float, help="make every trial this long (dry runs, tests)")
+    parser.add_argument("--silence-limit", type=float, metavar="S",
+                        help="a trial whose joystick is silent this long is no_input (default 3 s)")
+    parser.add_argument("--start-wait", type=float, metavar="S",
+                        help="a trial whose stick does not move this long after 'go' is no_input (60 s)")
     parser.add_argument(
         "--model",
         action="append",
@@ -58,6 +72,9 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
         help="use this model file for a map (repeatable), e.g. scn=my_scn.pt",
     )
     parser.add_argument("--allow-list", help="trusted digests of --model files (manifest JSON or sha256sum)")
+    parser.add_argument("--robot", default="panda",
+                        help="the arm of every trial: a bundled robot profile (panda, ur5, ur10, xarm7) or a "
+                        "profile file; its bundled maps (models/<robot>/) unless --model gives one")
     parser.add_argument(
         "--joy",
         choices=("joystick", "bag", "script", "sim_user"),
@@ -89,6 +106,14 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                         help="render a clip per data-driven map (what the stick does) and exit")
     parser.add_argument("--clip-size", default="480x360", help="WIDTHxHEIGHT of the clips (480x360)")
     parser.add_argument("--clip-fps", type=float, default=15.0, help="frames per second of the clips (15)")
+    parser.add_argument("--view", action=argparse.BooleanOptionalAction, default=None,
+                        help="open the participant view: the live arm, the blind label, the time left "
+                             "(default: on when there is a DISPLAY)")
+    parser.add_argument("--view-size", metavar="WxH", help="participant view size (config: 960x540)")
+    parser.add_argument("--view-fps", type=float, metavar="FPS", help="its frame rate at most (config: 15)")
+    parser.add_argument("--view-screen", type=int, metavar="N", help="the monitor to open it on (0)")
+    parser.add_argument("--view-display", metavar="DISPLAY", help="its X display, e.g. :0.1")
+    parser.add_argument("--view-fullscreen", action="store_true", help="fill that monitor")
     return parser.parse_args(argv)
 
 
@@ -137,10 +162,40 @@ def render_clips(args: argparse.Namespace, protocol) -> list[Path]:
                 argv += ["--model", models[first.interface]]
             if args.allow_list:
                 argv += ["--allow-list", args.allow_list]
+            argv += ["--robot", args.robot]
             teleop.run(teleop.parse_args(argv))
             print(f"study: clip for {first.display_name}: {clip}", flush=True)
             written.append(clip)
     return written
+
+
+def view_options(args: argparse.Namespace):
+    """The participant view asked for (None: off); --view without a display is an error."""
+    from actionmap_teleop.sim.render import parse_size
+    from actionmap_teleop.study.view import ViewOptions, has_display
+
+    options = ViewOptions(size=parse_size(args.view_size) if args.view_size else None, fps=args.view_fps,
+                          screen=args.view_screen, display=args.view_display, fullscreen=args.view_fullscreen,
+                          robot=getattr(args, "robot", None))
+    if args.view is False or (args.view is None and not has_display(options)):
+        return None
+    if not has_display(options):
+        raise ValueError("--view needs a display: set DISPLAY or give --view-display (or use --no-view)")
+    if options.fps is not None and not 1.0 <= options.fps <= 240.0:
+        raise ValueError(f"--view-fps must be in 1..240, got {options.fps:g}")
+    return options
+
+
+def check_robot_maps(robot: str, maps, models: dict[str, str]) -> None:
+    """The arm's profile loads and every map without --model is bundled for it (ValueError or
+    FileNotFoundError naming the map and the way out, before any trial starts)."""
+    from actionmap_teleop.resources import bundled_map_file
+    from actionmap_teleop.robot.profile import load_profile
+
+    name = load_profile(robot).name
+    for kind in maps:
+        if kind not in models:
+            bundled_map_file(f"{kind}.pt", name)
 
 
 def _models(pairs: list[str]) -> dict[str, str]:
@@ -154,7 +209,10 @@ def _models(pairs: list[str]) -> dict[str, str]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from actionmap_teleop.study.session import install_interrupt_flag, interrupted
+
     args = parse_args(sys.argv[1:] if argv is None else argv)
+    install_interrupt_flag()
     try:
         return _main(args)
     except BrokenPipeError:  # `study --show-schedule | head`: the reader has gone; so do we
@@ -162,6 +220,13 @@ def main(argv: list[str] | None = None) -> int:
         os.dup2(devnull, sys.stdout.fileno())  # Python's flush at exit must not fail again
         os.close(devnull)
         return EXIT_BROKEN_PIPE
+    except (KeyboardInterrupt, Exception):
+        if not interrupted():
+            raise
+        # A Ctrl-C during the clean-up, or one that landed inside an rclpy call and surfaced as
+        # that call's error (RuntimeError 'Unable to convert call argument'): still a Ctrl-C.
+        print("\nstudy: interrupted; continue later with --resume", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 def _main(args: argparse.Namespace) -> int:
@@ -183,6 +248,7 @@ def _main(args: argparse.Namespace) -> int:
             training_trials=args.training_trials,
             testing_trials=args.testing_trials,
         )
+        check_robot_maps(args.robot, protocol.maps, _models(args.model))
         if args.clips:
             try:
                 render_clips(args, protocol)
@@ -214,6 +280,10 @@ def _main(args: argparse.Namespace) -> int:
             wait_for_enter=not args.no_wait and args.participant_input is None,
             resume=args.resume,
             domain_id=args.domain_id,
+            robot=args.robot,
+            view=view_options(args),
+            study_overrides={k: v for k, v in (("silence_limit_s", args.silence_limit),
+                                               ("start_wait_s", args.start_wait)) if v is not None},
         )
         result = run_session(options)
     except KeyboardInterrupt:

@@ -12,7 +12,8 @@ Two layers:
   at least every `commit_period` s, so a writer that dies (SIGKILL, OOM, power loss) leaves
   a bag holding everything up to its last commit. Such a bag has no metadata.yaml (that is
   written on close); `iter_messages` / `iter_raw` / `bag_topics` read it from its .db3 file
-  (`unfinished_storage`), rolling back an interrupted transaction on a temporary copy.
+  (`unfinished_storage`), rolling back an interrupted transaction on a temporary copy;
+  `reindex` writes such a bag's metadata.yaml, as `ros2 bag reindex` does.
   `BagStreamThread` runs a BagStream on a thread of its own: `write` only queues, so a ROS
   callback never waits for serialisation or a commit's fsync.
 - Joy: `write_joy_bag` / `read_joy_bag` with plain (t_ns, axes, buttons) tuples.
@@ -31,7 +32,7 @@ import tempfile
 import threading
 import time
 from collections.abc import Iterable, Iterator, Sequence
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from functools import cache
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -164,6 +165,64 @@ def bag_topics(path: str | Path) -> dict[str, str]:
         return topics
     with Reader(Path(path)) as reader:
         return {c.topic: c.msgtype for c in reader.connections}
+
+
+def reindex(path: str | Path) -> bool:
+    """Write the metadata.yaml of an unfinished bag from its .db3 files, as `ros2 bag reindex` does.
+
+    A hot journal (the writer died inside a transaction) is rolled back in place first, so the
+    files and the metadata agree; afterwards every rosbag2 reader (`ros2 bag info`, rosbags'
+    Reader) opens the bag. False when there was nothing to do (a finished bag, no .db3).
+    """
+    import yaml
+
+    path = Path(path)
+    dbs = unfinished_storage(path)
+    if not dbs:
+        return False
+    topics: dict[str, dict[str, Any]] = {}
+    files, start, end = [], None, None
+    for db in dbs:
+        try:
+            conn = sqlite3.connect(db)  # the first read of a hot journal's database rolls it back
+            try:
+                rows = conn.execute(
+                    "SELECT t.name, t.type, t.serialization_format, t.offered_qos_profiles, "
+                    "t.type_description_hash, COUNT(m.id), MIN(m.timestamp), MAX(m.timestamp) "
+                    "FROM topics t LEFT JOIN messages m ON m.topic_id = t.id GROUP BY t.id ORDER BY t.id"
+                ).fetchall()
+            finally:
+                conn.close()
+        except sqlite3.Error as err:
+            raise _db_error(db, err) from err
+        counts = [r[5] for r in rows]
+        lo = min((r[6] for r in rows if r[6] is not None), default=None)
+        hi = max((r[7] for r in rows if r[7] is not None), default=None)
+        for name, msgtype, fmt, qos, digest, count, _, _ in rows:
+            entry = topics.setdefault(name, {"topic_metadata": {
+                "name": name, "type": msgtype, "serialization_format": fmt,
+                "offered_qos_profiles": yaml.safe_load(qos or "[]") or [],
+                "type_description_hash": digest or ""}, "message_count": 0})
+            entry["message_count"] += count
+        start = lo if start is None else min(start, lo if lo is not None else start)
+        end = hi if end is None else max(end, hi if hi is not None else end)
+        files.append({"path": db.name, "starting_time": {"nanoseconds_since_epoch": lo or 0},
+                      "duration": {"nanoseconds": (hi - lo) if lo is not None else 0},
+                      "message_count": sum(counts)})
+    info = {
+        "version": BAG_VERSION, "storage_identifier": "sqlite3",
+        "relative_file_paths": [db.name for db in dbs],
+        "duration": {"nanoseconds": (end - start) if start is not None else 0},
+        "starting_time": {"nanoseconds_since_epoch": start or 0},
+        "message_count": sum(f["message_count"] for f in files),
+        "topics_with_message_count": list(topics.values()),
+        "compression_format": "", "compression_mode": "", "files": files,
+        "custom_data": None, "ros_distro": "rosbags",
+    }
+    tmp = path / "metadata.yaml.tmp"
+    tmp.write_text(yaml.safe_dump({"rosbag2_bagfile_information": info}, sort_keys=True))
+    tmp.replace(path / "metadata.yaml")
+    return True
 
 
 def iter_raw(path: str | Path, topics: Iterable[str] | None = None) -> Iterator[BagMessage]:
@@ -301,6 +360,13 @@ class BagStream:
         self._writer.close()
         self.committed = self.count
         return self.count
+
+    def abandon(self) -> None:
+        """Stop a bag that cannot be written on (disk full, read-only): roll back what was not
+        committed and close it, keeping the committed messages (an unfinished bag: no
+        metadata.yaml, which data.joint_bags reads). Never raises: the disk already failed."""
+        with suppress(Exception):  # a connection the failure left closed is closed
+            self._writer.abort()
 
     def discard(self) -> None:
         """Drop the bag: roll back, close and remove its directory."""

@@ -16,6 +16,8 @@ parameters in config/study.yaml. The `study` command is actionmap_teleop.cli.stu
 
 from __future__ import annotations
 
+import math
+import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -27,14 +29,17 @@ from std_srvs.srv import Trigger
 
 from actionmap_teleop.joy.bag import BagStreamThread
 from actionmap_teleop.joy.msgs import JOY_QOS
+from actionmap_teleop.nodes.participant_view import VIEW_QOS, view_message
 from actionmap_teleop.ros import topics
 from actionmap_teleop.ros.messages import parse_json_message
 from actionmap_teleop.ros.node import PackageNode
 from actionmap_teleop.ros.params import Param, declare_parameters
+from actionmap_teleop.ros.status import StatusCode, read_status
 from actionmap_teleop.ros.throttled_log import ThrottledLogger
 from actionmap_teleop.sim.run_log import run_info_message
 
 NODE_NAME = "study"
+SHOWN_HOLDS = (StatusCode.COLLISION_REFUSED, StatusCode.JOINT_LIMIT)  # on the experimenter's screen
 
 PARAMS = [
     Param("maps", list, "data-driven maps, randomised and blinded per participant", read_only=True),
@@ -58,6 +63,8 @@ PARAMS = [
           read_only=True),
     Param("events_topic", str, "recorded: task monitor events (std_msgs/String, JSON)", read_only=True),
     Param("outcome_topic", str, "recorded: trial outcome (std_msgs/String, JSON)", read_only=True),
+    Param("view_topic", str, "out: the blind label and time left, for the participant view (latched)",
+          read_only=True),
     Param(
         "end_trial_service", str, "task monitor: end the trial, publish the outcome (Trigger)", read_only=True
     ),
@@ -77,6 +84,11 @@ PARAMS = [
     Param(
         "outcome_timeout", float, "wait this long for the outcome after ending a trial (s)", (0.0, 60.0), True
     ),
+    Param("dead_zone", float, "a stick within this of centre (every axis) is no input", (0.0, 0.9), True),
+    Param("start_wait_s", float, "a trial whose stick does not move this long after 'go' is no_input (s)",
+          (1.0, 3600.0), True),
+    Param("silence_limit_s", float, "a trial whose joystick goes silent this long is no_input (s)",
+          (0.1, 3600.0), True),
 ]
 
 # Recording keeps every message (the bag is the record), so queues are deep; reliable and
@@ -107,6 +119,11 @@ class StudyNode(PackageNode):
         self.outcome: dict[str, Any] | None = None
         self.outcomes_received = 0
         self.resets = 0
+        self.last_joy_at = 0.0  # time.monotonic() of the last /joy message
+        self.last_deflection_at = 0.0  # ... of the last /joy with an axis beyond the dead zone
+        self.deflected = False  # the stick left the dead zone while recording
+        self.holds: dict[str, int] = {}  # robot status code name -> times it began while recording
+        self.hold: tuple[str, float] | None = None  # the current hold (code name, since), if any
         self._pending: list = []  # service futures, kept so their results can be read
         record = [
             (Joy, p["joy_topic"], "sensor_msgs/msg/Joy", JOY_QOS),
@@ -124,6 +141,7 @@ class StudyNode(PackageNode):
             self.create_subscription(msg_type, topic, self._recorder(topic, type_name), qos)
         self.create_subscription(String, p["events_topic"], self._on_event, RECORD_QOS)
         self.create_subscription(String, p["outcome_topic"], self._on_outcome, RECORD_QOS)
+        self.view_pub = self.create_publisher(String, p["view_topic"], VIEW_QOS)
         self.end_client = self.create_client(Trigger, p["end_trial_service"])
         self.reset_trial_client = self.create_client(Trigger, p["reset_trial_service"])
         self.robot_reset_client = self.create_client(Trigger, p["robot_reset_service"])
@@ -136,7 +154,8 @@ class StudyNode(PackageNode):
         """
         self.messages, self.events, self.outcome = [], [], None
         self.outcomes_received = self.resets = 0
-        self.recorded = {}
+        self.recorded, self.holds, self.hold = {}, {}, None
+        self.deflected = False
         self.stream = BagStreamThread(bag) if bag is not None else None
         if info is not None:
             topic, msgtype, text = run_info_message(info)
@@ -161,19 +180,24 @@ class StudyNode(PackageNode):
 
     def _record(self, topic: str, type_name: str, msg) -> None:
         self.recorded[topic] = self.recorded.get(topic, 0) + 1
+        name = topics.root_name(topic)  # the bag's name in any namespace (analyze reads /joint_states)
         if self.stream is not None:
-            self.stream.write(topic, type_name, self._now_ns(), msg)
+            self.stream.write(name, type_name, self._now_ns(), msg)
         else:
-            self.messages.append((topic, type_name, self._now_ns(), msg))
+            self.messages.append((name, type_name, self._now_ns(), msg))
 
     def _recorder(self, topic: str, type_name: str):
         is_joy = topic == self.params["joy_topic"]
         is_state = topic == self.params["joint_state_topic"]
         is_mode = topic == self.params["mode_topic"]
+        is_status = topic == self.params["robot_status_topic"]
 
         def on_message(msg) -> None:
             if is_joy:
                 self.joy_received += 1
+                self._on_joy(msg)
+            elif is_status:
+                self._on_robot_status(msg)
             elif is_state:
                 self.joint_states_received += 1
             elif is_mode:
@@ -182,6 +206,23 @@ class StudyNode(PackageNode):
                 self._record(topic, type_name, msg)
 
         return on_message
+
+    def _on_joy(self, msg: Joy) -> None:
+        self.last_joy_at = time.monotonic()
+        if any(abs(a) > self.params["dead_zone"] for a in msg.axes if math.isfinite(a)):
+            self.last_deflection_at = self.last_joy_at
+            self.deflected = self.deflected or self.recording
+
+    def _on_robot_status(self, msg: DiagnosticStatus) -> None:
+        """Track the sim's holds the experimenter should see: refused collisions, joint limits."""
+        code, _ = read_status(msg)
+        name = code.name if code in SHOWN_HOLDS else None
+        if name is None:
+            self.hold = None
+        elif self.hold is None or self.hold[0] != name:
+            self.hold = (name, time.monotonic())
+            if self.recording:
+                self.holds[name] = self.holds.get(name, 0) + 1
 
     def _on_event(self, msg: String) -> None:
         if not self.recording:
@@ -204,6 +245,10 @@ class StudyNode(PackageNode):
             return
         self.outcome = doc
         self.outcomes_received += 1
+
+    def show(self, label: str, left_s: float, running: bool) -> None:
+        """Tell the participant view what to show: the blind label and the time left (nothing else)."""
+        self.view_pub.publish(view_message(label, left_s, running))
 
     # --- services --------------------------------------------------------------------------------
     def monitor_available(self) -> bool:

@@ -109,6 +109,44 @@ def run_robot(run: RecordedRun) -> str:
     return robot if isinstance(robot, str) and robot else PANDA
 
 
+class ScenePose:
+    """Puts the scene in a state: joint positions by name, the cup where a /cup_state (JSON dict)
+    has it with the contents still in it (the scene's place, full, without one); RunRenderer
+    uses it per frame and the live participant view per message."""
+
+    def __init__(self, model: mujoco.MjModel, scene: SceneConfig) -> None:
+        self.model = model
+        self._joint_qpos = {model.joint(j).name: int(model.jnt_qposadr[j]) for j in range(model.njnt)}
+        self._cups = {o.name: o for o in scene.objects if o.graspable}
+        self._contents = {  # a cup's content spheres: their layout in the cup and mocap ids
+            o.name: (_content_layout(o), [int(model.body(f"{o.name}_content{i}").mocapid[0])
+                                          for i in range(o.contents.count)])
+            for o in self._cups.values() if o.contents is not None}
+
+    def apply(self, data: mujoco.MjData, joints: dict[str, float], state) -> None:
+        for name, q in joints.items():
+            adr = self._joint_qpos.get(name)
+            if adr is not None:
+                data.qpos[adr] = q
+        for name, obj in self._cups.items():
+            if isinstance(state, dict) and state.get("cup", name) == name and "position" in state:
+                position = np.array(state["position"], dtype=float)
+                quat = np.array(state.get("quaternion", (1, 0, 0, 0)), dtype=float)
+                in_cup = float((state.get("contents") or {}).get("cup", 1.0))
+            else:  # no cup state recorded: where the scene puts it, full
+                position, quat, in_cup = np.array(obj.position, dtype=float), np.array([1.0, 0, 0, 0]), 1.0
+            adr = self._joint_qpos[f"{name}_free"]
+            data.qpos[adr:adr + 3] = position
+            data.qpos[adr + 3:adr + 7] = quat
+            if name in self._contents:
+                layout, ids = self._contents[name]
+                kept = int(round(in_cup * len(layout)))
+                spheres = np.full((len(layout), 3), (0.0, 0.0, HIDDEN_Z))
+                spheres[:kept] = position + layout[:kept] @ quat_to_mat(quat).T
+                data.mocap_pos[ids] = spheres
+        mujoco.mj_forward(self.model, data)
+
+
 class RunRenderer:
     """Draws frames of recorded runs: `with RunRenderer(640, 480) as r: r.frame(run, t)`.
     `robot`: the arm drawn (None: the Panda); `scene`: None for the one placed for it."""
@@ -121,18 +159,15 @@ class RunRenderer:
         self.model = copy.copy(build_model(self.scene, profile))  # private: the shared model is not modified
         self.model.vis.quality.shadowsize = SHADOW_SIZE
         self.model.vis.quality.offsamples = MULTISAMPLES
+        # The off-screen framebuffer must hold the image (the model's default is 640x480).
+        self.model.vis.global_.offwidth = max(int(self.model.vis.global_.offwidth), width)
+        self.model.vis.global_.offheight = max(int(self.model.vis.global_.offheight), height)
         self.data = mujoco.MjData(self.model)
         self.width, self.height = width, height
         self.overlay = overlay
         self.camera = (camera or Camera()).mjv()
         self._renderer = mujoco.Renderer(self.model, height, width)
-        self._joint_qpos = {self.model.joint(j).name: int(self.model.jnt_qposadr[j])
-                            for j in range(self.model.njnt)}
-        self._cups = {o.name: o for o in self.scene.objects if o.graspable}
-        self._contents = {  # a cup's content spheres: their layout in the cup and mocap ids
-            o.name: (_content_layout(o), [int(self.model.body(f"{o.name}_content{i}").mocapid[0])
-                                          for i in range(o.contents.count)])
-            for o in self._cups.values() if o.contents is not None}
+        self._pose = ScenePose(self.model, self.scene)
         self._font = _font(max(9, height // 26))
         self._line = self._font.getbbox("Ag")[3] + max(2, height // 160)
         mujoco.mj_forward(self.model, self.data)
@@ -151,28 +186,7 @@ class RunRenderer:
 
     # --- the scene -------------------------------------------------------------------------------
     def _set_state(self, run: RecordedRun, t: float) -> None:
-        for name, q in run.joints_at(t).items():
-            adr = self._joint_qpos.get(name)
-            if adr is not None:
-                self.data.qpos[adr] = q
-        state = run.stream(CUP_STATE).at(t)
-        for name, obj in self._cups.items():
-            if isinstance(state, dict) and state.get("cup", name) == name and "position" in state:
-                position = np.array(state["position"], dtype=float)
-                quat = np.array(state.get("quaternion", (1, 0, 0, 0)), dtype=float)
-                in_cup = float((state.get("contents") or {}).get("cup", 1.0))
-            else:  # no cup state recorded: where the scene puts it, full
-                position, quat, in_cup = np.array(obj.position, dtype=float), np.array([1.0, 0, 0, 0]), 1.0
-            adr = self._joint_qpos[f"{name}_free"]
-            self.data.qpos[adr:adr + 3] = position
-            self.data.qpos[adr + 3:adr + 7] = quat
-            if name in self._contents:
-                layout, ids = self._contents[name]
-                kept = int(round(in_cup * len(layout)))
-                spheres = np.full((len(layout), 3), (0.0, 0.0, HIDDEN_Z))
-                spheres[:kept] = position + layout[:kept] @ quat_to_mat(quat).T
-                self.data.mocap_pos[ids] = spheres
-        mujoco.mj_forward(self.model, self.data)
+        self._pose.apply(self.data, run.joints_at(t), run.stream(CUP_STATE).at(t))
 
     def frame(self, run: RecordedRun, t: float) -> np.ndarray:
         """The (height, width, 3) uint8 image of the run at time t (s from its start)."""

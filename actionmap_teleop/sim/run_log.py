@@ -37,6 +37,7 @@ from actionmap_teleop.joy.bag import (
     iter_messages,
     make_stamp,
     typestore,
+    unfinished_storage,
     write_messages,
 )
 
@@ -126,8 +127,9 @@ def _value(topic: str, msgtype: str, msg: Any) -> Any:
 def load_run(bag: str | Path) -> RecordedRun:
     """The run in `bag`; ValueError when it has no joint states to show."""
     bag = Path(bag)
-    if not (bag / "metadata.yaml").is_file():
-        raise FileNotFoundError(f"{bag} is not a rosbag2 bag (no metadata.yaml)")
+    # An unfinished bag (its writer was killed: no metadata.yaml) is read from its .db3 file.
+    if not (bag / "metadata.yaml").is_file() and not unfinished_storage(bag):
+        raise FileNotFoundError(f"{bag} is not a rosbag2 bag (no metadata.yaml, no .db3 file)")
     topics = bag_topics(bag)
     if topics.get(JOINT_STATES) != JOINT_STATE_TYPE:
         raise ValueError(f"bag {bag} has no {JOINT_STATE_TYPE} on {JOINT_STATES} "

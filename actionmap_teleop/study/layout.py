@@ -3,14 +3,20 @@
     study_dir/
       participant_01/
         schedule.json          # order, blind labels -> true interfaces, every trial
-        trials/03_scn/bag/     # rosbag2 (sqlite3) of the trial: /joy, /joint_states, /task/*...
-        trials/03_scn/trial.json   # the trial, its outcome as received, timings
+        trials/03_B/bag/       # rosbag2 (sqlite3) of the trial: /joy, /joint_states, /task/*...
+        trials/03_B/trial.json     # the trial, its outcome as received, timings
+        trials/03_B/bag.noinput1/  # set aside: a run without input (also .interrupted<k>, .redone<k>)
         outcomes.csv           # one row per trial
         questionnaire.csv      # one row per interface (questionnaire.py)
 
 The task monitor's outcome message (JSON) may lack keys (an older monitor, a trial it
 could not score): missing values are written as empty cells and named in the
-`missing_keys` column, never guessed; an absent outcome is outcome = "missing".
+`missing_keys` column, never guessed; an absent outcome is outcome = "missing". Trial
+folders are named by the blind label (the participant may see them); the key is in
+schedule.json only. A run of a trial without input
+(the stick never left the dead zone, or the joystick went silent) is a row with outcome
+"no_input": not scored (`analyze` skips it), and the trial is run again. `ended_by` says
+who ended a trial: time, task (the cup is in the bin), experimenter, or why it had no input.
 """
 
 from __future__ import annotations
@@ -27,6 +33,7 @@ from actionmap_teleop.study.protocol import Trial
 
 OUTCOMES = ("full", "partial", "failure")
 MISSING = "missing"  # outcome when the monitor sent none
+NO_INPUT = "no_input"  # outcome of a run without joystick input: not scored, run again
 SUBTASKS = ("picked", "poured", "in_bin")
 OUTCOME_NUMBERS = ("pour_fraction", "resets", "mode_switches", "duration")
 

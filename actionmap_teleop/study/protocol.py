@@ -95,7 +95,8 @@ class Trial:
 
     @property
     def folder_name(self) -> str:
-        return f"{self.number:02d}_{self.interface}"
+        """Named by the blind label (01_A, 02_mode_switching): the participant may see it."""
+        return f"{self.number:02d}_{self.label.replace(' ', '_')}"
 
 
 @dataclass(frozen=True)

@@ -13,6 +13,7 @@ participant's questionnaire.csv.
 from __future__ import annotations
 
 import csv
+import re
 from collections.abc import Callable
 from dataclasses import dataclass
 from datetime import UTC, datetime
@@ -86,6 +87,9 @@ class Response:
         }
 
 
+TYPED_ANSWER = re.compile(r"[0-9]{1,3}")  # ASCII digits only: str.isdigit() and float() take others
+
+
 def _score(value: Any, lo: int, hi: int, what: str) -> int:
     if isinstance(value, bool):
         raise ValueError(f"{what}: expected an integer {lo}..{hi}, got {value!r}")
@@ -139,21 +143,35 @@ def ask(
     input_fn: Callable[[str], str] = input,
     print_fn: Callable[[str], None] = print,
 ) -> dict[str, dict[str, int]]:
-    """Ask every scale and item on the terminal; re-ask until the answer is valid."""
+    """Ask every scale and item on the terminal; re-ask until the answer is valid.
 
-    def prompt(question: str, lo: int, hi: int) -> int:
-        while True:
-            text = input_fn(f"  {question} [{lo}-{hi}]: ")
-            try:
-                return _score(text, lo, hi, "answer")
-            except ValueError:
-                print_fn(f"  please type a whole number from {lo} to {hi}")
-
-    print_fn(f"\nQuestionnaire for {display_name}: NASA-TLX (0 = very low, 100 = very high)")
-    tlx = {k: prompt(f"{title}. {q}", *TLX_RANGE) for k, title, q in TLX_SCALES}
-    print_fn("How much do you agree? (1 = strongly disagree, 7 = strongly agree)")
-    likert = {k: prompt(statement, *LIKERT_RANGE) for k, statement in LIKERT_ITEMS}
-    return {"tlx": tlx, "likert": likert}
+    An answer is ASCII digits only (no '1e2', no other scripts' digits), in range; `b` goes
+    back to the previous question to correct its answer.
+    """
+    questions = [("tlx", k, f"{title}. {q}", *TLX_RANGE) for k, title, q in TLX_SCALES]
+    questions += [("likert", k, statement, *LIKERT_RANGE) for k, statement in LIKERT_ITEMS]
+    answers: dict[str, dict[str, int]] = {"tlx": {}, "likert": {}}
+    i = 0
+    while i < len(questions):
+        kind, key, question, lo, hi = questions[i]
+        if i == 0 and not answers["tlx"]:
+            print_fn(f"\nQuestionnaire for {display_name}: NASA-TLX (0 = very low, 100 = very high); "
+                     "b + Enter goes back to the previous question")
+        if i == len(TLX_SCALES) and not answers["likert"]:
+            print_fn("How much do you agree? (1 = strongly disagree, 7 = strongly agree)")
+        text = input_fn(f"  {question} [{lo}-{hi}]: ").strip()
+        if text.lower() == "b":
+            if i > 0:
+                i -= 1
+                prev_kind, prev_key = questions[i][:2]
+                print_fn(f"  back: the previous answer was {answers[prev_kind][prev_key]}; type it again")
+            continue
+        if not TYPED_ANSWER.fullmatch(text) or not lo <= int(text) <= hi:
+            print_fn(f"  please type a whole number from {lo} to {hi} (b + Enter: back to the last question)")
+            continue
+        answers[kind][key] = int(text)
+        i += 1
+    return answers
 
 
 class ScriptedInput:

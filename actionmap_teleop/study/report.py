@@ -18,6 +18,7 @@ ground truth), not through the names written in the CSVs; disagreements are repo
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 from collections.abc import Mapping, Sequence
@@ -28,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from actionmap_teleop.study import plots
-from actionmap_teleop.study.layout import MISSING, SUBTASKS, participants, read_outcomes
+from actionmap_teleop.study.layout import MISSING, NO_INPUT, SUBTASKS, participants, read_outcomes
 from actionmap_teleop.study.protocol import TESTING, Schedule, load_schedule
 from actionmap_teleop.study.questionnaire import (
     LIKERT_ITEMS,
@@ -65,6 +66,8 @@ SUCCESS_MEASURES = (
 RAW_TLX_TITLE = "Raw TLX (mean of the 6 scales)"
 TLX_MEASURES = tuple((f"tlx_{k}", title) for k, title, _ in TLX_SCALES) + (("tlx_raw", RAW_TLX_TITLE),)
 LIKERT_MEASURES = tuple((f"likert_{k}", k) for k in LIKERT_KEYS)
+TIME_KEY = "completion_time"  # of full successes: same tests as success, on per-participant medians
+TIME_TITLE = "completion time of full successes (s, per-participant median)"
 
 
 @dataclass
@@ -77,6 +80,11 @@ class StudyData:
     participants: list[int]
     missing_outcomes: dict[str, int]
     warnings: list[str] = field(default_factory=list)
+    # elapsed_s of full successes: interface -> [(participant, s)]
+    times: dict[str, list[tuple[int, float]]] = field(default_factory=dict)
+    no_input: dict[str, int] = field(default_factory=dict)  # interface -> runs without input (skipped)
+    # trials the experimenter ended (reported apart, not scored): interface -> their outcomes
+    ended_by_experimenter: dict[str, list[str]] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -124,6 +132,9 @@ def load_study(study_dir: str | Path, phase: str = TESTING) -> StudyData:
     answers: dict[str, dict[str, dict[int, float]]] = {}
     missing: dict[str, int] = {}
     warnings: list[str] = []
+    times: dict[str, list[tuple[int, float]]] = {}
+    no_input: dict[str, int] = {}
+    by_experimenter: dict[str, list[str]] = {}
     ids = []
     for pid, folder in found:
         if not folder.schedule.is_file():
@@ -151,6 +162,15 @@ def load_study(study_dir: str | Path, phase: str = TESTING) -> StudyData:
                     )
                 if phase != "all" and trial.phase != phase:
                     continue
+                if row.get("outcome") == NO_INPUT:  # not a trial: run again
+                    no_input[trial.interface] = no_input.get(trial.interface, 0) + 1
+                    continue
+                if row.get("ended_by") == "experimenter":
+                    by_experimenter.setdefault(trial.interface, []).append(row.get("outcome") or MISSING)
+                    continue
+                if row.get("outcome") == "full":
+                    with contextlib.suppress(KeyError, ValueError):
+                        times.setdefault(trial.interface, []).append((pid, float(row["elapsed_s"])))
                 if row.get("outcome", MISSING) not in ("full", "partial", "failure"):
                     missing[trial.interface] = missing.get(trial.interface, 0) + 1
                 for key, value in _indicators(row).items():
@@ -175,7 +195,42 @@ def load_study(study_dir: str | Path, phase: str = TESTING) -> StudyData:
                     answers.setdefault(interface, {}).setdefault(key, {})[pid] = float(value)
         else:
             warnings.append(f"participant {pid}: no questionnaire.csv")
-    return StudyData(interfaces, trials, answers, ids, missing, warnings)
+    return StudyData(interfaces, trials, answers, ids, missing, warnings, times, no_input, by_experimenter)
+
+
+def _by_participant(pairs: Sequence[tuple[int, float]]) -> dict[int, list[float]]:
+    by: dict[int, list[float]] = {}
+    for pid, v in pairs:
+        by.setdefault(pid, []).append(v)
+    return dict(sorted(by.items()))
+
+
+def _completion_and_excluded(data: StudyData, names: Sequence[str], show: Mapping[str, str]) -> list[str]:
+    """The completion-time table and the trials left out of the scores (no input, ended by hand)."""
+    lines = [
+        "## Completion time (full successes)",
+        "",
+        "Seconds from the clock's start (the stick's first move) to the end, over the full successes "
+        "(trials ended by the experimenter excluded): median [IQR] over the trials, and the number of "
+        "participants with one. The within-subjects tests (Friedman, then Wilcoxon) use each "
+        "participant's median, complete cases only, as for success.",
+        "",
+    ]
+    lines += _table(["interface", "trials", "median [IQR] (s)", "participants"], [
+        [show[i], str(len(data.times.get(i, []))), _median_iqr(t for _, t in data.times.get(i, [])),
+         str(len(_by_participant(data.times.get(i, []))))] for i in names])
+    lines += [
+        "## Trials not scored",
+        "",
+        "*no input*: runs in which the stick never left the dead zone or the joystick went silent "
+        "(each was run again; skipped). *ended by the experimenter*: trials the experimenter ended "
+        "(`e`) and did not redo, with the monitor's outcomes; left out of every score above.",
+        "",
+    ]
+    lines += _table(["interface", "no input", "ended by the experimenter", "their outcomes"], [
+        [show[i], str(data.no_input.get(i, 0)), str(len(data.ended_by_experimenter.get(i, []))),
+         ", ".join(data.ended_by_experimenter.get(i, [])) or "–"] for i in names])
+    return lines
 
 
 def per_participant_rates(pairs: Sequence[tuple[int, int]]) -> dict[int, float]:
@@ -311,6 +366,9 @@ def analyze(
                 {i: success_rates[i][key].rates for i in names},
             )
         )
+    time_scores = {i: {p: float(np.median(v)) for p, v in _by_participant(data.times.get(i, [])).items()}
+                   for i in names}
+    measures.append((TIME_KEY, TIME_TITLE, time_scores))
     for key, title in (*TLX_MEASURES, *LIKERT_MEASURES):
         measures.append((key, title, {i: dict(data.answers.get(i, {}).get(key, {})) for i in names}))
 
@@ -326,7 +384,9 @@ def analyze(
         for key, _, scores in measures
         if kw[key].significant(alpha)
     }
-    stat_warnings = sample_size_warnings(fr, len(names), adjust=adjust, alpha=alpha)
+    # Completion time needs a full success on every interface: its own column 'dropped' says so.
+    stat_warnings = sample_size_warnings({k: r for k, r in fr.items() if k != TIME_KEY}, len(names),
+                                         adjust=adjust, alpha=alpha)
     warnings = [*data.warnings, *stat_warnings]
 
     tlx_values = {
@@ -409,6 +469,7 @@ def analyze(
     lines += _table(
         ["interface", "scored trials", "no outcome", *(f"{t} (pooled)" for _, t in SUCCESS_MEASURES)], rows
     )
+    lines += _completion_and_excluded(data, names, show)
     lines += [
         "## NASA-TLX",
         "",
@@ -581,6 +642,11 @@ def analyze(
         "wilcoxon": {k: [p.__dict__ for p in v] for k, v in wx.items()},
         "kruskal": {k: {"h": r.h, "p": r.p, "df": r.df, "n": r.n, "note": r.note} for k, r in kw.items()},
         "dunn": {k: [p.__dict__ for p in v] for k, v in posthoc.items()},
+        "completion_time_s": {i: {"trials": [t for _, t in data.times.get(i, [])],
+                                  "per_participant_median": {str(p): v for p, v in time_scores[i].items()}}
+                              for i in names},
+        "not_scored": {i: {"no_input": data.no_input.get(i, 0),
+                           "ended_by_experimenter": data.ended_by_experimenter.get(i, [])} for i in names},
         "warnings": warnings,
     }
     (out / "stats.json").write_text(json.dumps(_json_safe(stats_doc), indent=2) + "\n")

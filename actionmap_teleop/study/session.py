@@ -6,15 +6,20 @@ configured), the trial's interface (mode_switch, or joy_input + mapper with the 
 model), the gripper button, the joystick source, the task monitor (when this process runs
 it; its trials are numbered with the study's) and the `StudyNode` recorder.
 
-A trial starts only once its graph is up (joint states), the task monitor answers and the
-joystick source is live (a first Joy received); until then the runner says what is
-missing and waits (`q` + Enter stops the session). It ends when its time is up ("time's
-up"), when the experimenter types `e` (in the first EARLY_END_S s it asks again and the
-trial can then be redone), or when the task monitor publishes an outcome on its own (the
-cup is in the bin); otherwise the monitor's end-trial service is called and its outcome
-awaited. The experimenter sees each outcome. Keys are read only during a trial; what was
-typed before a prompt or a trial is discarded. A trial without any joystick input is never
-saved as a result: it is run again.
+A trial starts only on Enter at an empty line, once its graph is up (joint states), the task
+monitor answers and the joystick source is live (a first Joy received); until then the runner
+says what is missing and waits (`q` + Enter stops the session). Its clock (and the monitor's
+trial) starts when the stick first leaves the dead zone. It ends when its time is up ("time's
+up"), when the experimenter types `e` (in the first EARLY_END_S s it asks again), or when the
+task monitor publishes an outcome on its own (the cup is in the bin); otherwise the monitor's
+end-trial service is called and its outcome awaited. A trial the experimenter ended can be
+redone; if not, it is kept with ended_by = experimenter (analyze reports it apart). The
+experimenter sees each outcome, and the sim's refused collisions and joint-limit holds. Keys
+are read only during a trial; what was typed before a prompt or a trial is discarded. A run
+without input (the stick never left the dead zone, or no Joy for silence_limit_s) is an
+outcomes.csv row marked no_input, never a result: the trial is offered again.
+The participant view (study/view.py, `opts.view`), a process of its own, is open for the
+whole session; each trial tells it the blind label and the time left (StudyNode.show).
 
 Recording: the trial's bag is written as it runs (nodes/study.py, crash-safe); a trial that
 is interrupted (Ctrl-C, a crash) keeps its partial bag as `bag.interrupted<k>` with an
@@ -24,9 +29,12 @@ questionnaire, and says where). The graph's ROS logs go to the participant's `ro
 not to the participant's terminal (the countdown line stays clean).
 
 Ctrl-D at any prompt stops the session cleanly (`SessionStoppedError`); Ctrl-C interrupts it
-(KeyboardInterrupt); both can be resumed.
+(KeyboardInterrupt; `install_interrupt_flag` remembers it, for a Ctrl-C that surfaced as an
+rclpy error); both can be resumed. A bag left by a killed run gets its metadata.yaml rebuilt
+when it is set aside (joy.bag.reindex).
 
-Single-blind: everything this module prints names the blind label only, and the graph's
+Single-blind: everything this module prints names the blind label only, trial folders are
+named by it (layout.py), the bag's run info names it (render's overlay), and the graph's
 nodes log at WARN so start-up lines ("loaded SCN map ...") do not reveal the map.
 """
 
@@ -35,6 +43,7 @@ from __future__ import annotations
 import contextlib
 import os
 import select
+import signal
 import sys
 import time
 from collections.abc import Callable, Iterator
@@ -44,6 +53,7 @@ from typing import Any, TextIO
 
 from actionmap_teleop.graph import (
     MODE_SWITCHING,
+    PANDA,
     Interface,
     JoySource,
     LiveGraph,
@@ -53,10 +63,12 @@ from actionmap_teleop.graph import (
     quiet_loggers,
     with_overrides,
 )
+from actionmap_teleop.joy.bag import reindex
 from actionmap_teleop.resources import config_file
 from actionmap_teleop.ros.messages import parse_json_message
 from actionmap_teleop.ros.params import load_yaml_parameters
 from actionmap_teleop.study.layout import (
+    NO_INPUT,
     SUBTASKS,
     ParticipantDir,
     append_outcome,
@@ -66,6 +78,7 @@ from actionmap_teleop.study.layout import (
     write_trial_record,
 )
 from actionmap_teleop.study.protocol import (
+    BASELINE_LABEL,
     ProtocolConfig,
     Schedule,
     Trial,
@@ -81,9 +94,10 @@ from actionmap_teleop.study.questionnaire import (
     make_response,
     read_responses,
 )
+from actionmap_teleop.study.view import ViewOptions, participant_view
 
 JOY_SOURCES = ("joystick", "bag", "script", "sim_user")
-EARLY_END_S = 5.0  # `e` sooner than this into a trial asks again; such a trial can be redone
+EARLY_END_S = 5.0  # `e` sooner than this into a trial asks again (a slip of the finger)
 READY_TIMEOUT_S = 30.0  # scripted sessions (nobody to wait for): give up on a graph not ready by then
 NO_INPUT_RETRIES = 2  # scripted sessions: a trial without joystick input is run again at most this often
 TASK_TEXT = ("pick the cup on the blue box, pour its contents into the red container, "
@@ -93,6 +107,25 @@ MODE_NAMES = {
     "yaw_pitch": "yaw-pitch rotation", "pitch_roll": "pitch-roll rotation", "yaw_roll": "yaw-roll rotation",
 }
 BUTTON_NAMES = {0: "the trigger", 1: "the thumb button"}  # the study's joystick (mode_switch.yaml)
+HOLD_NAMES = {"COLLISION_REFUSED": "collision refused", "JOINT_LIMIT": "at a joint limit"}
+_SIGINT = {"seen": False}
+
+
+def install_interrupt_flag() -> None:
+    """Ctrl-C raises KeyboardInterrupt as ever, and is remembered: a signal that lands inside an
+    rclpy call surfaces as another error (pybind11's RuntimeError 'Unable to convert call
+    argument'), which `interrupted()` then lets the caller treat as the Ctrl-C it was."""
+
+    def on_sigint(signum, frame) -> None:
+        _SIGINT["seen"] = True
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGINT, on_sigint)
+
+
+def interrupted() -> bool:
+    """A Ctrl-C reached this process (install_interrupt_flag)."""
+    return _SIGINT["seen"]
 
 
 class SessionStoppedError(Exception):
@@ -157,6 +190,8 @@ class SessionOptions:
     quiet_graph: bool = True  # graph nodes log at WARN (blinding)
     ros_log: bool = True  # the graph's ROS logs (stderr) to the participant's ros.log
     ready_timeout: float = READY_TIMEOUT_S  # scripted sessions only
+    view: ViewOptions | None = None  # the participant view (study/view.py); None: none
+    robot: str = PANDA  # the arm of every trial (graph.live_loop's robot): a profile's name or file
 
 
 @dataclass
@@ -193,7 +228,7 @@ def describe_event(event: dict[str, Any]) -> str:
 
 def format_status(
     trial: Trial, block_size: int, remaining_s: float, resets: int, last_event: str = "",
-    mode: str | None = None,
+    mode: str | None = None, hold: str = "",
 ) -> str:
     """The countdown line: only the blind label, never the true interface."""
     parts = [
@@ -206,6 +241,8 @@ def format_status(
     parts.append(f"resets {resets}")
     if last_event:
         parts.append(f"last: {last_event}")
+    if hold:
+        parts.append(f"robot: {HOLD_NAMES.get(hold, hold)}")
     return " | ".join(parts)
 
 
@@ -392,7 +429,8 @@ def trial_graph(opts: SessionOptions, trial: Trial) -> list[NodeSpec]:
     (internal) the task monitor, which numbers its trial with the study's number."""
     interface = Interface(trial.interface, opts.models.get(trial.interface), opts.allow_list)
     specs = live_loop(interface, joy_source(opts, trial), gripper=True,
-                      task_monitor=opts.task_monitor == "internal", recorder=opts.study_overrides)
+                      task_monitor=opts.task_monitor == "internal", recorder=opts.study_overrides,
+                      robot=opts.robot)
     return with_overrides(specs, {"task_monitor": {"first_trial": trial.number}})
 
 
@@ -409,6 +447,8 @@ def set_aside(bag: Path, kind: str, note: dict[str, Any]) -> Path | None:
         return None
     spare = _spare(bag, kind)
     bag.rename(spare)
+    with contextlib.suppress(ValueError):  # a killed writer's bag gets its metadata.yaml: it opens anywhere
+        reindex(spare)
     suffix = spare.name.split(".", 1)[1]
     write_trial_record(bag.parent / f"{suffix}.json", {"bag": spare.name, **note})
     return spare
@@ -416,17 +456,19 @@ def set_aside(bag: Path, kind: str, note: dict[str, Any]) -> Path | None:
 
 def _missing(opts: SessionOptions, study, monitor_needed: bool) -> list[str]:
     missing = []
+    name = study.resolve_topic_name  # as the experimenter sees them: /joy, or /left/joy in a namespace
     if not study.joint_states_received:
-        missing.append(f"the robot simulation ({study.params['joint_state_topic']})")
+        missing.append(f"the robot simulation ({name(study.params['joint_state_topic'])})")
     if monitor_needed and not study.monitor_available():
         missing.append(f"the task monitor ({study.params['end_trial_service']})")
     if not study.joy_received and opts.joy != "sim_user":  # the simulated user starts with the trial
+        joy = name(study.params["joy_topic"])
         if opts.joy == "joystick":
             dev = opts.joy_dev or "the joystick device"
-            missing.append(f"joystick input on {study.params['joy_topic']} (nothing from {dev}: "
+            missing.append(f"joystick input on {joy} (nothing from {dev}: "
                            "is the joystick plugged in and switched on?)")
         else:
-            missing.append(f"joystick input on {study.params['joy_topic']} (the {opts.joy} source)")
+            missing.append(f"joystick input on {joy} (the {opts.joy} source)")
     return missing
 
 
@@ -475,6 +517,43 @@ def wait_until_ready(opts: SessionOptions, graph, ui: TerminalUI, keys: Keys | N
                 ui.say("  the trial starts once the graph is ready; q + Enter stops the session")
 
 
+def wait_for_stick(graph) -> str:
+    """Spin until the stick leaves the dead zone (the clock starts then): '' or why it did not.
+
+    Keys typed meanwhile wait for the trial's loop: an `e` or `r` then acts on the trial.
+    """
+    study = graph["study"]
+    since = time.monotonic()
+    limit = study.params["start_wait_s"]
+    while study.last_deflection_at <= since:
+        graph.spin_once(0.02)
+        if time.monotonic() - since > limit:
+            return f"the stick did not leave the dead zone within {limit:g} s of 'go'"
+    return ""
+
+
+def record_no_input(folder: ParticipantDir, schedule: Schedule, trial: Trial, ui: TerminalUI, why: str,
+                    elapsed: float) -> None:
+    """A run without input: its bag set aside, an outcomes.csv row marked no_input (not scored)."""
+    spare = set_aside(folder.bag(trial), "noinput", {"why": why, "elapsed_s": round(elapsed, 3)})
+    row = outcome_row(schedule.participant, trial, None, elapsed_s=elapsed, ended_by=NO_INPUT, study_resets=0,
+                      bag=str(spare.relative_to(folder.root)) if spare is not None else "")
+    row["outcome"], row["missing_keys"] = NO_INPUT, ""
+    append_outcome(folder.outcomes, row)
+    ui.say(f"  no input: {why}. This run is not scored; the trial is offered again.")
+
+
+def wait_for_start(prompt: Callable[[str], str], ui: TerminalUI, text: str) -> None:
+    """Only Enter on an empty line starts a trial; q + Enter stops the session; anything else asks again."""
+    while True:
+        answer = prompt(text).strip().lower()
+        if not answer:
+            return
+        if answer == "q":
+            raise SessionStoppedError("q at a prompt")
+        ui.say(f"  {answer!r} does not start the trial: Enter alone starts it, q + Enter stops the session")
+
+
 def _ask_redo(prompt: Callable[[str], str], elapsed: float) -> bool:
     while True:
         answer = prompt(f"  The trial ended after {elapsed:.1f} s. Redo it? [y/n] ").strip().lower()
@@ -493,7 +572,7 @@ def run_trial(
     interactive_stdin: TextIO | None,
     prompt: Callable[[str], str] | None = None,
 ) -> TrialResult | None:
-    """One trial; None when it is not a result (no joystick input, or ended early and to be redone)."""
+    """One trial; None when it is not a result (no input, or ended by the experimenter and redone)."""
     keys = Keys(interactive_stdin) if interactive_stdin is not None else None
     block_size = sum(1 for t in schedule.trials if t.block == trial.block)
     scripted_resets = opts.scripted.resets_for(trial.number) if opts.scripted else []
@@ -501,8 +580,11 @@ def run_trial(
     trial_dir = folder.trial_dir(trial)
     bag = folder.bag(trial)
     trial_dir.mkdir(parents=True, exist_ok=True)
-    set_aside(bag, "interrupted", {"why": "left by a run of this trial that did not finish"})
+    left = set_aside(bag, "interrupted", {"why": "left by a run of this trial that did not finish"})
+    if left is not None:
+        ui.say(f"  the recording of the run that did not finish is kept in {left.relative_to(folder.root)}")
     started, start, elapsed, counts = False, time.monotonic(), 0.0, {}
+    no_input, deflected, holds = "", False, {}
     log = folder.root / "ros.log" if opts.ros_log else None
     try:
         # A simulated participant is live by construction; its clock starts with the trial.
@@ -514,8 +596,16 @@ def run_trial(
             wait_until_ready(opts, graph, ui, keys)
             if keys is not None:
                 keys.discard()  # keys typed before the start mean nothing now
-            ui.say(f"{trial.display_name}, trial {trial.index_in_block}/{block_size} ({trial.phase}): go!")
-            study.start(bag, info={"interface": trial.interface, "source": "study",
+            study.show(trial.display_name, trial.duration_s, running=False)  # the participant view
+            ui.say(f"{trial.display_name}, trial {trial.index_in_block}/{block_size} ({trial.phase}): go!"
+                   + ("" if hold else " (the clock starts when the stick moves)"))
+            no_input = "" if hold else wait_for_stick(graph)
+            if no_input:
+                record_no_input(folder, schedule, trial, ui, no_input, 0.0)
+                return None
+            # The bag names the blind label only (render's overlay shows it); the key is the schedule's.
+            shown = trial.interface if trial.label == BASELINE_LABEL else trial.display_name
+            study.start(bag, info={"interface": shown, "label": trial.label, "source": "study",
                                    "participant": schedule.participant, "trial": trial.number})
             started = True
             if opts.task_monitor != "none" and not study.request_start():
@@ -525,10 +615,20 @@ def run_trial(
                 graph.spin_for(0.1)  # the set-up reset first
                 graph.start("sim_user")
             start = time.monotonic()
+            study.show(trial.display_name, trial.duration_s, running=True)
+            shown_at = start  # the view counts down itself; a message a second keeps it in step
             confirm_end = False
+            silence = study.params["silence_limit_s"]
             while elapsed < trial.duration_s:
                 graph.spin_once(0.02)
                 elapsed = time.monotonic() - start
+                if start + elapsed - shown_at >= 1.0:
+                    study.show(trial.display_name, trial.duration_s - elapsed, running=True)
+                    shown_at = start + elapsed
+                quiet = time.monotonic() - max(study.last_joy_at, start)
+                if quiet > silence:
+                    no_input, ended_by = f"no joystick messages for {quiet:.1f} s", NO_INPUT
+                    break
                 while scripted_resets and elapsed >= scripted_resets[0]:
                     scripted_resets.pop(0)
                     study.request_reset()
@@ -554,16 +654,19 @@ def run_trial(
                     break
                 last = describe_event(study.events[-1]) if study.events else ""
                 ui.status(format_status(trial, block_size, trial.duration_s - elapsed, study.resets, last,
-                                        study.mode if trial.interface == MODE_SWITCHING else None))
+                                        study.mode if trial.interface == MODE_SWITCHING else None,
+                                        study.hold[0] if study.hold else ""))
             elapsed = min(time.monotonic() - start, trial.duration_s) if ended_by == "time" else elapsed
+            study.show(trial.display_name, trial.duration_s - elapsed, running=False)
             mode = study.mode if trial.interface == MODE_SWITCHING else None
             ui.status(format_status(trial, block_size, trial.duration_s - elapsed, study.resets, mode=mode),
                       force=True)
             ui.end_status()
             ui.say({"time": "  time's up: the trial is over.",
                     "experimenter": f"  trial ended by the experimenter after {elapsed:.1f} s.",
+                    NO_INPUT: f"  trial stopped after {elapsed:.1f} s: the joystick went silent.",
                     "task": f"  trial ended after {elapsed:.1f} s: the cup is in the green bin."}[ended_by])
-            if study.outcome is None and opts.task_monitor != "none":
+            if study.outcome is None and opts.task_monitor != "none" and not no_input:
                 future = study.request_end()
                 if future is not None:
                     graph.spin_until(lambda: study.outcome is not None, study.params["outcome_timeout"])
@@ -576,11 +679,14 @@ def run_trial(
                 outcome = doc if doc is not None and "outcome" in doc else None
             study.stop()
             counts, events, resets = dict(study.recorded), list(study.events), study.resets
+            deflected, holds = study.deflected or not hold, dict(study.holds)  # not held: moved to start
             bag_error = study.stream.error if study.stream is not None else None
     except BaseException as err:
         if started:  # the graph (and with it the bag's writer) is gone: the bag is finished
+            why = ("KeyboardInterrupt (Ctrl-C)" if interrupted()
+                   else type(err).__name__ + (f": {err}" if str(err) else ""))
             spare = set_aside(bag, "interrupted", {
-                "why": type(err).__name__ + (f": {err}" if str(err) else ""),
+                "why": why,
                 "elapsed_s": round(time.monotonic() - start, 3)})
             if spare is not None:
                 ui.say(f"\n  trial interrupted: its recording so far is kept in "
@@ -591,12 +697,14 @@ def run_trial(
     joy = counts.get(study.params["joy_topic"], 0)
     if bag_error is not None:
         ui.say(f"  warning: the bag could not be written completely: {bag_error}")
-    if joy == 0:
-        set_aside(bag, "noinput", {"why": "no joystick input during the trial", "elapsed_s": elapsed})
-        ui.say("  no joystick input during this trial: it is not saved and will be run again.")
+    if holds:
+        ui.say("  robot: " + ", ".join(f"{HOLD_NAMES.get(k, k)} {n}x" for k, n in holds.items()))
+    if not no_input and (joy == 0 or not deflected):
+        no_input = "no joystick input during the trial" if joy == 0 else "the stick never left the dead zone"
+    if no_input:
+        record_no_input(folder, schedule, trial, ui, no_input, elapsed)
         return None
-    early = ended_by == "experimenter" and elapsed < EARLY_END_S
-    if early and prompt is not None and _ask_redo(prompt, elapsed):
+    if ended_by == "experimenter" and prompt is not None and _ask_redo(prompt, elapsed):
         set_aside(bag, "redone", {"why": "ended early, redone", "elapsed_s": elapsed})
         ui.say("  the trial will be run again.")
         return None
@@ -613,6 +721,7 @@ def run_trial(
         trial_dir / "trial.json",
         {
             "trial": trial.__dict__,
+            "robot": opts.robot,
             "elapsed_s": elapsed,
             "ended_by": ended_by,
             "outcome": outcome,
@@ -620,6 +729,7 @@ def run_trial(
             "messages": count,
             "topics": counts,
             "events": events,
+            "robot_holds": holds,
             "end_trial_response": response_text,
         },
     )
@@ -652,7 +762,8 @@ def _prepare_folder(opts: SessionOptions, schedule: Schedule) -> tuple[Participa
                 "resume with the same --seed/--maps/trial counts"
             )
         if folder.outcomes.exists():
-            done_trials = {int(r["trial"]) for r in read_outcomes(folder.outcomes)}
+            rows = read_outcomes(folder.outcomes)
+            done_trials = {int(r["trial"]) for r in rows if r["outcome"] != NO_INPUT}
         if folder.questionnaire.exists():
             done_labels = {r.label for r in read_responses(folder.questionnaire)}
     else:
@@ -685,12 +796,14 @@ def run_session(
     Raises SessionStoppedError (Ctrl-D at a prompt, q while waiting), KeyboardInterrupt (Ctrl-C),
     TrialNotReadyError (a scripted session whose graph never got ready).
     """
-    with quiet_loggers() if opts.quiet_graph else contextlib.nullcontext():
-        return _session(opts, ui, input_fn, stdin)
+    with contextlib.ExitStack() as stack:
+        if opts.quiet_graph:
+            stack.enter_context(quiet_loggers())
+        return _session(opts, ui, input_fn, stdin, stack)
 
 
 def _session(opts: SessionOptions, ui: TerminalUI | None, input_fn: Callable[[str], str] | None,
-             stdin: TextIO | None) -> SessionResult:
+             stdin: TextIO | None, stack: contextlib.ExitStack) -> SessionResult:
     keep_discovery_local()
     os.environ.setdefault("RCUTILS_COLORIZED_OUTPUT", "0")  # plain text in ros.log
     ui = ui or TerminalUI()
@@ -699,6 +812,7 @@ def _session(opts: SessionOptions, ui: TerminalUI | None, input_fn: Callable[[st
         schedule = with_trial_seconds(schedule, opts.trial_seconds)
     resumed = opts.resume and participant_dir(opts.study_dir, opts.participant).schedule.exists()
     folder, done_trials, done_labels = _prepare_folder(opts, schedule)
+    stack.enter_context(participant_view(opts.view, folder.root / "view.log", opts.domain_id, ui.say))
     interactive = opts.scripted is None
     stdin = stdin if stdin is not None else (sys.stdin if interactive else None)
     keys = Keys(stdin)
@@ -712,7 +826,8 @@ def _session(opts: SessionOptions, ui: TerminalUI | None, input_fn: Callable[[st
     )
     ui.say(grasp_hint())
     if interactive:
-        ui.say("During a trial: r + Enter = reset to the home pose, e + Enter = end the trial.")
+        ui.say("During a trial: r + Enter = reset to the home pose, e + Enter = end the trial "
+               "(you may then redo it). The clock starts when the stick moves.")
     if resumed:
         done_dirs = {folder.trial_dir(t) for t in schedule.trials if t.number in done_trials}
         interrupted = sorted(str(p.relative_to(folder.root)) for p in folder.root.glob("trials/*/bag*")
@@ -737,10 +852,8 @@ def _session(opts: SessionOptions, ui: TerminalUI | None, input_fn: Callable[[st
             retries = 0
             while True:
                 if opts.wait_for_enter:
-                    prompt(
-                        f"Press Enter to start trial {trial.index_in_block}/{len(block)} ({trial.phase}, "
-                        f"{_clock(trial.duration_s)}) "
-                    )
+                    wait_for_start(prompt, ui, f"Press Enter to start trial {trial.index_in_block}/"
+                                   f"{len(block)} ({trial.phase}, {_clock(trial.duration_s)}) ")
                 result = run_trial(opts, folder, schedule, trial, ui, stdin if interactive else None,
                                    prompt if interactive else None)
                 if result is not None:
