@@ -52,8 +52,8 @@ def test_panda_data_are_refused_for_another_arm(tmp_path):
     np.savez(npz, demo0=np.zeros((400, 7)), sample_period=0.01)
     with pytest.raises(DataError, match="6 .*shoulder_pan_joint"):
         load_source(f"npz:{npz}", robot="ur5")
-    with pytest.raises(DataError, match="RoboTasks9 is Panda data"):
-        load_source("robotasks9:/nowhere/pouring", robot="ur10")
+    with pytest.raises(DataError, match="pose space is the Panda's"):
+        load_source("robotasks9-pose:/nowhere/pouring", robot="ur10")
 
 
 def test_an_unknown_robot_is_bad_input(tmp_path, capsys):

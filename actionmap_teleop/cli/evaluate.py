@@ -3,7 +3,7 @@
     evaluate {regression,linearization,teleop-sim,reversibility,lipschitz,all}
              [--out DIR] [--data DIR|none] [--quick] [--tasks T ...] [--maps M ...]
              [--seeds S ...] [--epochs N] [--lipschitz λ ...] [--spaces pose joint]
-             [--ema auto|none|γ] [--threads N] [--jobs N] [--ray [ADDRESS]]
+             [--ema auto|none|γ] [--threads N] [--jobs N] [--ray [ADDRESS]] [--robot R]
 
 Trained maps are cached in DIR/runs and reused (by every sub-command, and by a later
 call: a run is resumable, also after Ctrl-C or a kill, and can be split by --tasks / --maps /
@@ -13,6 +13,11 @@ finishes. DIR/settings.json records every invocation (command, commit, CPU, wall
 Exit status: 0, 1 when a map failed to train twice (the others are cached; the experiments
 that need it are skipped), 2 for bad arguments (or --ray without Ray installed), 130 on
 Ctrl-C. Not a ROS node: it needs no ROS graph. See actionmap_teleop/eval/experiments.
+
+`--robot R` (not the Panda) evaluates the maps of RoboTasks9's joint space on that arm: each
+task's demos the arm reaches, retargeted by IK (data/robotasks9_retarget.py; data sets
+joint@R:<task>). Only `regression` and `linearization` (and `all`: those two) apply: the
+other experiments and the pose space are of the generated Panda / planar sets.
 """
 
 from __future__ import annotations
@@ -29,6 +34,7 @@ EXIT_USAGE = 2  # as argparse's
 EXIT_INTERRUPTED = 130
 
 SUBCOMMANDS = ("regression", "linearization", "teleop-sim", "reversibility", "lipschitz", "all")
+ANY_ARM = ("regression", "linearization")  # the experiments `--robot` (another arm) applies to
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
@@ -66,7 +72,27 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                         "the run, or on the cluster at ADDRESS (auto, ray://host:10001); needs "
                         "pip install .[ray]")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.add_argument("--robot", default="panda",
+                   help="the arm of the joint-space RoboTasks9 sets (default panda; another arm: its "
+                        f"reachable demos, retargeted by IK; experiments {', '.join(ANY_ARM)} only)")
     return p.parse_args(argv)
+
+
+def robot_settings(args: argparse.Namespace) -> dict:
+    """Settings overrides for --robot: another arm than the Panda gets only the joint space and no
+    generated sets; ValueError naming the way out for what does not apply."""
+    from actionmap_teleop.robot.profile import load_profile
+
+    name = load_profile(args.robot).name
+    if name == "panda":
+        return {}
+    if args.experiment not in (*ANY_ARM, "all"):
+        raise ValueError(f"--robot {name}: {args.experiment} uses the generated Panda/planar data sets; "
+                         f"on another arm only {', '.join(ANY_ARM)} (or all: those) apply")
+    if args.spaces and args.spaces != ["joint"] or args.generated:
+        raise ValueError(f"--robot {name}: only the joint space of RoboTasks9 is retargeted (no --spaces "
+                         "pose, no --generated)")
+    return {"robot": name, "spaces": ("joint",), "generated": ()}
 
 
 def _ema(text: str) -> str:
@@ -114,6 +140,7 @@ def settings_from(args: argparse.Namespace):
     over["torch_threads"] = max(1, args.threads)
     over["ray"] = args.ray
     over["ema"] = args.ema
+    over.update(robot_settings(args))
     data = robotasks_dir(args.data)
     if data is not None and not data.is_dir():
         raise SystemExit(f"evaluate: RoboTasks9 folder {str(data)!r} does not exist")
@@ -133,12 +160,21 @@ def main(args=None) -> int:
         print(f"evaluate: --ray: {ray_missing()}", file=sys.stderr)
         return EXIT_USAGE
     torch.set_num_threads(max(1, ns.threads))
-    settings = settings_from(ns)
+    try:
+        settings = settings_from(ns)
+    except ValueError as err:  # --robot: an unknown arm, or an experiment that does not apply to it
+        print(f"evaluate: {err}", file=sys.stderr)
+        return EXIT_USAGE
+    if settings.robot != "panda" and settings.robotasks is None:
+        print(f"evaluate: --robot {settings.robot} needs the RoboTasks9 folder (--data)", file=sys.stderr)
+        return EXIT_USAGE
     if settings.robotasks is None:
         print("evaluate: no RoboTasks9 folder (--data); using the generated data sets only", file=sys.stderr)
     if ns.ray not in (None, "local") and ns.jobs is not None:
         print("evaluate: --jobs is ignored with a Ray address: the cluster's CPUs decide", file=sys.stderr)
     names = EXPERIMENTS if ns.experiment == "all" else (ns.experiment,)
+    if settings.robot != "panda":
+        names = tuple(n for n in names if n in ANY_ARM)
     start = time.monotonic()
     try:
         outcome = run_experiments(settings, names, command=shlex.join(["evaluate", *argv]))

@@ -9,8 +9,8 @@ Two spaces (METHOD.md §2, §6):
 * pose space: the 7-D poses as published; for the regression experiments each position
   coordinate is z-scored over all samples of the task and the quaternion kept as is
   (`PoseNormalisation`, `zscore_poses`).
-* Panda joint space: cm -> m, then damped least-squares IK of `panda_hand`
-  (`PandaKinematics.ik`), seeded with the previous sample (`load_joints`); conversions
+* Panda joint space: cm -> m, then damped least-squares IK of the Panda profile's hand
+  frame (`ArmKinematics.ik`), seeded with the previous sample (`load_joints`); conversions
   are cached on disk, keyed by the input file's SHA-256 and the IK settings.
 
 Run `python -m actionmap_teleop.data.robotasks9 DIR [TASK ...]` to convert tasks and
@@ -26,16 +26,24 @@ import logging
 import os
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from ..robot.panda import ARM_JOINTS, HAND_FRAME, READY_POSE, PandaKinematics, find_panda_urdf
-from ..robot.panda import quaternion_to_rotation as quaternion_to_rotation
+from ..robot.kinematics import ArmKinematics
+from ..robot.kinematics import quaternion_to_rotation as quaternion_to_rotation
+from ..robot.profile import RobotProfile, bundled_profile
 from .demos import Demonstrations, dataset_fingerprint, file_sha256
 
 log = logging.getLogger(__name__)
+
+RECORDED_ON = "panda"  # the arm the data set was recorded on (a real Franka Panda): its profile
+
+
+def recording_arm() -> RobotProfile:
+    """The profile of the arm RoboTasks9 was recorded on: its joints, hand frame, home, URDF."""
+    return bundled_profile(RECORDED_ON)
 
 ALL_TASKS: tuple[str, ...] = (
     "bottle2shelf", "matfolding", "obstaclerotate", "openbox", "pan2stove",
@@ -216,7 +224,8 @@ class IKSettings:
     null_decay: float = 0.5
     tolerance: float = 1e-6  # on the 6-D pose error norm, per solve
     max_iterations: int = 200
-    q_rest: tuple[float, ...] = tuple(float(v) for v in READY_POSE)  # home posture, null-space target
+    # home posture (the recording arm's home), null-space target
+    q_rest: tuple[float, ...] = field(default_factory=lambda: recording_arm().home)
     # A demo is refused when any sample's residual exceeds these.
     max_position_error: float = 1e-4  # m
     max_rotation_error: float = 1e-3  # rad
@@ -248,9 +257,9 @@ class IKConversionError(RuntimeError):
         self.task, self.demo, self.sample = task, demo, sample
         self.position_error, self.rotation_error = position_error, rotation_error
         super().__init__(
-            f"RoboTasks9 task {task!r}, demo {demo}: IK of {HAND_FRAME} cannot follow the demo; best of "
-            f"{tries} starts lost it at sample {sample} (position error {position_error:.3g} m, "
-            f"rotation error {rotation_error:.3g} rad)"
+            f"RoboTasks9 task {task!r}, demo {demo}: IK of {recording_arm().hand_frame} cannot follow the "
+            f"demo; best of {tries} starts lost it at sample {sample} (position error {position_error:.3g} m,"
+            f" rotation error {rotation_error:.3g} rad)"
         )
 
 
@@ -258,7 +267,7 @@ class IKConversionError(RuntimeError):
 class JointConversion:
     """Joint-space demonstrations of a task and how well IK reproduced the poses."""
 
-    demonstrations: Demonstrations  # (samples, 7) joint trajectories, ARM_JOINTS order
+    demonstrations: Demonstrations  # (samples, 7) joint trajectories, the recording arm's joint order
     residuals: tuple[DemoResidual, ...]
     from_cache: bool
     cache_file: Path | None
@@ -274,14 +283,23 @@ class JointConversion:
         return max(r.rotation_error for r in self.residuals)
 
 
-def _track(kin: PandaKinematics, positions: np.ndarray, rotations: np.ndarray, q_start: np.ndarray,
-           s: IKSettings, q_rest: np.ndarray) -> tuple[np.ndarray, np.ndarray, int | None]:
-    """IK along one demo from a seed. Returns joints, (T, 2) errors, and the failing sample or None."""
+def _track(kin: ArmKinematics, positions: np.ndarray, rotations: np.ndarray, q_start: np.ndarray,
+           s: IKSettings, q_rest: np.ndarray, max_step: np.ndarray | None = None,
+           ) -> tuple[np.ndarray, np.ndarray, int | None]:
+    """IK along one demo from a seed. Returns joints, (T, 2) errors, and the failing sample or None.
+
+    `max_step` (rad per sample, per joint): a sample whose solution jumps further from the
+    previous one than this fails too (continuity; None: not checked, as for the Panda). With
+    it, the first sample's solution is first settled in the null space (`_settle`), so that the
+    pull towards q_rest does not move the joints of a far start by more than that at sample 1."""
     T = positions.shape[0]
-    joints = np.empty((T, 7))
+    joints = np.empty((T, kin.n_joints))
     errors = np.zeros((T, 2))
     q = q_start
+    if max_step is not None:
+        q = _settle(kin, positions[0], rotations[0], q_start, s, q_rest, max_step)
     for t in range(T):
+        q_prev = q
         q, _ = kin.ik(positions[t], rotations[t], q, q_rest, s.damping, s.null_gain, s.tolerance,
                       s.max_iterations, s.null_decay)
         e = kin.pose_error(q, positions[t], rotations[t])
@@ -289,7 +307,63 @@ def _track(kin: PandaKinematics, positions: np.ndarray, rotations: np.ndarray, q
         joints[t] = q
         if errors[t, 0] > s.max_position_error or errors[t, 1] > s.max_rotation_error:
             return joints, errors, t
+        if max_step is not None and t > 0 and np.any(np.abs(q - q_prev) > max_step):
+            return joints, errors, t
     return joints, errors, None
+
+
+# Settling: at most this many solves of SETTLE_ITERATIONS iterations each, every one of which
+# moves about a tenth of the way to q_rest in the null space (null gain 0.05, decay 0.5).
+SETTLE_SOLVES = 100
+SETTLE_ITERATIONS = 10
+
+
+def _settle(kin: ArmKinematics, position: np.ndarray, rotation: np.ndarray, q: np.ndarray, s: IKSettings,
+            q_rest: np.ndarray, max_step: np.ndarray) -> np.ndarray:
+    """Solve the first sample again until a solve moves no joint by a tenth of max_step. Each
+    solve iterates (tolerance 0): the IK stops at once on a reached pose, pulling nothing."""
+    for _ in range(SETTLE_SOLVES):
+        q_new, _ = kin.ik(position, rotation, q, q_rest, s.damping, s.null_gain, 0.0, SETTLE_ITERATIONS,
+                          s.null_decay)
+        done = np.all(np.abs(q_new - q) < 0.1 * max_step)
+        q = q_new
+        if done:
+            break
+    return q
+
+
+@dataclass(frozen=True)
+class Followed:
+    """One demo tracked by IK: the start that worked (None: none did), its joints and errors,
+    or the furthest any start got (failing sample, position and rotation error there)."""
+
+    start: str | None
+    joints: np.ndarray | None
+    errors: np.ndarray | None
+    lost_at: tuple[int, float, float] | None
+    tries: int
+
+
+def follow_demo(kin: ArmKinematics, positions: np.ndarray, rotations: np.ndarray, s: IKSettings,
+                accepted_starts: Sequence[tuple[str, np.ndarray]] = (),
+                max_step: np.ndarray | None = None) -> Followed:
+    """Track one demo from s.q_rest, then the starts of demos already converted, then
+    s.restarts seeded random postures, until one start follows every sample."""
+    q_rest = np.asarray(s.q_rest, dtype=float)
+    rng = np.random.default_rng(s.restart_seed)
+    starts = [("q_rest", q_rest), *accepted_starts]
+    starts += [(f"random seed {i}", None) for i in range(s.restarts)]
+    best = None  # (failing sample, pos err, rot err) of the start that got furthest
+    for label, seed in starts:
+        if seed is None:  # drawn lazily: most demos never need one
+            seed = rng.uniform(kin.limits.lower, kin.limits.upper)
+        joints, errors, failed = _track(kin, positions, rotations, seed, s, q_rest, max_step)
+        if failed is None:
+            return Followed(label, joints, errors, None, len(starts))
+        if best is None or failed > best[0]:
+            best = (int(failed), float(errors[failed, 0]), float(errors[failed, 1]))
+        log.debug("start %s lost track at sample %d", label, failed)
+    return Followed(None, None, None, best, len(starts))
 
 
 def poses_to_joints(
@@ -297,7 +371,7 @@ def poses_to_joints(
     *,
     task: str = "poses",
     settings: IKSettings | None = None,
-    kinematics: PandaKinematics | None = None,
+    kinematics: ArmKinematics | None = None,
 ) -> tuple[np.ndarray, tuple[DemoResidual, ...]]:
     """Convert (demos, samples, 7) poses (cm, quaternion) to (demos, samples, 7) Panda joints.
 
@@ -306,36 +380,23 @@ def poses_to_joints(
     """
     s = settings or IKSettings()
     poses = check_pose_array(poses, name=f"RoboTasks9 task {task!r}")
-    kin = kinematics or PandaKinematics()
-    q_rest = np.asarray(s.q_rest, dtype=float)
-    out = np.empty(poses.shape[:2] + (7,))
+    kin = kinematics or recording_arm().kinematics()
+    out = np.empty(poses.shape[:2] + (kin.n_joints,))
     residuals = []
     accepted_starts: list[tuple[str, np.ndarray]] = []
     for d in range(poses.shape[0]):
         positions = poses[d, :, :3] * CM_TO_M
         rotations = quaternion_to_rotation(poses[d, :, 3:])
-        rng = np.random.default_rng(s.restart_seed)
-        starts = [("q_rest", q_rest), *accepted_starts]
-        starts += [(f"random seed {i}", None) for i in range(s.restarts)]
-        best = None  # (failing sample, pos err, rot err) of the start that got furthest
-        for label, seed in starts:
-            if seed is None:  # drawn lazily: most demos never need one
-                seed = rng.uniform(kin.limits.lower, kin.limits.upper)
-            joints, errors, failed = _track(kin, positions, rotations, seed, s, q_rest)
-            if failed is None:
-                break
-            if best is None or failed > best[0]:
-                best = (failed, *errors[failed])
-            log.debug("task %s demo %d: start %s lost track at sample %d", task, d, label, failed)
-        else:
-            raise IKConversionError(task, d, int(best[0]), float(best[1]), float(best[2]), len(starts))
-        if label != "q_rest":
-            log.info("task %s demo %d: converted from %s (q_rest start failed)", task, d, label)
-        out[d] = joints
-        accepted_starts.append((f"start of demo {d}", joints[0]))
+        f = follow_demo(kin, positions, rotations, s, accepted_starts)
+        if f.start is None:
+            raise IKConversionError(task, d, *f.lost_at, f.tries)
+        if f.start != "q_rest":
+            log.info("task %s demo %d: converted from %s (q_rest start failed)", task, d, f.start)
+        out[d] = f.joints
+        accepted_starts.append((f"start of demo {d}", f.joints[0]))
         residuals.append(DemoResidual(
-            demo=d, position_error=float(errors[:, 0].max()), rotation_error=float(errors[:, 1].max()),
-            worst_sample=int(np.argmax(errors[:, 0])), start=label,
+            demo=d, position_error=float(f.errors[:, 0].max()), rotation_error=float(f.errors[:, 1].max()),
+            worst_sample=int(np.argmax(f.errors[:, 0])), start=f.start,
         ))
     return out, tuple(residuals)
 
@@ -352,8 +413,8 @@ def conversion_key(file: Path, settings: IKSettings) -> str:
         "version": CONVERSION_VERSION,
         "file_sha256": file_sha256(file),
         "settings": settings.as_dict(),
-        "frame": HAND_FRAME,
-        "urdf_sha256": file_sha256(find_panda_urdf()),
+        "frame": recording_arm().hand_frame,
+        "urdf_sha256": file_sha256(recording_arm().urdf_path()),
     }
     return dataset_fingerprint([], meta).removeprefix("sha256:")
 
@@ -398,7 +459,7 @@ def load_joints(
     settings: IKSettings | None = None,
     cache_dir: str | os.PathLike | None = None,
     use_cache: bool = True,
-    kinematics: PandaKinematics | None = None,
+    kinematics: ArmKinematics | None = None,
 ) -> JointConversion:
     """The task's demonstrations in Panda joint space (rad), via IK, cached on disk."""
     s = settings or IKSettings()
@@ -419,8 +480,8 @@ def load_joints(
     demos = Demonstrations(
         trajectories=tuple(joints),
         sample_period=SAMPLE_PERIOD,
-        joint_names=ARM_JOINTS,
-        source=f"robotasks9:{task} joints via IK of {HAND_FRAME} ({file})",
+        joint_names=recording_arm().arm_joints,
+        source=f"robotasks9:{task} joints via IK of {recording_arm().hand_frame} ({file})",
         fingerprint=dataset_fingerprint(list(joints), {"dataset": "robotasks9", "task": task,
                                                         "space": "joint", "conversion_key": key}),
     )

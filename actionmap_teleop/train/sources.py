@@ -11,7 +11,8 @@
 
 The data are of one arm, `robot` (a robot profile's name or file, robot/profile.py; default
 the Panda): its arm joints name the columns of bags and .npz files, and the scripted demos
-are made for it (data/scripted_demos.py). RoboTasks9 is Panda data only.
+are made for it (data/scripted_demos.py). RoboTasks9 is Panda data: on another arm its
+reachable demos, retargeted by IK (data/robotasks9_retarget.py).
 
 An .npz is a zip archive: before anything is decompressed, `check_npz_sizes` reads its
 directory (each member's declared uncompressed size) and each array's header (shape and
@@ -26,9 +27,11 @@ print them as they are.
 
 from __future__ import annotations
 
+import logging
 import math
 import re
 import zipfile
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -43,7 +46,8 @@ SCHEMES = ("robotasks9", "robotasks9-pose", "bags", "scripted-cup", "npz")
 SYNTAX = """\
 data sources (--data):
   robotasks9:<dir>/<task>       RoboTasks9 task in Panda joint space (poses -> IK, cached),
-                                e.g. robotasks9:/data/robotasks9/pouring
+                                e.g. robotasks9:/data/robotasks9/pouring; on another --robot,
+                                its demos that arm reaches, retargeted by IK
   robotasks9-pose:<dir>/<task>  pose space (Python API only: such maps cannot drive the robot)
   bags:<path>                   a rosbag2 JointState bag or a folder of them (record_demo's
                                 output), topic /joint_states, resampled to 100 Hz
@@ -123,9 +127,13 @@ def load_source(source: DataSource | str, robot: RobotProfile | str = "panda") -
 
 
 def _load(src: DataSource, profile: RobotProfile) -> Demonstrations:
-    if src.scheme.startswith("robotasks9") and profile.name != "panda":
-        raise DataError(f"--data {src.text!r}: RoboTasks9 is Panda data; --robot {profile.name} needs "
-                        "bags, npz or scripted-cup data of that arm")
+    if src.scheme == "robotasks9-pose" and profile.name != "panda":
+        raise DataError(f"--data {src.text!r}: RoboTasks9's pose space is the Panda's; --robot "
+                        f"{profile.name} takes robotasks9:<dir>/<task> (retargeted to it by IK)")
+    if src.scheme == "robotasks9" and profile.name != "panda":
+        from ..data.robotasks9_retarget import reachable_demonstrations
+
+        return reachable_demonstrations(src.path, src.task, profile)  # the reachable demos, counted
     if src.scheme == "robotasks9":
         from ..data.robotasks9 import load_joints
 
@@ -157,7 +165,7 @@ def _load_npz(path: Path, joints: tuple[str, ...]) -> Demonstrations:
     period = arrays.pop("sample_period", None)
     if period is None or np.ndim(period) != 0:
         raise ValueError(f"{path} has no scalar 'sample_period' (seconds between samples)")
-    names = sorted(arrays, key=lambda k: [int(t) if t.isdigit() else t for t in re.split(r"(\d+)", k)])
+    names = sorted(arrays, key=_natural)
     trajectories = [arrays[k] for k in names]
     if not trajectories:
         raise ValueError(f"{path}: the data set is empty (no trajectories)")
@@ -167,6 +175,43 @@ def _load_npz(path: Path, joints: tuple[str, ...]) -> Demonstrations:
                          f"{len(joints)} ({', '.join(joints)})")
     return Demonstrations(demos.trajectories, demos.sample_period, joints, demos.source,
                           demos.fingerprint)
+
+
+def _natural(name: str) -> list:
+    """demo_10 after demo_9: digit runs compare as numbers (the .npz members' demo order)."""
+    return [int(t) if t.isdigit() else t for t in re.split(r"(\d+)", name)]
+
+
+def demo_names(src: DataSource) -> list[str] | None:
+    """What the user calls each demo of `src` (npz members, bag folders), in load order."""
+    try:
+        if src.scheme == "npz":
+            with zipfile.ZipFile(src.path) as zf:
+                members = [n.removesuffix(".npy") for n in zf.namelist()]
+            return sorted((m for m in members if m != "sample_period"), key=_natural)
+        if src.scheme == "bags":
+            from ..data.joint_bags import find_bags
+
+            return [b.name for b in find_bags(src.path)]
+    except (OSError, ValueError, zipfile.BadZipFile):
+        pass  # loaded already, so this is only a label
+    return None
+
+
+def check_plausible(demos: Demonstrations, src: DataSource | None, profile: RobotProfile, label: str, *,
+                    stride: int, allow: bool, log: Callable[[str], None] | None = None) -> None:
+    """DataError with the first reason the joint-space `demos` cannot be radians of `profile`'s arm
+    at their period (data.plausibility); with `allow` (--allow-out-of-limits) log every reason."""
+    from ..data.plausibility import implausibilities
+
+    problems = implausibilities(demos, profile.joint_limits(), stride=stride,
+                                names=demo_names(src) if src is not None else None,
+                                velocity=src is None or not src.scheme.startswith("robotasks9"))
+    if problems and not allow:
+        raise DataError(f"--data {label!r}: {problems[0]} (--allow-out-of-limits trains on it anyway)")
+    for problem in problems:
+        (log or logging.getLogger(__name__).warning)(
+            f"--allow-out-of-limits: TRAINING ON IMPLAUSIBLE DATA: --data {label!r}: {problem}")
 
 
 def check_npz_sizes(path: Path, limit: int = MAX_NPZ_BYTES) -> None:

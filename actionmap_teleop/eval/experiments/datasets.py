@@ -2,6 +2,8 @@
 
     pose:<task>    RoboTasks9 poses, positions z-scored over the task, quaternion as is
     joint:<task>   RoboTasks9 in Panda joint space (IK, cached by data.robotasks9)
+    joint@<robot>:<task>  its demos that another arm reaches, retargeted by IK
+                   (data.robotasks9_retarget; `evaluate --robot`)
     cup            the scripted cup task in our scene (data.scripted_demos), Panda joints
     planar         straight-line reaches of the planar 5-DOF arm (data.planar_arm)
 
@@ -75,7 +77,7 @@ _GENERATED_SOURCES = {"cup": "scripted-cup", "planar": "planar"}
 
 def source_of(name: str) -> str:
     """The data.preprocess.SOURCE_EMA source of a data set name."""
-    if name.startswith(("pose:", "joint:")):
+    if name.startswith(("pose:", "joint:", "joint@")):
         return "robotasks9"
     if name in _GENERATED_SOURCES:
         return _GENERATED_SOURCES[name]
@@ -97,13 +99,20 @@ def load_dataset(name: str, robotasks: Path | None, sizes: DataSizes = DataSizes
     """Build the named data set (see the module docstring), preprocessed with ema_of(name, ema);
     raises ValueError for unknown names."""
     gamma = ema_of(name, ema)
-    if name.startswith(("pose:", "joint:")):
+    if name.startswith(("pose:", "joint:", "joint@")):
         space, task = name.split(":", 1)
+        space, _, robot = space.partition("@")
         if robotasks is None:
             raise ValueError(f"data set {name!r} needs the RoboTasks9 folder (--data)")
         from ...data.robotasks9 import load_joints, load_poses, zscore_poses
 
-        if space == "pose":
+        if robot:
+            from ...data.robotasks9_retarget import reachable_demonstrations
+            from ...robot.profile import load_profile
+
+            demos = reachable_demonstrations(robotasks, task, load_profile(robot))
+            units = "rad"
+        elif space == "pose":
             demos, _ = zscore_poses(load_poses(robotasks, task))
             units = "z-scored position, quaternion"
         else:

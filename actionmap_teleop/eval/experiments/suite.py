@@ -83,6 +83,9 @@ class Settings:
     torch_threads: int = 1  # of each training run
     ray: str | None = None
     ema: str = EMA_AUTO  # the data sets' EMA: "auto" (per source, METHOD §2), "none" or a γ
+    # The arm of the joint-space RoboTasks9 sets: another than the Panda gets its reachable demos,
+    # retargeted by IK (data sets joint@<robot>:<task>; `evaluate --robot`).
+    robot: str = "panda"
 
     @classmethod
     def quick(cls, out: Path, robotasks: Path | None, **overrides) -> Settings:
@@ -186,7 +189,9 @@ class Lab:
 def _regression_sets(s: Settings) -> dict[str, list[str]]:
     """Data sets by table section: every task in every space of s.spaces (none without the
     RoboTasks9 folder), then the generated sets."""
-    sets = {space: [f"{space}:{t}" for t in s.tasks] if s.robotasks else [] for space in s.spaces}
+    tag = {"joint": f"joint@{s.robot}"} if s.robot != "panda" else {}
+    sets = {space: [f"{tag.get(space, space)}:{t}" for t in s.tasks] if s.robotasks else []
+            for space in s.spaces}
     sets["generated"] = list(s.generated)
     return {k: v for k, v in sets.items() if v}
 
@@ -459,7 +464,7 @@ def _teleop_strip(r: TrainResult, data, norm: float, s: Settings, d: str, m: str
     """A frame strip of the greedy user's rollout through map `m` towards the first held-out
     demo's goal, at the map's best action norm: the PNG, or why there is none. Rendered by
     the `render` tool in its own process (it picks the GL backend before MuJoCo loads)."""
-    from ...robot.panda import ARM_JOINTS
+    from ...robot.profile import default_profile
     from ...sim.run_log import write_joint_run
 
     path: list = []
@@ -467,7 +472,8 @@ def _teleop_strip(r: TrainResult, data, norm: float, s: Settings, d: str, m: str
     q = torch.stack(path)[:, 0].numpy().astype(float)  # (steps + 1, 7)
     out = s.out / "strips" / f"teleop_sim_{d}_{m}.png"
     with tempfile.TemporaryDirectory() as tmp:
-        bag = write_joint_run(Path(tmp) / "rollout", list(ARM_JOINTS), np.arange(len(q)) * STRIP_STEP_S, q,
+        joints = list(default_profile().arm_joints)  # the evaluated data and maps are the Panda's
+        bag = write_joint_run(Path(tmp) / "rollout", joints, np.arange(len(q)) * STRIP_STEP_S, q,
                               {"interface": f"{VARIANTS[m].label} (teleop-sim)", "source": "evaluate"})
         size = "x".join(map(str, STRIP_SIZE))
         done = subprocess.run([sys.executable, "-m", "actionmap_teleop.cli.render", str(bag), "--no-video",
