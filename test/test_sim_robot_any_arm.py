@@ -57,7 +57,8 @@ def test_sim_robot_runs_a_ur5():
         sim = NodeProcess("sim_robot", g.domain_id, "-p", "robot:=ur5")
         try:
             assert g.spin_until(lambda: listen.states and listen.descriptions, STARTUP_S), sim.output
-            assert sim.has("ur5 (ur5.yaml) sim at 100 Hz"), sim.output
+            # The start-up line is read from the process's stderr by a thread: it may trail the first state.
+            assert sim.wait_for("ur5 (ur5.yaml) sim at 100 Hz", 10.0), sim.output
             state = listen.states[-1]
             assert tuple(state.name) == ur5.arm_joints + UR5_FINGERS
             np.testing.assert_allclose(state.position[:6], ur5.home_pose())
