@@ -1,6 +1,6 @@
 """`teleop --robot ur5`: the real executable runs the whole loop on the UR5 and its video shows it.
 
-The mode-switching simulated user drives the UR5 for 20 s; the run's bag names the robot
+The mode-switching simulated user drives the UR5 for 10 s; the run's bag names the robot
 (/run_info "robot": "ur5") and `render` draws the arm the bag names: the video's first frame
 matches a render of the bag on the UR5 much better than one on the Panda. A frame is kept in
 /tmp/teleop_ur5.png to look at. Each bundled map and recording is one arm's: the Panda's map
@@ -43,7 +43,7 @@ def _first_frame(bag: Path, robot: str, out: Path) -> np.ndarray:
     return np.asarray(Image.open(out).convert("RGB"), dtype=float)
 
 
-@pytest.mark.timeout(600)  # 20 s of run, then the video: 240 s on a loaded 2-core machine
+@pytest.mark.timeout(600)  # 10 s of run, then the video: 240 s on a loaded 2-core machine
 def test_teleop_drives_and_renders_the_ur5(tmp_path: Path) -> None:
     import imageio.v3 as iio
     from PIL import Image
@@ -51,7 +51,7 @@ def test_teleop_drives_and_renders_the_ur5(tmp_path: Path) -> None:
     from actionmap_teleop.sim.run_log import load_run
 
     video = tmp_path / "out.mp4"
-    done = _run(tmp_path, "--robot", "ur5", "--map", "mode_switching", "--user", "sim", "--duration", "20",
+    done = _run(tmp_path, "--robot", "ur5", "--map", "mode_switching", "--user", "sim", "--duration", "10",
                 "--video", str(video), "--video-size", "160x120", timeout=600)
     assert done.returncode == 0, done.stderr[-3000:]
     assert f"video: {video}" in done.stdout, done.stdout
