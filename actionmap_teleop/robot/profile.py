@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from ..resources import package_dir
+from ..resources import DEFAULT_ROBOT, package_dir
 from . import urdf as urdf_files
 from .kinematics import ArmKinematics, full_model, limits_of, reduced_model
 from .limits import JointLimits, MotionLimits
@@ -177,9 +177,8 @@ def bundled_robots() -> list[str]:
     return sorted(p.stem for p in _bundled_dir().glob("*.yaml"))
 
 
-# The arm a node or tool uses when it is given none: the one the bundled maps, the bundled
-# demo and RoboTasks9 (recorded on a real Panda) are of.
-DEFAULT_ROBOT = "panda"
+# DEFAULT_ROBOT (resources): the arm a node or tool uses when it is given none, the one the
+# bundled maps in models/, the bundled demo and RoboTasks9 (recorded on a real Panda) are of.
 
 
 def default_profile() -> RobotProfile:
