@@ -93,7 +93,7 @@ def main() -> int:
 
     fused = FusedStep(copy.deepcopy(enc0), copy.deepcopy(dec0), 1e-3, odd)
     steps["fused"] = lambda: fused.step(u, x, xd)
-    if native_step.covers(args.kind, odd, "fp32"):
+    if native_step.covers(args.kind):
         try:
             nat = FusedStep(copy.deepcopy(enc0), copy.deepcopy(dec0), 1e-3, odd, native=True)
             steps["native"] = lambda: nat.step(u, x, xd)

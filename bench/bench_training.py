@@ -1,16 +1,16 @@
 #!/usr/bin/env python3
-"""Training speed: the fast loop `train` uses (fp32 and bf16 GEMMs) vs the textbook PyTorch loop.
+"""Training speed: the fast loop `train` uses vs the textbook PyTorch loop.
 
     python bench/bench_training.py [--data robotasks9-pose:<dir>/<task>] [--threads 1 2]
                                    [--epochs 4] [--rounds 7] [--kind scn]
 
 Trains the same model (same initial weights, same mini-batches) with several loops on one
-RoboTasks9 task in pose space: the reference (autograd + torch.optim.Adam, fp32), the fast
-loop in fp32 and the fast loop with precision="bf16", all on T torch threads, and for
-T > 1 both fast loops again with each mini-batch split over T processes of one thread each
-("fast fp32 Tp": TrainSettings.processes, train --processes), and for SCN the native step
-(the step and Adam in C++, train --native) on one process and on T, and "auto", the path
-`train` chooses by default (train.autotune), in interleaved rounds of
+RoboTasks9 task in pose space: the reference (autograd + torch.optim.Adam) and the fast
+loop, on T torch threads, and for T > 1 the fast loop again with each mini-batch split over
+T processes of one thread each ("fast fp32 Tp": TrainSettings.processes, train --processes),
+and for SCN the native step (the step and Adam in C++, train --native) on one process and
+on T, and "auto", the path `train` chooses by default (train.autotune's rule: these are the
+figures it rests on, README "Which path trains"), in interleaved rounds of
 `--epochs` epochs (the order rotates) so all see the same machine load (other processes
 share these cores: the load average is printed). Prints, per loop and thread count, the
 median (min–max) seconds per 1000 epochs, samples/s, achieved GFLOP/s (the same FLOP
@@ -96,7 +96,7 @@ def main() -> int:
     print(f"torch {torch.__version__}, {os.cpu_count()} CPUs; load average at start "
           f"{' '.join(f'{v:.2f}' for v in os.getloadavg())} (the machine is shared)")
 
-    native = covers_native(args.kind, args.odd_loss, "fp32")
+    native = covers_native(args.kind)
     if native:
         try:
             load_native()
@@ -109,23 +109,20 @@ def main() -> int:
         torch.manual_seed(0)
         enc, dec = build_map(args.kind)
         loops = {}
-        # (name, loop, matmul precision, processes, native)
-        variants = [("reference", _ReferenceLoop, "fp32", 1, False),
-                    ("fast fp32", _FastLoop, "fp32", 1, False), ("fast bf16", _FastLoop, "bf16", 1, False)]
+        # (name, loop, processes, native)
+        variants = [("reference", _ReferenceLoop, 1, False), ("fast fp32", _FastLoop, 1, False)]
         if threads > 1:  # the same cores as processes of one thread each (train --processes)
-            variants += [(f"fast fp32 {threads}p", _FastLoop, "fp32", threads, False),
-                         (f"fast bf16 {threads}p", _FastLoop, "bf16", threads, False)]
+            variants += [(f"fast fp32 {threads}p", _FastLoop, threads, False)]
         if native:
-            variants += [("native fp32", _FastLoop, "fp32", 1, True)]
+            variants += [("native fp32", _FastLoop, 1, True)]
             if threads > 1:
-                variants += [(f"native fp32 {threads}p", _FastLoop, "fp32", threads, True)]
-        auto, choice = auto_settings(cfg, threads=threads, n_train=n, state_dim=x.shape[1])  # train's default
+                variants += [(f"native fp32 {threads}p", _FastLoop, threads, True)]
+        auto, choice = auto_settings(cfg, threads=threads, n_train=n)  # train's default
         print(f"auto on {threads} thread(s): {choice.log_line}")
-        variants += [("auto", _FastLoop, auto.precision, auto.processes, auto.native)]
-        for name, cls, precision, processes, nat in variants:
+        variants += [("auto", _FastLoop, auto.processes, auto.native)]
+        for name, cls, processes, nat in variants:
             e, d = copy.deepcopy(enc), copy.deepcopy(dec)
-            loops[name] = cls(e, d, x, xdot, replace(cfg, precision=precision, processes=processes,
-                                                    native=nat), lambda: None)
+            loops[name] = cls(e, d, x, xdot, replace(cfg, processes=processes, native=nat), lambda: None)
         gen = torch.Generator().manual_seed(0)
         times: dict[str, list[float]] = {name: [] for name in loops}
         losses: dict[str, float] = {}

@@ -178,8 +178,7 @@ def train(data: Dataset, variant: str, epochs: int) -> tuple[TrainResult, float,
     settings = TrainSettings(kind=v.kind, epochs=epochs, seed=SEED, odd_loss=v.odd_loss)
     map_config = MapConfig(state_dim=data.dim)
     tr, val = data.split.train, data.split.val
-    settings, choice = auto_settings(settings, threads=1, n_train=len(tr), state_dim=data.dim,
-                                     map_config=map_config)
+    settings, choice = auto_settings(settings, threads=1, n_train=len(tr))
     torch.set_num_threads(choice.path.threads)
     start = time.monotonic()
     result = train_map(settings, tr.x, tr.xdot, val.x, val.xdot, map_config=map_config, keep_last=True)

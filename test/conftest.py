@@ -16,15 +16,6 @@ if "ROS_DOMAIN_ID" not in os.environ:
 
     os.environ["ROS_DOMAIN_ID"] = str(DEFAULT_DOMAIN)
 
-# train.autotune's calibration cache: one per test session, never the user's
-# (~/.cache/actionmap_teleop/autotune.json), so a loaded test run cannot leave its timings behind.
-if "ACTIONMAP_TELEOP_AUTOTUNE_CACHE" not in os.environ:
-    import tempfile
-
-    os.environ["ACTIONMAP_TELEOP_AUTOTUNE_CACHE"] = os.path.join(tempfile.mkdtemp(prefix="autotune-"),
-                                                                 "autotune.json")
-
-
 # Every rclpy node a test left behind in a shut-down context is destroyed when the test ends.
 # rcl keeps one /rosout publisher per node name in the process: such a node, finalised by the
 # garbage collector during a later test, unregisters its name, and that test's node of the same

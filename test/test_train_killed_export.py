@@ -15,7 +15,7 @@ from pathlib import Path
 from train_support import smooth_demos, write_npz
 
 from actionmap_teleop.cli.train import main
-from actionmap_teleop.train.atomic import TEMP_PREFIX, scratch_dir
+from actionmap_teleop.jobs.atomic import TEMP_PREFIX, scratch_dir
 
 EXE = Path(sys.executable).with_name("train")
 

@@ -105,25 +105,26 @@ def test_native_step_refuses_rows_of_the_wrong_shape():
     assert not step.flat.param.grad.any()  # nothing was written
 
 
-@pytest.mark.parametrize("odd", [False, True], ids=["plain", "odd"])
-def test_native_training_split_over_two_processes_matches_python(odd):
+def test_native_training_split_over_two_processes_matches_python_on_one():
+    # Both objectives' native gradients and the split gradient sum are checked above, the
+    # data-parallel fused step in test_train_data_parallel; this is the native step in workers.
     rng = np.random.default_rng(1)
     x = rng.standard_normal((700, 7))
     xd = 0.01 * np.tanh(x @ rng.standard_normal((7, 7)))
-    runs = [train_map(TrainSettings("scn", epochs=3, lipschitz=1.5, odd_loss=odd, processes=2, native=native),
+    runs = [train_map(TrainSettings("scn", epochs=3, lipschitz=1.5, odd_loss=True, processes=p, native=p > 1),
                       x[:600], xd[:600], x[600:], xd[600:], SMALL)
-            for native in (False, True)]
+            for p in (1, 2)]
     np.testing.assert_allclose([h.train_loss for h in runs[1].history],
                                [h.train_loss for h in runs[0].history], rtol=1e-4)
     for p, q in zip(runs[0].decoder.parameters(), runs[1].decoder.parameters(), strict=True):
         torch.testing.assert_close(q, p, rtol=0, atol=1e-4)
 
 
-@pytest.mark.parametrize(("kind", "precision"), [("ae", "fp32"), ("scl", "fp32"), ("scn", "bf16")])
-def test_native_refuses_what_it_does_not_cover(kind, precision):
+@pytest.mark.parametrize("kind", ["ae", "scl"])
+def test_native_refuses_what_it_does_not_cover(kind):
     enc, dec = build_map(kind, SMALL)
     with pytest.raises(ValueError, match="native step covers SCN"):
-        FusedStep(enc, dec, lr=1e-3, odd=False, matmul_precision=precision, native=True)
+        FusedStep(enc, dec, lr=1e-3, odd=False, native=True)
 
 
 def test_train_native_writes_it_in_the_report_and_refuses_other_maps(tmp_path, capsys):

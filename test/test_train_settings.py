@@ -10,7 +10,6 @@ from pathlib import Path
 import pytest
 
 from actionmap_teleop.cli.train import build_parser
-from actionmap_teleop.train import fused
 from actionmap_teleop.train.settings import LOOPS, PRECISIONS, REQUEST_FIELDS, TrainSettings
 
 PACKAGE = Path(__file__).resolve().parents[1] / "actionmap_teleop"
@@ -19,13 +18,11 @@ PACKAGE = Path(__file__).resolve().parents[1] / "actionmap_teleop"
 @pytest.mark.parametrize(("changes", "message"), [
     ({"kind": "mlp"}, "unknown map kind"),
     ({"loop": "turbo"}, "unknown training loop"),
-    ({"precision": "fp8"}, "unknown matmul precision"),
-    ({"precision": "bf16", "loop": "reference"}, "needs the fast loop"),
+    ({"precision": "bf16"}, "unknown matmul precision"),  # removed: README, "Which path trains"
     ({"processes": 0}, "processes must be an integer >= 1"),
     ({"processes": 2, "loop": "reference"}, "need the fast loop"),
     ({"native": True, "loop": "reference"}, "need the fast loop"),
     ({"native": True, "kind": "ae"}, "--native covers SCN maps, in fp32"),
-    ({"native": True, "precision": "bf16"}, "--native covers SCN maps, in fp32"),
     ({"epochs": 0}, "epochs and batch size must be at least 1"),
     ({"batch_size": 0}, "epochs and batch size must be at least 1"),
     ({"lr": 0.0}, "learning rate must be a positive number"),
@@ -40,13 +37,12 @@ def test_every_bad_setting_is_refused_when_the_settings_are_made(changes, messag
 
 
 def test_one_spelling_of_the_choices_and_the_report_fields():
-    assert PRECISIONS is fused.PRECISIONS
-    assert PRECISIONS == ("fp32", "bf16") and LOOPS == ("fast", "reference")
-    precision = next(a for a in build_parser()._actions if a.dest == "precision")
-    assert tuple(precision.choices) == ("auto", *PRECISIONS)  # auto: train.autotune chooses
-    s = TrainSettings("ae", data="scripted-cup", out=Path("m.pt"), precision="bf16", command="train ...")
+    assert PRECISIONS == ("fp32",) and LOOPS == ("fast", "reference")
+    processes = next(a for a in build_parser()._actions if a.dest == "processes")
+    assert processes.default == "auto"  # train.autotune chooses
+    s = TrainSettings("ae", data="scripted-cup", out=Path("m.pt"), command="train ...")
     request = s.request()
-    assert tuple(request) == REQUEST_FIELDS and request["out"] == "m.pt" and request["precision"] == "bf16"
+    assert tuple(request) == REQUEST_FIELDS and request["out"] == "m.pt" and request["precision"] == "fp32"
     assert s.label == "ae" and dataclasses.replace(s, odd_loss=True).label == "ae (Loss)"
 
 

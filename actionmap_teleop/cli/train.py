@@ -2,7 +2,7 @@
 
     ros2 run actionmap_teleop train --data <source> --map scn|scl|ae [--odd-loss]
         [--robot R] [--lipschitz λ] [--epochs N] [--seed S] [--threads T | --processes auto|P]
-        [--precision auto|fp32|bf16] [--native | --no-native] --out <file.pt>
+        [--native | --no-native] --out <file.pt>
     ros2 run actionmap_teleop train --data <source> --all-kinds [--robot R] ... --out <folder>
 
 `--robot R` (a robot profile's name, config/robots/R.yaml, or a profile file; default
@@ -18,9 +18,9 @@ train.loop, with the arguments as one train.settings.TrainSettings, checked ther
 writes <file.pt>, <stem>.report.json and <stem>.loss.png (each atomically). Bad data are
 refused before training (exit 2), data beyond the arm's joint limits or at an implausible
 period among them (data.plausibility; --allow-out-of-limits trains anyway, warning), as is
-a run whose loss turns NaN/Inf (exit 2, nothing written). Processes, the native step and
-the GEMM precision are chosen for this CPU unless given (train.autotune: its features and
-a short, cached calibration; one log line says what and why). Ctrl-C finishes the current
+a run whose loss turns NaN/Inf (exit 2, nothing written). Processes and the native step
+are chosen for this CPU unless given (train.autotune: a rule on its features and cores; one
+log line says what and why). Ctrl-C finishes the current
 epoch and exports the best model so far (exit 130, the only way to get 130); a second Ctrl-C
 stops at once, still exporting the best finished epoch.
 """
@@ -37,6 +37,10 @@ import sys
 import threading
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # imported where used: --help stays light
+    from ..train.settings import TrainSettings
 
 AUTO = "auto"  # train.autotune.AUTO (not imported here: --help stays light)
 EXIT_BAD_INPUT = 2
@@ -51,7 +55,6 @@ MANIFEST_METRICS = ("val_loss", "test_mse", "log10_test_mse", "test_relative_err
 
 def build_parser() -> argparse.ArgumentParser:
     from ..maps.models import KINDS
-    from ..train.settings import PRECISIONS
     from ..train.sources import SYNTAX
 
     parser = argparse.ArgumentParser(
@@ -90,18 +93,15 @@ def build_parser() -> argparse.ArgumentParser:
                         "--processes is given; results repeat for a fixed count")
     parser.add_argument("--processes", type=_processes, default=AUTO,
                         help="split every mini-batch over this many processes, one thread each; "
-                        "results repeat for a fixed count (default auto: 1 or the cores, "
-                        "whichever calibrates faster here)")
+                        "results repeat for a fixed count (default auto: the cores on x86-64, "
+                        "1 for a short run)")
     native = parser.add_mutually_exclusive_group()
     native.add_argument("--native", action="store_const", const=True, default=None,
                         help="SCN, fp32: run the training step and Adam in C++ (the same maths; built "
-                        "on first use with g++ and ninja, about 30 s) (default: where it calibrates faster)")
+                        "on first use with g++ and ninja, about 30 s) (default: on CPUs with its AVX2 or "
+                        "AVX-512 kernels)")
     native.add_argument("--no-native", dest="native", action="store_const", const=False,
                         help="never the C++ step")
-    parser.add_argument("--precision", choices=(AUTO, *PRECISIONS), default=AUTO,
-                        help="GEMM operand precision of the fast loop: bf16 only pays on CPUs with bf16 "
-                        "matrix units; weights, gradients and Adam stay fp32 (default auto: bf16 only "
-                        "with amx_bf16/avx512_bf16 and when it calibrates faster)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--out", required=True, type=Path,
                         help="model file to write (e.g. my_scn.pt); with --all-kinds a folder")
@@ -126,8 +126,6 @@ def _pinned(ns: argparse.Namespace) -> dict:
         pinned["processes"] = 1  # a thread count is a one-process path
     if ns.native is not None:
         pinned["native"] = ns.native
-    if ns.precision != AUTO:
-        pinned["precision"] = ns.precision
     if ns.threads is not None:
         pinned["threads"] = ns.threads
     return pinned
@@ -144,29 +142,19 @@ def main(args: list[str] | None = None) -> int:
         return train_all_kinds(ns, argv)
     import torch
 
-    from ..train.autotune import auto_settings
     from ..train.native import NativeUnavailableError
-    from ..train.pipeline import TrainingError, prepare_data, train_to_file
-    from ..train.settings import TrainSettings
+    from ..train.pipeline import TrainingError
     from ..train.sources import DataError
 
+    problem = _threads_problem(ns)
+    if problem:
+        print(f"train: error: {problem}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     if ns.threads is not None:
-        if ns.threads < 1:
-            print("train: error: --threads must be at least 1", file=sys.stderr)
-            return EXIT_BAD_INPUT
-        if ns.processes != AUTO and ns.processes > 1 and ns.threads != 1:
-            print("train: error: --processes runs one thread per process; leave out --threads",
-                  file=sys.stderr)
-            return EXIT_BAD_INPUT
         torch.set_num_threads(ns.threads)
     pinned = _pinned(ns)
-    try:  # the auto fields at their defaults until train.autotune chooses them (after the data)
-        settings = TrainSettings(
-            data=ns.data, kind=ns.map, out=ns.out, odd_loss=ns.odd_loss, lipschitz=ns.lipschitz,
-            epochs=ns.epochs, seed=ns.seed, batch_size=ns.batch_size, lr=ns.lr,
-            precision=pinned.get("precision", "fp32"), processes=pinned.get("processes", 1),
-            native=pinned.get("native", False), command=shlex.join(["train", *argv]),
-        )
+    try:
+        settings = _settings(ns, pinned, argv)
     except ValueError as err:
         print(f"train: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -182,22 +170,10 @@ def main(args: list[str] | None = None) -> int:
 
     previous = signal.signal(signal.SIGINT, on_sigint)
     try:
-        split = prepare_data(settings.data, seed=settings.seed, batch_size=settings.batch_size,
-                             robot=ns.robot, allow_out_of_limits=ns.allow_out_of_limits,
-                             log=lambda text: print(f"train: WARNING: {text}", file=sys.stderr, flush=True))
-        if stop.is_set():
+        report = _train(ns, settings, pinned, stop)
+        if report is None:
             print("train: interrupted before training; nothing written", file=sys.stderr)
             return EXIT_INTERRUPTED
-        settings, choice = auto_settings(settings, pinned, n_train=len(split.train),
-                                         state_dim=split.train.x.shape[1])
-        if settings.processes == 1:
-            torch.set_num_threads(choice.path.threads)
-        parallel = _parallelism(settings.processes, torch.get_num_threads())
-        print(f"train: {split.source}: {len(split.train)}/{len(split.val)}/{len(split.test)} tuples "
-              f"(train/val/test), {parallel}; {choice.log_line}", file=sys.stderr, flush=True)
-        report = train_to_file(settings, split=split, progress=not ns.no_progress, stop=stop.is_set,
-                               log=lambda text: print(f"train: {text}", file=sys.stderr, flush=True),
-                               robot=ns.robot)
     except (DataError, TrainingError, NativeUnavailableError) as err:
         print(f"train: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -210,7 +186,60 @@ def main(args: list[str] | None = None) -> int:
         return EXIT_INTERRUPTED
     finally:
         signal.signal(signal.SIGINT, previous)
+    return _summary(report)
 
+
+def _settings(ns: argparse.Namespace, pinned: dict, argv: list[str]) -> TrainSettings:
+    """The run's TrainSettings (ValueError if it cannot run), the auto fields at their defaults
+    until train.autotune chooses them (after the data)."""
+    from ..train.settings import TrainSettings
+
+    return TrainSettings(
+        data=ns.data, kind=ns.map, out=ns.out, odd_loss=ns.odd_loss, lipschitz=ns.lipschitz,
+        epochs=ns.epochs, seed=ns.seed, batch_size=ns.batch_size, lr=ns.lr,
+        processes=pinned.get("processes", 1), native=pinned.get("native", False),
+        command=shlex.join(["train", *argv]),
+    )
+
+
+def _threads_problem(ns: argparse.Namespace) -> str:
+    """Why --threads does not fit the other flags ("" when it does)."""
+    if ns.threads is None:
+        return ""
+    if ns.threads < 1:
+        return "--threads must be at least 1"
+    if ns.processes != AUTO and ns.processes > 1 and ns.threads != 1:
+        return "--processes runs one thread per process; leave out --threads"
+    return ""
+
+
+def _train(ns: argparse.Namespace, settings: TrainSettings, pinned: dict, stop: threading.Event,
+           ) -> dict | None:
+    """The data, the path for this CPU (its log line), then training: the report, or None when
+    Ctrl-C came before training started."""
+    import torch
+
+    from ..train.autotune import auto_settings
+    from ..train.pipeline import prepare_data, train_to_file
+
+    split = prepare_data(settings.data, seed=settings.seed, batch_size=settings.batch_size,
+                         robot=ns.robot, allow_out_of_limits=ns.allow_out_of_limits,
+                         log=lambda text: print(f"train: WARNING: {text}", file=sys.stderr, flush=True))
+    if stop.is_set():
+        return None
+    settings, choice = auto_settings(settings, pinned, n_train=len(split.train))
+    if settings.processes == 1:
+        torch.set_num_threads(choice.path.threads)
+    parallel = _parallelism(settings.processes, torch.get_num_threads())
+    print(f"train: {split.source}: {len(split.train)}/{len(split.val)}/{len(split.test)} tuples "
+          f"(train/val/test), {parallel}; {choice.log_line}", file=sys.stderr, flush=True)
+    return train_to_file(settings, split=split, progress=not ns.no_progress, stop=stop.is_set,
+                         log=lambda text: print(f"train: {text}", file=sys.stderr, flush=True),
+                         robot=ns.robot)
+
+
+def _summary(report: dict) -> int:
+    """What was written, on stdout; the exit code (130 for a run Ctrl-C cut short)."""
     t, m = report["training"], report["metrics"]
     print(
         f"train: wrote {report['files']['model']} (best epoch {t['best_epoch']} of {t['epochs_run']}, "
@@ -299,7 +328,7 @@ def write_manifest(folder: Path, commands: dict[str, tuple[str, float]], data: s
     """<folder>/MANIFEST.json in models/MANIFEST.json's format, from the maps' reports
     (`commands`: name -> (its train command, CPU seconds of its process))."""
     from ..data.demos import file_sha256
-    from ..train.atomic import atomic_write
+    from ..jobs.atomic import atomic_write
     from ..train.pipeline import report_paths
 
     files = {}

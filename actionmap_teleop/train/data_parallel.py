@@ -1,9 +1,8 @@
 """Data-parallel fast steps: each mini-batch split over several processes, one core each.
 
-Why: a 256-row step is too small for torch's intra-op threads to use a second core well
-(two threads ran the fused step only 0.8-1.2x as fast as one on the AVX2 AMD EPYC,
-bench/bench_training.py, 2026-12-17), while two processes that
-each compute the gradient of half the rows on one thread run side by side at full speed.
+Why: a 256-row step is too small for torch's intra-op threads to use a second core well,
+while two processes that each compute the gradient of half the rows on one thread run side
+by side at full speed (the figures: README, "Which path trains"; bench/bench_training.py).
 
 Weights, gradients and the Adam moments live in shared memory: each worker process holds
 a FusedStep of the same map whose flat weights and Adam moments ARE the main process's,
@@ -23,7 +22,7 @@ to the batch gradient: the same step up to rounding, which makes results repeat 
 fixed process count but differ in the last bits from a one-process run.
 
 Handshakes are sequence numbers in a small shared int64 array, polled in a spin loop: a
-step lasts 1-2 ms, and waking a sleeping process would cost a good part of that. A worker
+step is short, and waking a sleeping process would cost a good part of it. A worker
 that has waited longer than IDLE_SPIN_S (the main process validating between epochs, or
 another loop training) blocks on an Event that the next post sets, instead of burning
 its core or waking up often (frequent wake-ups slow down whatever else runs there).
@@ -90,7 +89,6 @@ class _WorkerSpec:
     encoder: nn.Module  # the map's modules: their structure (the weights come from `param`)
     decoder: nn.Module
     odd: bool
-    precision: str
     native: bool
     lr: float
     state_dim: int  # rows hold [x, ẋ]: x is the first state_dim columns
@@ -118,8 +116,7 @@ def _worker_main(rank: int, spec: _WorkerSpec, shared: _Shared, wake) -> None:
     me = rank + 1  # process index: the main process is 0
     try:
         step = FusedStep(spec.encoder, spec.decoder, lr=spec.lr, odd=spec.odd,
-                         matmul_precision=spec.precision, adopt=(shared.param, shared.grads[me]),
-                         native=spec.native)
+                         adopt=(shared.param, shared.grads[me]), native=spec.native)
         step.adam.m, step.adam.v = shared.moments
         step.loss_sum = shared.losses[rank]
         part = parameter_parts(shared.param.numel(), len(shared.grads))[me]
@@ -134,7 +131,6 @@ def _worker_main(rank: int, spec: _WorkerSpec, shared: _Shared, wake) -> None:
             start, stop, batch = int(ctrl[START]), int(ctrl[STOP]), int(ctrl[BATCH])
             if stop > start:
                 u = shared.rows[start:stop]
-                step.flat.cast_lowp()
                 step.gradients(u, u[:, :d], u[:, d:], batch)
             else:  # a batch shorter than the process count: nothing to add
                 step.flat.param.grad.zero_()
@@ -207,8 +203,7 @@ class DataParallelStep:
         self.part = parameter_parts(flat.param.numel(), processes)[0]
         self.theirs = others(self.grads, 0)
         shared = _Shared(flat.param.data, (adam.m, adam.v), self.grads, self.losses, rows, self.control)
-        spec = _WorkerSpec(encoder, decoder, step.odd, step.matmul_precision, step.native is not None,
-                           adam.lr, self.d)
+        spec = _WorkerSpec(encoder, decoder, step.odd, step.native is not None, adam.lr, self.d)
         ctx = mp.get_context("spawn")  # no fork: the parent may hold threads (OpenMP, DDS)
         self.wake = [ctx.Event() for _ in range(n_workers)]
         self.procs = []
@@ -229,7 +224,6 @@ class DataParallelStep:
     def step_rows(self, start: int, stop: int) -> None:
         """One optimiser step on rows[start:stop] (one mini-batch)."""
         parts = split_rows(start, stop, self.processes)
-        self.step.flat.cast_lowp()
         self.seq = seq = self.seq + 1
         ctrl = self.ctrl
         for r, (s, e) in enumerate(parts[1:]):

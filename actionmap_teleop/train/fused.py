@@ -20,18 +20,9 @@ exactly the same objective (maps.losses.map_loss) and the same Adam update, but
 
 The maths is that of the reference loop (train.loop: the definition; its docstring says
 which objective each implementation covers); only rounding differs (test_train_fast_loop.py
-compares them step by step). Deterministic for a given torch thread count.
-
-Mixed precision (`matmul_precision="bf16"`, opt-in): the step is GEMM-bound, and on CPUs
-with AMX/AVX512-BF16 a bf16 GEMM of these shapes runs 4-5x faster than fp32. Then the large
-GEMMs of the dense layers at least LOWP_MIN_WIDTH wide on both sides (the 256-wide layers
-of the encoder, AE and SCL), forward and backward, get bf16 operands: the weights are cast
-once per step into one flat bf16 copy, activations and output gradients as they enter such
-a GEMM, and every GEMM result goes back to fp32 before the elementwise ops (bias, tanh and
-its derivative, loss). Master weights, gradients, Adam state and the loss stay fp32. The
-other GEMMs stay fp32, SCN's tensor layers included: their operands are (B, w·m) outer
-products, and casting those costs what the bf16 GEMM saves (measured). "fp32" (default) is
-the path above, untouched.
+compares them step by step). Deterministic for a given torch thread count. All in fp32
+(a bf16-operand option timed slower on the only CPU it ran on, which had no bf16 hardware,
+and was removed: README, "Which path trains").
 """
 
 from __future__ import annotations
@@ -42,8 +33,6 @@ from torch import Tensor, nn
 from ..maps.models import AEDecoder, Encoder, SCLDecoder, SCNDecoder
 
 GO_ROUTE_RATIO = 1.0
-PRECISIONS = ("fp32", "bf16")  # GEMM operand precisions; the one spelling (train.settings, the CLI)
-LOWP_MIN_WIDTH = 64  # narrower GEMMs gain nothing from bf16 and only pay the casts
 _tanh_backward = torch.ops.aten.tanh_backward.grad_input  # grad · (1 − y²) in one kernel
 
 
@@ -55,8 +44,7 @@ class FlatParameters:
     parameter its own storage again (do it before handing the modules out).
     """
 
-    def __init__(self, modules: list[nn.Module], lowp: torch.dtype | None = None,
-                 adopt: tuple[Tensor, Tensor] | None = None) -> None:
+    def __init__(self, modules: list[nn.Module], adopt: tuple[Tensor, Tensor] | None = None) -> None:
         """adopt=(param, grad): use these flat tensors (e.g. in shared memory, filled by
         another process) instead of new ones; the modules' own values are then dropped."""
         self.params = [p for m in modules for p in m.parameters()]
@@ -80,23 +68,6 @@ class FlatParameters:
             p.data = flat[off : off + n].view_as(p)
             self.grads[id(p)] = grad[off : off + n].view_as(p)
             off += n
-        # Mixed precision: a low-precision copy of all weights, refreshed by cast_lowp().
-        self.lowp = None if lowp is None else torch.empty(total, dtype=lowp)
-        self.lowp_views: dict[int, Tensor] = {}
-        if self.lowp is not None:
-            off = 0
-            for p in self.params:
-                self.lowp_views[id(p)] = self.lowp[off : off + p.numel()].view_as(p)
-                off += p.numel()
-
-    def lowp_of(self, p: Tensor) -> Tensor | None:
-        """The low-precision view of parameter p (None without mixed precision)."""
-        return self.lowp_views.get(id(p))
-
-    def cast_lowp(self) -> None:
-        """Refresh the low-precision copy from the fp32 master weights (once per step)."""
-        if self.lowp is not None:
-            self.lowp.copy_(self.param.data)
 
     def grad_of(self, p: Tensor) -> Tensor:
         return self.grads[id(p)]
@@ -132,13 +103,6 @@ class _MLP:
                 raise TypeError(f"fused step supports Linear/Tanh stacks, got {type(m).__name__}")
         self.out_features = self.layers[-1][0].shape[0]
         self._bufs: dict[int, tuple[list[Tensor], list[Tensor], list[Tensor]]] = {}
-        # Mixed precision: per layer the bf16 weight view when that layer's GEMMs are wide enough.
-        lin = [m for m in mods if isinstance(m, nn.Linear)]
-        self.lowp_w = [flat.lowp_of(m.weight) if min(m.weight.shape) >= LOWP_MIN_WIDTH else None
-                       for m in lin]
-        self.lowp_gw = [None if Wl is None else torch.empty_like(Wl) for Wl in self.lowp_w]
-        self._lowp_bufs: dict[int, list[dict[str, Tensor] | None]] = {}
-        self._mixed = any(Wl is not None for Wl in self.lowp_w)
 
     def _buffers(self, B: int) -> tuple[list[Tensor], list[Tensor], list[Tensor]]:
         bufs = self._bufs.get(B)
@@ -150,28 +114,10 @@ class _MLP:
             bufs = self._bufs[B] = (acts, pre, gin)
         return bufs
 
-    def _lowp_buffers(self, B: int) -> list[dict[str, Tensor] | None]:
-        bufs = self._lowp_bufs.get(B)
-        if bufs is None:
-            bufs = self._lowp_bufs[B] = [
-                None if Wl is None else {
-                    "u": torch.empty(B, Wl.shape[1], dtype=Wl.dtype),  # the layer's input, cast
-                    "s": torch.empty(B, Wl.shape[0], dtype=Wl.dtype),  # GEMM results
-                    "g": torch.empty(B, Wl.shape[0], dtype=Wl.dtype),  # output gradient, cast
-                    "gin": torch.empty(B, Wl.shape[1], dtype=Wl.dtype)}
-                for Wl in self.lowp_w]
-        return bufs
-
     def forward(self, u: Tensor) -> Tensor:
         acts = self._buffers(u.shape[0])[0]
-        lowp = self._lowp_buffers(u.shape[0]) if self._mixed else None
-        for i, ((W, b, _, _, tanh), out) in enumerate(zip(self.layers, acts, strict=True)):
-            lb = lowp[i] if lowp is not None else None
-            if lb is None:
-                torch.addmm(b, u, W.t(), out=out)
-            else:
-                torch.mm(lb["u"].copy_(u), self.lowp_w[i].t(), out=lb["s"])
-                out.copy_(lb["s"]).add_(b)  # back to fp32, then the bias (mixed-dtype add is slow)
+        for (W, b, _, _, tanh), out in zip(self.layers, acts, strict=True):
+            torch.addmm(b, u, W.t(), out=out)
             if tanh:
                 out.tanh_()
             u = out
@@ -180,24 +126,15 @@ class _MLP:
     def backward(self, u0: Tensor, gout: Tensor, input_grad: bool) -> Tensor | None:
         """Parameter gradients into the flat buffer; returns ∂/∂input when input_grad."""
         acts, pre, gin = self._buffers(u0.shape[0])
-        lowp = self._lowp_buffers(u0.shape[0]) if self._mixed else None
         for i in range(len(self.layers) - 1, -1, -1):
             W, _, gW, gb, tanh = self.layers[i]
             g = _tanh_backward(gout, acts[i], grad_input=pre[i]) if tanh else gout
-            lb = lowp[i] if lowp is not None else None
-            if lb is None:
-                u = acts[i - 1] if i > 0 else u0
-                torch.mm(g.t(), u, out=gW)
-            else:  # bf16 operands (the input cast in forward), fp32 results
-                gl = lb["g"].copy_(g)
-                gW.copy_(torch.mm(gl.t(), lb["u"], out=self.lowp_gw[i]))
+            u = acts[i - 1] if i > 0 else u0
+            torch.mm(g.t(), u, out=gW)
             torch.sum(g, 0, out=gb)
             if i == 0 and not input_grad:
                 return None
-            if lb is None:
-                gout = torch.mm(g, W, out=gin[i])
-            else:
-                gout = gin[i].copy_(torch.mm(gl, self.lowp_w[i], out=lb["gin"]))
+            gout = torch.mm(g, W, out=gin[i])
         return gout
 
 
@@ -408,25 +345,18 @@ class _FlatAdam:
 class FusedStep:
     """One optimiser step of map_loss + Adam on a mini-batch, hand-fused (see the module docstring).
 
-    matmul_precision "bf16" runs the large GEMMs with bf16 operands (module docstring).
     Call `step(u, x, xdot)` with u = [x, ẋ] (B, 2d), x (B, d), ẋ (B, d), all normalised,
     contiguous; it updates the weights and adds the batch objective to `loss_sum` (a 0-dim
     tensor, read once per epoch so a step never waits on `.item()`).
     """
 
     def __init__(self, encoder: Encoder, decoder: nn.Module, lr: float, odd: bool,
-                 matmul_precision: str = "fp32", adopt: tuple[Tensor, Tensor] | None = None,
-                 native: bool = False) -> None:
-        if matmul_precision not in PRECISIONS:
-            raise ValueError(f"unknown matmul precision {matmul_precision!r}; expected one of "
-                             f"{', '.join(PRECISIONS)}")
-        self.matmul_precision = matmul_precision
-        lowp = torch.bfloat16 if matmul_precision == "bf16" else None
-        self.flat = FlatParameters([encoder, decoder], lowp=lowp, adopt=adopt)
+                 adopt: tuple[Tensor, Tensor] | None = None, native: bool = False) -> None:
+        self.flat = FlatParameters([encoder, decoder], adopt=adopt)
         if native:
             from . import native as native_step
 
-            if not native_step.covers(getattr(decoder, "kind", ""), odd, matmul_precision):
+            if not native_step.covers(getattr(decoder, "kind", "")):
                 raise ValueError("the native step covers SCN maps, in fp32")
         self.adam = _FlatAdam(self.flat, lr, native=native)
         self.enc = _MLP(encoder.net, self.flat)
@@ -457,7 +387,6 @@ class FusedStep:
 
     @torch.no_grad()
     def step(self, u: Tensor, x: Tensor, xdot: Tensor) -> None:
-        self.flat.cast_lowp()  # after the last step's Adam update and any projection
         self.gradients(u, x, xdot, x.shape[0])
         self.adam.step()
 
@@ -466,7 +395,7 @@ class FusedStep:
         """Write into flat.grad the gradient of these rows' share of the objective of a
         mini-batch of `batch` rows (the batch mean: their terms / batch), and add that
         share to loss_sum. Rows of one batch split over processes add up to the batch's
-        gradient (train.data_parallel). Call flat.cast_lowp() first after a weight change."""
+        gradient (train.data_parallel)."""
         if self.native is not None:
             self.native.gradients(u, batch, self.loss_sum)
         elif not self.odd:

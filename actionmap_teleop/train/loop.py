@@ -6,9 +6,8 @@ epoch, the best-validation weights kept. Deterministic for a seed (and a fixed t
 thread or process count). Ctrl-C (KeyboardInterrupt) ends training early and returns the
 best weights so far, with `interrupted` set. `train_map(settings, ...)` takes a
 train.settings.TrainSettings (checked when made; the loop reads kind, odd_loss,
-lipschitz, epochs, seed, batch_size, lr, loop, precision, processes, native,
-projection_action_norm and min_state_std, and ignores the pipeline's data, out, command
-and jacobian_steps).
+lipschitz, epochs, seed, batch_size, lr, loop, processes, native, projection_action_norm
+and min_state_std, and ignores the pipeline's data, out, command and jacobian_steps).
 
 The training step is written three times. THE REFERENCE IS THE DEFINITION: `_ReferenceLoop`
 (below: maps.losses.map_loss, loss.backward(), torch.optim.Adam) is what a training step
@@ -23,7 +22,6 @@ only rounding differs, and the tests hold them to the reference:
   odd "(Loss)" term     map_loss: 3 copies    SCN/SCL: exact closed   as the fused step
                         of the batch          form; AE: 3 copies
   Lipschitz projection  after every step, here (project_lipschitz_), the same for all three
-  bf16 GEMM operands    no (fp32)             precision="bf16"        no (fp32)
   processes > 1         no                    train.data_parallel     train.data_parallel
   tested against        (the definition)      the reference:          the fused step:
                                               test_train_fast_loop    test_train_native
@@ -32,17 +30,15 @@ only rounding differs, and the tests hold them to the reference:
 mini-batch, METHOD §3; SCN and SCL are odd in a and zero at a = 0 by construction, so the
 fused step's 1.5·‖ẋ − f(x, a)‖² + ‖g(x, 0)‖² is that objective exactly, see train.fused.)
 settings.loop picks the reference ("reference") or the fast loop ("fast", the default:
-FusedStep on one flat weight buffer with one fused Adam kernel, several times faster; see
+FusedStep on one flat weight buffer with one fused Adam kernel; see
 bench/bench_training.py); settings.native swaps the fused step's SCN gradient and Adam for
 the C++ ones; settings.processes > 1 splits every mini-batch of the fast loop over that
 many processes of one thread each (the same step, its gradient summed in parts, so the
-last bits differ from one process); settings.precision="bf16" runs the fast loop's large
-GEMMs with bf16 operands (fp32 master weights, gradients, Adam state and loss): faster on
-CPUs with bf16 matrix units (AE/SCL most, SCN only in its encoder), the same losses up to
-bf16 rounding. Both loops draw the same permutations, so for a seed they visit the same
-mini-batches. TrainSettings' own defaults are the fused step in fp32 on one process; the
-`train` and `evaluate` commands choose processes, native and precision for the CPU they run
-on (train.autotune), and the report records the choice.
+last bits differ from one process). All in fp32. Both loops draw the same permutations, so
+for a seed they visit the same mini-batches. TrainSettings' own defaults are the fused step
+on one process; the `train` and `evaluate` commands choose processes and native for the CPU
+they run on (train.autotune), and the report records the choice. Which paths are kept, and
+the figures that keep them: README, "Which path trains".
 
 Data come in physical units (rad, and rad per stride for ẋ), e.g. the parts of a
 data.preprocess.split_tuples TupleSplit. The networks see x_n = (x − mean)/std and
@@ -175,16 +171,7 @@ def train_map(
     """
     cfg = settings
     mcfg = map_config or MapConfig()
-    x_np, xdot_np = np.asarray(x_train, dtype=float), np.asarray(xdot_train, dtype=float)
-    if len(x_np) == 0 or len(np.asarray(x_val)) == 0:
-        raise ValueError("training and validation splits must be non-empty")
-    norm = Normalisation.fit(x_np, xdot_np, cfg.min_state_std)
-    mean, std = _as_f32(norm.state_mean), _as_f32(norm.state_std)
-    x = (_as_f32(x_np) - mean) / std
-    xdot = _as_f32(xdot_np) / norm.velocity_scale
-    xv = (_as_f32(x_val) - mean) / std
-    xdotv = _as_f32(xdot_val) / norm.velocity_scale
-
+    norm, (x, xdot), (xv, xdotv) = _normalised(cfg, x_train, xdot_train, x_val, xdot_val)
     torch.manual_seed(cfg.seed)
     encoder, decoder = build_map(cfg.kind, mcfg)
     gen = torch.Generator().manual_seed(cfg.seed)
@@ -197,52 +184,72 @@ def train_map(
             project_lipschitz_(decoder, cfg.lipschitz, proj_m)
 
     loop = (_FastLoop if cfg.loop == "fast" else _ReferenceLoop)(encoder, decoder, x, xdot, cfg, project)
-    n = x.shape[0]
-    best_val, best_epoch, best_state = math.inf, 0, None
+    best = _Best()
     history: list[EpochStats] = []
     interrupted = False
-    start = time.monotonic()
     try:
-        for epoch in range(1, cfg.epochs + 1):
-            train_loss = loop.epoch(torch.randperm(n, generator=gen))
-            with torch.no_grad():
-                terms = map_loss(encoder, decoder, xv, xdotv, cfg.odd_loss)
-            val = float(terms.total)
-            if val < best_val:
-                best_val, best_epoch = val, epoch
-                best_state = loop.snapshot()
-            stats = EpochStats(
-                epoch, train_loss, val, float(terms.reconstruction), best_val, time.monotonic() - start
-            )
-            history.append(stats)
-            if on_epoch is not None and on_epoch(stats) is False:
-                break
+        _run_epochs(loop, encoder, decoder, (xv, xdotv), cfg, gen, best, history, on_epoch)
     except KeyboardInterrupt:
         interrupted = True
-    if best_state is None:
+    if best.state is None:
         loop.finish()
         raise KeyboardInterrupt("training interrupted before the first epoch finished")
     last_state = ({"encoder": _copy_state(encoder), "decoder": _copy_state(decoder)}  # the modules' weights
                   if keep_last else None)  # are views of the loop's buffers: these are the last epoch's
-    loop.restore(best_state)
+    loop.restore(best.state)
     loop.finish()
     encoder_norm = float(encoder(x, xdot).detach().norm(dim=1).max())
     action_scale = float(deployed_actions(encoder, decoder, x, xdot).norm(dim=1).max())
     return TrainResult(
-        settings=cfg,
-        encoder=encoder,
-        decoder=decoder,
-        normalisation=norm,
-        map_config=mcfg,
-        best_epoch=best_epoch,
-        best_val_loss=best_val,
-        action_scale=action_scale,
-        encoder_action_norm=encoder_norm,
-        lipschitz_bound=lipschitz_bound(decoder, encoder_norm),
-        history=history,
-        interrupted=interrupted,
-        last_state=last_state,
+        settings=cfg, encoder=encoder, decoder=decoder, normalisation=norm, map_config=mcfg,
+        best_epoch=best.epoch, best_val_loss=best.val, action_scale=action_scale,
+        encoder_action_norm=encoder_norm, lipschitz_bound=lipschitz_bound(decoder, encoder_norm),
+        history=history, interrupted=interrupted, last_state=last_state,
     )
+
+
+def _normalised(cfg: TrainSettings, x_train, xdot_train, x_val, xdot_val
+                ) -> tuple[Normalisation, tuple[Tensor, Tensor], tuple[Tensor, Tensor]]:
+    """The normalisation fitted on the training part, and both parts normalised (float32)."""
+    x_np, xdot_np = np.asarray(x_train, dtype=float), np.asarray(xdot_train, dtype=float)
+    if len(x_np) == 0 or len(np.asarray(x_val)) == 0:
+        raise ValueError("training and validation splits must be non-empty")
+    norm = Normalisation.fit(x_np, xdot_np, cfg.min_state_std)
+    mean, std = _as_f32(norm.state_mean), _as_f32(norm.state_std)
+    train = ((_as_f32(x_np) - mean) / std, _as_f32(xdot_np) / norm.velocity_scale)
+    val = ((_as_f32(x_val) - mean) / std, _as_f32(xdot_val) / norm.velocity_scale)
+    return norm, train, val
+
+
+@dataclass
+class _Best:
+    """The best validation so far: its loss, epoch and the loop's snapshot of the weights."""
+
+    val: float = math.inf
+    epoch: int = 0
+    state: object = None
+
+
+def _run_epochs(loop, encoder: nn.Module, decoder: nn.Module, val: tuple[Tensor, Tensor],
+                cfg: TrainSettings, gen: torch.Generator, best: _Best, history: list[EpochStats],
+                on_epoch: Callable[[EpochStats], bool | None] | None) -> None:
+    """cfg.epochs epochs (fewer when on_epoch returns False), each validated; `best` and
+    `history` are filled as they go, so a KeyboardInterrupt keeps what finished."""
+    n = loop.n
+    start = time.monotonic()
+    for epoch in range(1, cfg.epochs + 1):
+        train_loss = loop.epoch(torch.randperm(n, generator=gen))
+        with torch.no_grad():
+            terms = map_loss(encoder, decoder, val[0], val[1], cfg.odd_loss)
+        value = float(terms.total)
+        if value < best.val:
+            best.val, best.epoch = value, epoch
+            best.state = loop.snapshot()
+        stats = EpochStats(epoch, train_loss, value, float(terms.reconstruction), best.val,
+                           time.monotonic() - start)
+        history.append(stats)
+        if on_epoch is not None and on_epoch(stats) is False:
+            break
 
 
 class _ReferenceLoop:
@@ -252,6 +259,7 @@ class _ReferenceLoop:
     def __init__(self, encoder, decoder, x: Tensor, xdot: Tensor, cfg: TrainSettings, project) -> None:
         self.encoder, self.decoder, self.x, self.xdot, self.cfg, self.project = (
             encoder, decoder, x, xdot, cfg, project)
+        self.n = x.shape[0]
         self.opt = torch.optim.Adam([*encoder.parameters(), *decoder.parameters()], lr=cfg.lr)
 
     def epoch(self, perm: Tensor) -> float:
@@ -282,12 +290,11 @@ class _FastLoop:
     """The same epoch with train.fused.FusedStep on contiguous slices of a shuffled copy."""
 
     def __init__(self, encoder, decoder, x: Tensor, xdot: Tensor, cfg: TrainSettings, project) -> None:
-        self.step = FusedStep(encoder, decoder, cfg.lr, cfg.odd_loss, matmul_precision=cfg.precision,
-                              native=cfg.native)
+        self.step = FusedStep(encoder, decoder, cfg.lr, cfg.odd_loss, native=cfg.native)
         self.cfg, self.project = cfg, project
         self.u = torch.cat([x, xdot], dim=1).contiguous()  # the encoder's input [x, ẋ]
         self.u_shuffled = torch.empty_like(self.u)
-        self.d = x.shape[1]
+        self.d, self.n = x.shape[1], x.shape[0]
         self.parallel = None
         if cfg.processes > 1:
             self.parallel = DataParallelStep(self.step, encoder, decoder, self.u_shuffled, cfg.processes)

@@ -6,16 +6,12 @@ torch links directly and does everything between two GEMMs in one loop (module c
 of native_scn.cpp); Adam, and the data-parallel gradient sum, is one loop too. The maths
 is FusedStep's, both objectives of SCN (train.loop's docstring: the reference loop is the
 definition, the fused step is tested against it); only rounding differs (test_train_native.py).
-Whether that pays depends on the CPU (train.autotune times it before choosing it). The
-vector kernels (tanh, the ∂z contraction) come in an AVX-512 and an AVX2 + FMA version,
+The vector kernels (tanh, the ∂z contraction) come in an AVX-512 and an AVX2 + FMA version,
 chosen by what -march=native has (tanh: Sleef's with AVX-512; with AVX2 a rational
-approximation within 2.2 eps, 9x faster than Sleef's u10 there); elsewhere portable loops
-(std::tanh) take their place, so it builds and passes test_train_native.py on any x86-64.
-Measured, one thread, the gradient of 128 rows (half a batch on two processes): on the
-AVX-512 Intel CPU 1540 µs Python, 1010 µs native; on the AVX2 AMD EPYC 2730 µs Python,
-1960 µs native (before the AVX2 kernels it was 3390 µs, slower than Python: std::tanh);
-the rational tanh took another ~15 % off (2506-2733 µs against 2950-3255 with Sleef's tanh,
-three interleaved runs each, the machine loaded).
+approximation within 2.2 eps); elsewhere portable loops (std::tanh) take their place, so it
+builds and passes test_train_native.py on any x86-64, but only the two vector versions were
+measured faster than the fused step, so train.autotune picks it only on those CPUs (the
+figures: README, "Which path trains").
 
 Built on first use with torch.utils.cpp_extension (g++ and ninja; about 30 s) for this
 CPU (-march=native) into ~/.cache/actionmap_teleop/native/torch-<version>-<hash of source
@@ -42,9 +38,9 @@ class NativeUnavailableError(RuntimeError):
     """The native step cannot be built or loaded here."""
 
 
-def covers(kind: str, odd: bool, precision: str) -> bool:
-    """Whether the native step implements this objective: SCN (plain or odd loss), fp32."""
-    return kind == "scn" and precision == "fp32"
+def covers(kind: str) -> bool:
+    """Whether the native step implements this map's objectives: SCN (plain or odd loss)."""
+    return kind == "scn"
 
 
 def _cpu_flags() -> bytes:

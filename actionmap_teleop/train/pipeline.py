@@ -20,7 +20,7 @@ train.settings.TrainSettings (checked when made) describes the run. Steps:
    validation checkpoint is exported (written beside the target, validated, then moved
    into place so an interrupted run never leaves half a file).
 3. `map_metrics` on the test split, and the report `<stem>.report.json` and
-   `<stem>.loss.png` next to the model, each written atomically too (train.atomic). A
+   `<stem>.loss.png` next to the model, each written atomically too (jobs.atomic). A
    run first removes the ".train-*" temporaries a killed run left in its output folder
    (only those no running `train` holds).
 """
@@ -41,12 +41,12 @@ import torch
 
 from ..data.demos import Demonstrations, file_sha256
 from ..data.preprocess import EMA_AUTO, GAMMA, STRIDE, TupleSplit, default_ema, parse_ema, split_tuples
+from ..jobs.atomic import atomic_write, remove_stale, scratch_dir
 from ..maps.lipschitz import max_jacobian_norm
 from ..maps.losses import oddness_residual
 from ..maps.model_file import ActionMap, export_map, load_map, robot_record
 from ..maps.models import MapConfig
 from ..robot.profile import RobotProfile, load_profile
-from .atomic import atomic_write, remove_stale, scratch_dir
 from .loop import EpochStats, TrainResult, train_map
 from .settings import TrainSettings
 from .sources import DataError, check_plausible, load_source, parse_source
@@ -211,8 +211,23 @@ def train_to_file(
     if split.train.x.shape[1] != profile.n_joints:  # a split prepared for another arm
         raise DataError(f"--data {settings.data!r}: {split.train.x.shape[1]} joints in the data, "
                         f"{profile.n_joints} in robot {profile.name}'s arm")
-    label = settings.label
-    bar = _Progress(settings.epochs, label, progress)
+    result, seconds, interrupted = _train(settings, split, progress, stop)
+    out, amap = _export(result, settings, split, profile, interrupted, say)
+    metrics = map_metrics(result, split, amap, jacobian_steps=settings.jacobian_steps)
+    report = _report(settings, split, profile, result, out, metrics, seconds, interrupted)
+    json_path, png_path = report_paths(out)
+    text = json.dumps(report, indent=1, allow_nan=False) + "\n"
+    atomic_write(json_path, lambda tmp: tmp.write_text(text))
+    atomic_write(png_path, lambda tmp: plot_losses(result, tmp, title=f"{settings.label} on {settings.data}"))
+    report["files"] = {"model": str(out), "report": str(json_path), "plot": str(png_path)}
+    return report
+
+
+def _train(settings: TrainSettings, split: TupleSplit, progress: bool, stop: Callable[[], bool] | None,
+           ) -> tuple[TrainResult, float, bool]:
+    """train_map with a progress bar and the stop poll: (result, seconds, interrupted);
+    TrainingError when a loss turns non-finite."""
+    bar = _Progress(settings.epochs, settings.label, progress)
     stopped = False
     diverged: EpochStats | None = None
 
@@ -244,9 +259,12 @@ def train_to_file(
             f"training diverged: at epoch {diverged.epoch} the training loss is {diverged.train_loss:.4g} "
             f"and the validation loss {diverged.val_loss:.4g}; nothing written (a smaller --lr may help: "
             f"it is {settings.lr:g})")
-    seconds = time.monotonic() - t0
-    interrupted = stopped or result.interrupted
+    return result, time.monotonic() - t0, stopped or result.interrupted
 
+
+def _export(result: TrainResult, settings: TrainSettings, split: TupleSplit, profile: RobotProfile,
+            interrupted: bool, say: Callable[[str], None]) -> tuple[Path, ActionMap]:
+    """The best-validation map into settings.out (atomically), and the map loaded back from it."""
     meta = result.metadata(split.sample_period, split.stride, split.fingerprint,
                            joint_names=profile.arm_joints)
     meta = dataclasses.replace(meta, robot=robot_record(profile))
@@ -260,10 +278,13 @@ def train_to_file(
     with scratch_dir(out.parent) as scratch:
         say(f"exporting the best model (epoch {result.best_epoch}) to {out}")
         os.replace(export_map(result.decoder, meta, scratch / out.name), out)
-    amap = load_map(out, robot=profile)
+    return out, load_map(out, robot=profile)
 
-    metrics = map_metrics(result, split, amap, jacobian_steps=settings.jacobian_steps)
-    report = {
+
+def _report(settings: TrainSettings, split: TupleSplit, profile: RobotProfile, result: TrainResult,
+            out: Path, metrics: dict, seconds: float, interrupted: bool) -> dict[str, Any]:
+    """The run's report (REPORT_FORMAT): request, data, training path and times, metrics, history."""
+    return {
         "format": REPORT_FORMAT,
         "model": out.name,
         "sha256": file_sha256(out),
@@ -302,12 +323,6 @@ def train_to_file(
             "val_reconstruction": [h.val_reconstruction for h in result.history],
         },
     }
-    json_path, png_path = report_paths(out)
-    text = json.dumps(report, indent=1, allow_nan=False) + "\n"
-    atomic_write(json_path, lambda tmp: tmp.write_text(text))
-    atomic_write(png_path, lambda tmp: plot_losses(result, tmp, title=f"{label} on {settings.data}"))
-    report["files"] = {"model": str(out), "report": str(json_path), "plot": str(png_path)}
-    return report
 
 
 # ---------------------------------------------------------------------------- metrics and plot

@@ -7,8 +7,9 @@ one with `data` and `out` left empty. Every check of every field is in `__post_i
 so an object that exists is a run that can start (dataclasses.replace checks again).
 Defaults: METHOD.md §3.
 
-LOOPS and PRECISIONS are the one spelling of the allowed values (the CLI's choices come
-from here); PRECISIONS itself lives in train.fused, the step whose GEMMs it names.
+LOOPS is the one spelling of the allowed loops (the CLI's choices come from here).
+`precision` is fp32 only: a bf16 option was removed (README, "Which path trains"); the field
+stays because reports and evaluate's cached run records carry it.
 """
 
 from __future__ import annotations
@@ -21,10 +22,10 @@ from typing import Any
 from ..data.preprocess import MIN_STATE_STD
 from ..maps.models import KINDS
 from .data_parallel import check_processes
-from .fused import PRECISIONS
 from .native import covers as native_covers
 
 LOOPS = ("fast", "reference")  # train.loop: train.fused's step, or autograd + torch.optim.Adam
+PRECISIONS = ("fp32",)  # GEMM operand precisions (records of older runs name theirs)
 # The fields a report's "request" records (train.pipeline), in this order.
 REQUEST_FIELDS = ("data", "kind", "out", "odd_loss", "lipschitz", "epochs", "seed", "batch_size", "lr",
                   "loop", "precision", "processes", "native", "jacobian_steps", "command")
@@ -44,7 +45,7 @@ class TrainSettings:
     batch_size: int = 256
     lr: float = 1e-3
     loop: str = "fast"  # one of LOOPS
-    precision: str = "fp32"  # one of PRECISIONS: "bf16" gives the fast loop's large GEMMs bf16 operands
+    precision: str = "fp32"  # one of PRECISIONS
     processes: int = 1  # > 1: the fast loop splits each mini-batch over this many processes, 1 thread each
     native: bool = False  # SCN, fp32: the fast loop's step and Adam in C++ (train.native)
     jacobian_steps: int = 50  # gradient-ascent steps for the report's ‖∂f/∂x‖ estimate (train.pipeline)
@@ -64,12 +65,10 @@ class TrainSettings:
         if self.precision not in PRECISIONS:
             raise ValueError(f"unknown matmul precision {self.precision!r}; expected one of "
                              f"{', '.join(PRECISIONS)}")
-        if self.precision != "fp32" and self.loop != "fast":
-            raise ValueError(f"matmul precision {self.precision!r} needs the fast loop")
         check_processes(self.processes)
         if (self.processes != 1 or self.native) and self.loop != "fast":
             raise ValueError("processes > 1 and the native step need the fast loop")
-        if self.native and not native_covers(self.kind, self.odd_loss, self.precision):
+        if self.native and not native_covers(self.kind):
             raise ValueError("--native covers SCN maps, in fp32")
         if self.epochs < 1 or self.batch_size < 1:
             raise ValueError("epochs and batch size must be at least 1")
