@@ -44,7 +44,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from actionmap_teleop.joy.bag import iter_messages, read_joy_bag, write_joy_bag  # noqa: E402
+from actionmap_teleop.ros.bag import iter_messages, read_joy_bag, write_joy_bag  # noqa: E402
 
 SEEDS = (1, 2, 0, 3)  # tried in this order; the first that passes every check is written
 INTERFACE = "scn"

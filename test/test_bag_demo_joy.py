@@ -3,8 +3,8 @@ a lockstep run of the simulated user, one Joy per sim tick, the gripper pressed 
 
 import numpy as np
 
-from actionmap_teleop.joy.bag import read_joy_bag
 from actionmap_teleop.resources import package_dir
+from actionmap_teleop.ros.bag import read_joy_bag
 
 
 def test_demo_bag_is_one_joy_per_tick_of_a_whole_task():

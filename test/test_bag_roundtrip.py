@@ -1,4 +1,4 @@
-"""rosbag2 bags written and read back through actionmap_teleop.joy.bag (rosbags, real files)."""
+"""rosbag2 bags written and read back through actionmap_teleop.ros.bag (rosbags, real files)."""
 
 import math
 
@@ -6,7 +6,7 @@ import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState, Joy
 
-from actionmap_teleop.joy import bag
+from actionmap_teleop.ros import bag
 
 
 def test_joy_bag_round_trip(tmp_path):

@@ -1,4 +1,4 @@
-"""train.scheduler: a job that fails is tried once more, then reported while the others go on;
+"""jobs.scheduler: a job that fails is tried once more, then reported while the others go on;
 `evaluate` then caches what trained, skips the experiments that need the failed map, exits 1 with
 a summary, and a rerun trains only what is missing."""
 
@@ -10,8 +10,8 @@ import torch
 
 from actionmap_teleop.cli.evaluate import main
 from actionmap_teleop.eval.experiments import suite
-from actionmap_teleop.train import scheduler
-from actionmap_teleop.train.scheduler import InProcess, Job, make_backend, run_jobs
+from actionmap_teleop.jobs import scheduler
+from actionmap_teleop.jobs.scheduler import InProcess, Job, make_backend, run_jobs
 
 torch.set_num_threads(1)
 ARGS = ["regression", "--quick", "--data", "none", "--generated", "planar", "--maps", "scn", "ae",

@@ -24,9 +24,10 @@ LAYERS: list[set[str]] = [
     {"control", "train"},  # the mapper's step; all of training
     {"cartesian", "maps"},  # Cartesian velocity control; what a map is
     {"data"},  # demonstrations: loading and preprocessing
-    {"sim", "ros"},  # the MuJoCo sim; the ROS toolkit (params, topics, status, messages)
+    {"sim"},  # the MuJoCo sim; its run log is a rosbag2 bag (ros.bag)
+    {"ros"},  # the ROS toolkit (params, topics, status, messages, bag I/O)
     {"joy", "safety", "task"},  # joystick mapping; limits and checks; the cup task
-    {"robot", "status_codes"},  # robot profiles and kinematics; status codes
+    {"robot", "status_codes", "jobs"},  # robot profiles and kinematics; status codes; job runs, atomic writes
     {"resources"},  # package files (the robot profiles' YAML among them)
 ]
 RANK = {name: i for i, layer in enumerate(LAYERS) for name in layer}
@@ -93,7 +94,7 @@ def test_imports_point_down_the_layers() -> None:
 
 @pytest.mark.parametrize(("src", "statement"), [("maps", "import actionmap_teleop.train.fused"),
                                                 ("nodes", "from .. import graph"),
-                                                ("sim", "from ..ros.topics import JOY")])
+                                                ("ros", "from ..sim.run_log import load_run")])
 def test_the_check_sees_an_upward_import(tmp_path: Path, src: str, statement: str) -> None:
     root = tmp_path / PACKAGE.name  # the package's layout, empty but for the probe
     for name in RANK:

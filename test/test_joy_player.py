@@ -5,9 +5,9 @@ import pytest
 from ros_graph import RosGraph
 from sensor_msgs.msg import Joy
 
-from actionmap_teleop.joy.bag import write_joy_bag
 from actionmap_teleop.joy.msgs import JOY_QOS
 from actionmap_teleop.nodes.joy_player import JoyPlayerNode
+from actionmap_teleop.ros.bag import write_joy_bag
 
 # Irregular intervals (s), as a real recording has; old stamps (year 2001).
 GAPS = [0.10, 0.05, 0.20, 0.10, 0.15, 0.05, 0.10, 0.25, 0.10]

@@ -13,8 +13,8 @@ from rclpy.qos import QoSProfile
 from ros_graph import RosGraph
 from sensor_msgs.msg import Joy
 
-from actionmap_teleop.joy.bag import write_joy_bag
 from actionmap_teleop.ros import topics
+from actionmap_teleop.ros.bag import write_joy_bag
 
 
 def _start(module, domain_id, *ros_args):

@@ -14,8 +14,8 @@ from sensor_msgs.msg import JointState, Joy
 from std_msgs.msg import Float64MultiArray
 
 from actionmap_teleop.graph import Interface, JoySource, NodeSpec, live_loop
-from actionmap_teleop.joy.bag import write_joy_bag
 from actionmap_teleop.ros import topics
+from actionmap_teleop.ros.bag import write_joy_bag
 
 N_SAMPLES = 150
 

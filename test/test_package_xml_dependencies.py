@@ -64,7 +64,7 @@ PYTHON_KEYS: dict[str, str] = {
 
 # Imports package.xml leaves out on purpose.
 OPTIONAL: dict[str, str] = {
-    "ray": "only for `evaluate --ray`, imported on demand (train/scheduler.py; requirements-ray.txt)",
+    "ray": "only for `evaluate --ray`, imported on demand (jobs/scheduler.py; requirements-ray.txt)",
     "glfw": "comes with mujoco (a requirement of its PyPI wheel, python3-mujoco-pip); only the "
             "participant view imports it, on demand (nodes/participant_view.py)",
 }

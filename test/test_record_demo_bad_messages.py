@@ -11,10 +11,10 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from actionmap_teleop.data.joint_bags import load_joint_state_bags, read_joint_state_bag
-from actionmap_teleop.joy.bag import iter_messages
 from actionmap_teleop.nodes.record_demo import RecordDemoNode
 from actionmap_teleop.robot.panda import ARM_JOINTS
 from actionmap_teleop.ros import topics
+from actionmap_teleop.ros.bag import iter_messages
 
 NAMES = ["panda_finger_joint1", *reversed(ARM_JOINTS)]  # reordered, with an extra joint
 

@@ -24,9 +24,8 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from actionmap_teleop.data.joint_bags import load_joint_state_bags, read_joint_state_bag
-from actionmap_teleop.joy import bag
 from actionmap_teleop.robot.panda import ARM_JOINTS
-from actionmap_teleop.ros import topics
+from actionmap_teleop.ros import bag, topics
 
 RECORD_S = 4.5  # s of recording before the kill
 PERIOD = 0.01  # s: 100 Hz joint states
@@ -95,7 +94,7 @@ def test_sigkill_mid_recording_keeps_all_but_the_last_second(tmp_path, caplog) -
 WRITER = textwrap.dedent("""
     import os, signal, sys
     sys.path.insert(0, sys.argv[3])
-    from actionmap_teleop.joy import bag
+    from actionmap_teleop.ros import bag
     stream = bag.BagStream(sys.argv[1], commit_period=3600.0)  # commits only when told to
     Time = bag.typestore().types["builtin_interfaces/msg/Time"]
     for i in range(100):

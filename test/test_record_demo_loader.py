@@ -1,4 +1,4 @@
-"""load_joint_state_bags on bags written directly with rosbags (joy/bag.py): joints picked by
+"""load_joint_state_bags on bags written directly with rosbags (ros/bag.py): joints picked by
 name from reordered/extra joints, NaN and incomplete samples dropped, header stamps used (receive
 time when unstamped), linear resampling onto an exact period, stable fingerprints."""
 
@@ -16,8 +16,8 @@ from actionmap_teleop.data.joint_bags import (
     read_joint_state_bag,
     resample,
 )
-from actionmap_teleop.joy import bag
 from actionmap_teleop.robot.panda import ARM_JOINTS
+from actionmap_teleop.ros import bag
 
 T0 = 1_700_000_000_000_000_000  # ns, a wall-clock-like epoch: float64 seconds would lose precision here
 OFFSET = np.linspace(-1.0, 1.0, 7)

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from actionmap_teleop.data.joint_bags import load_joint_state_bags
-from actionmap_teleop.joy import bag
 from actionmap_teleop.robot.panda import ARM_JOINTS
+from actionmap_teleop.ros import bag
 
 T0 = 5_000_000_000
 

@@ -13,11 +13,11 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
 from actionmap_teleop.data.joint_bags import load_joint_state_bags, read_joint_state_bag
-from actionmap_teleop.joy.bag import JOINT_STATE_TYPE, bag_topics, iter_messages
 from actionmap_teleop.nodes.record_demo import RecordDemoNode
 from actionmap_teleop.nodes.sim_robot import SimRobotNode
 from actionmap_teleop.robot.panda import ARM_JOINTS
 from actionmap_teleop.ros import topics
+from actionmap_teleop.ros.bag import JOINT_STATE_TYPE, bag_topics, iter_messages
 from actionmap_teleop.sim.panda_sim import JOINT_NAMES
 
 COMMAND = np.array([0.3, 0.0, 0.0, 0.0, 0.0, 0.0, -0.3])  # rad/s: base yaw and wrist roll only

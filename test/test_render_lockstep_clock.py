@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 from test_render_video import _string
 
-from actionmap_teleop.joy.bag import joy_message, make_stamp, typestore, write_messages
 from actionmap_teleop.robot.panda import READY_POSE
+from actionmap_teleop.ros.bag import joy_message, make_stamp, typestore, write_messages
 from actionmap_teleop.sim.panda_sim import JOINT_NAMES
 from actionmap_teleop.sim.run_log import load_run
 

@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from actionmap_teleop.joy.bag import joy_message, make_stamp, typestore, write_messages
 from actionmap_teleop.robot.panda import READY_POSE
+from actionmap_teleop.ros.bag import joy_message, make_stamp, typestore, write_messages
 from actionmap_teleop.sim.panda_sim import JOINT_NAMES
 
 REPO = Path(__file__).resolve().parents[1]

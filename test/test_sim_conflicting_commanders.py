@@ -15,9 +15,9 @@ from sensor_msgs.msg import JointState
 from sim_probe import RECORD_QOS, SimProbe, stamp_s
 from std_msgs.msg import Float64MultiArray
 
-from actionmap_teleop.nodes.sim_robot import CommandArbiter
 from actionmap_teleop.ros import topics
 from actionmap_teleop.ros.status import LEVELS, StatusCode, read_status
+from actionmap_teleop.safety.arbiter import CommandArbiter
 
 FIRST = [0.3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
 SECOND = [-0.3, 0.2, 0.0, 0.0, 0.0, 0.0, 0.0]

@@ -18,8 +18,8 @@ import pytest
 import torch
 from ros_graph import next_domain_id
 
-from actionmap_teleop.joy.bag import iter_messages
 from actionmap_teleop.nodes import sim_robot
+from actionmap_teleop.ros.bag import iter_messages
 from actionmap_teleop.sim.run_log import ROBOT_STATUS
 from actionmap_teleop.study.simulated import TrialSpec, run_trial
 

@@ -13,8 +13,8 @@ import json
 import torch
 from ros_graph import next_domain_id
 
-from actionmap_teleop.joy.bag import bag_topics, iter_messages
 from actionmap_teleop.resources import config_file
+from actionmap_teleop.ros.bag import bag_topics, iter_messages
 from actionmap_teleop.ros.params import load_yaml_parameters
 from actionmap_teleop.study.layout import participant_dir
 from actionmap_teleop.study.protocol import ProtocolConfig, make_schedule

@@ -6,6 +6,7 @@ What the resumed study prints names the blind label only."""
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
 import re
@@ -13,19 +14,20 @@ import signal
 import subprocess
 import sys
 import time
+from collections import Counter
 from pathlib import Path
 
 from pty_terminal import REPO
 from ros_graph import next_domain_id
 from rosbags.rosbag2 import Reader
 
-from actionmap_teleop.joy.bag import iter_raw, read_joy_bag
 from actionmap_teleop.resources import model_file
+from actionmap_teleop.ros.bag import iter_raw, read_joy_bag
 from actionmap_teleop.sim.run_log import load_run
 
 ANSWERS = ("default:\n  tlx: {mental: 40, physical: 30, temporal: 20, performance: 10, effort: 30,"
            " frustration: 20}\n  likert: {intuitive: 5, precise: 4, smooth: 6, undo: 5, control: 4}\n")
-RUN_BEFORE_KILL_S = 3.0  # into the trial: the bag's writer commits every 0.25 s
+RECORDED = 10  # Joy and joint-state messages committed to the bag (every 0.25 s) before the kill
 
 
 def _cli(module: str, *args: str, **kw) -> subprocess.Popen:
@@ -47,6 +49,17 @@ def _wait_for(proc: subprocess.Popen, text: str, timeout: float = 120.0) -> str:
     raise AssertionError(f"no {text!r} from the study; it printed:\n{seen}")
 
 
+def _wait_until_recorded(bag: Path, timeout: float = 60.0) -> None:
+    """Until the live bag holds RECORDED Joy and joint-state messages (a busy machine is slow)."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        with contextlib.suppress(Exception):  # no file yet, or the writer holds a lock: look again
+            counts = Counter(m.topic for m in iter_raw(bag, ["/joy", "/joint_states"]))
+            if min(counts["/joy"], counts["/joint_states"]) > RECORDED:
+                return
+        time.sleep(0.25)
+
+
 def test_a_killed_trials_bag_renders_and_reads(tmp_path: Path) -> None:
     allow = tmp_path / "allow.txt"
     allow.write_text(hashlib.sha256(model_file("ae.pt").read_bytes()).hexdigest() + "  ae.pt\n")
@@ -61,7 +74,7 @@ def test_a_killed_trials_bag_renders_and_reads(tmp_path: Path) -> None:
     proc = _cli("study", *argv, "--trial-seconds", "60")
     try:
         _wait_for(proc, ": go!")
-        time.sleep(RUN_BEFORE_KILL_S)
+        _wait_until_recorded(study / "participant_01" / "trials" / "01_A" / "bag")
     finally:
         proc.send_signal(signal.SIGKILL)
         proc.communicate(timeout=30)
@@ -71,7 +84,7 @@ def test_a_killed_trials_bag_renders_and_reads(tmp_path: Path) -> None:
 
     # As it was left: the package's reader and `render` open it.
     messages = sum(1 for _ in iter_raw(bag))
-    assert len(read_joy_bag(bag)) > 10 and sum(1 for m in iter_raw(bag, ["/joint_states"])) > 10
+    assert len(read_joy_bag(bag)) > RECORDED and sum(1 for m in iter_raw(bag, ["/joint_states"])) > RECORDED
     strip = tmp_path / "strip.png"
     done = _cli("render", str(bag), "--no-video", "--strip", str(strip), "--strip-frames", "2", "--quiet")
     out = done.communicate(timeout=300)[0]

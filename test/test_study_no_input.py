@@ -13,8 +13,8 @@ from pathlib import Path
 from pty_terminal import Terminal
 from ros_graph import next_domain_id
 
-from actionmap_teleop.joy.bag import write_joy_bag
 from actionmap_teleop.resources import model_file
+from actionmap_teleop.ros.bag import write_joy_bag
 
 MOVING_S, GAP_S = 10.0, 60.0  # the gap bag: the stick pushed for MOVING_S, then nothing for GAP_S
 

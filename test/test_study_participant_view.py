@@ -1,7 +1,7 @@
 """The participant view for real: `study --view` under Xvfb shows the arm, the blind label and the
 time left in a window of its own process, and what it costs the control loop.
 
-Starts `Xvfb :N`, runs the `study` CLI with the simulated participant (one 20 s trial of a
+Starts `Xvfb :N`, runs the `study` CLI with the simulated participant (one 14 s trial of a
 learned map) twice in the same test: with `--no-view`, then with `--view`; during the second
 trial, once its clock runs, it takes screenshots of the root window with `xwd` until one shows
 the arm (the one large white blob, test_viewer_xvfb's measure) on the table. The label and the time left are
@@ -27,12 +27,13 @@ import numpy as np
 import pytest
 from test_viewer_xvfb import ARM_BLOB_PX, _free_display, _stop, arm_blob, read_xwd, table_pixels
 
-from actionmap_teleop.joy.bag import iter_messages
+from actionmap_teleop.ros.bag import iter_messages
 from actionmap_teleop.study.layout import participant_dir
 
 REPO = Path(__file__).resolve().parents[1]
 STUDY = "from actionmap_teleop.cli.study import main; raise SystemExit(main())"
-TRIAL_S = 20.0
+TRIAL_S = 14.0
+RUNNING = f"00:{int(TRIAL_S) - 5:02d} left"  # the countdown's second line (every 5 s): the clock runs
 VIEW_W, VIEW_H = 960, 540  # config/participant_view.yaml's size: the window at the screen's top left
 MAP = "ae"
 ANSWERS = """default:
@@ -79,7 +80,7 @@ def _run_study(tmp_path: Path, name: str, display: int, view: bool) -> tuple[str
         while proc.poll() is None and time.monotonic() < deadline:
             time.sleep(1.0)
             text = (tmp_path / f"{name}.out").read_text()
-            running = "00:15 left" in text and "time's up" not in text  # the clock runs, the arm moves
+            running = RUNNING in text and "time's up" not in text  # the clock runs, the arm moves
             if view and running and best < ARM_BLOB_PX:
                 shot = _screenshot(display)
                 blob = arm_blob(shot[:VIEW_H, :VIEW_W])

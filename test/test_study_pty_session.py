@@ -19,14 +19,15 @@ from pathlib import Path
 from pty_terminal import REPO, Terminal
 from ros_graph import next_domain_id
 
-from actionmap_teleop.joy.bag import bag_topics
 from actionmap_teleop.resources import model_file
+from actionmap_teleop.ros.bag import bag_topics
 
 # The simulated participant closed the gripper on the cup 3.5 to 4.1 s into each of the four
 # 20 s trials of one run on an idle machine (their bags), and finished the task in 13 to 16 s.
 # With one busy process beside the study the sim runs at 30-50 % of real time: the grasps came
 # 6.1-8.6 s in (3 of 4 trials), and a CI run with 10 s trials saw none.
 TRIAL_S = 15
+SHORT_S = 5  # participant 2's trials: scored like any other; the grasp is participant 1's to show
 
 ANSWERS = ["40", "30", "20", "10", "30", "20", "5", "4", "6", "5", "4"]  # 6 TLX, 5 Likert
 
@@ -106,7 +107,7 @@ def test_two_participants_on_a_terminal(tmp_path: Path) -> None:
     transcript.append(term.screen())
 
     # Participant 2 in one go, Ctrl-C at a questionnaire prompt and --resume to finish.
-    term = Terminal(argv(2))
+    term = Terminal(argv(2, "--trial-seconds", str(SHORT_S)))
     for n in (1, 2):
         term.expect(f"Press Enter to start trial {n}/2")
         term.send("\n")

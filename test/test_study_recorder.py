@@ -42,21 +42,21 @@ def test_records_parses_and_calls_services() -> None:
 
         events.publish(String(data=json.dumps({"event": "ignored_before_start"})))
         g.spin_for(0.2)
-        assert study.events == [] and study.messages == []
+        assert study.log.events == [] and study.log.messages == []
 
         study.start()
         assert study.request_start() and study.request_reset() and study.request_end() is not None
         assert g.spin_until(lambda: len(calls) == 3)
-        assert sorted(calls) == ["end", "robot_reset", "start"] and study.resets == 1
+        assert sorted(calls) == ["end", "robot_reset", "start"] and study.log.resets == 1
         events.publish(String(data=json.dumps({"event": "cup_picked", "t": 1.0})))
         events.publish(String(data="not json"))
         outcome.publish(String(data="[1, 2]"))  # JSON but not an object: ignored
-        assert g.spin_until(lambda: len(study.events) == 2)
+        assert g.spin_until(lambda: len(study.log.events) == 2)
         g.spin_for(0.1)
-        assert study.outcome is None
+        assert study.log.outcome is None
         outcome.publish(String(data=json.dumps({"outcome": "partial", "subtasks": {"picked": True}})))
-        assert g.spin_until(lambda: study.outcome is not None)
-        assert study.outcome["outcome"] == "partial" and study.events == [
+        assert g.spin_until(lambda: study.log.outcome is not None)
+        assert study.log.outcome["outcome"] == "partial" and study.log.events == [
             {"event": "cup_picked", "t": 1.0},
             {"raw": "not json"},
         ]

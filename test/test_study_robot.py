@@ -10,8 +10,8 @@ import sys
 
 from ros_graph import next_domain_id
 
-from actionmap_teleop.joy.bag import iter_messages
 from actionmap_teleop.robot.profile import bundled_profile
+from actionmap_teleop.ros.bag import iter_messages
 from actionmap_teleop.study.layout import participant_dir
 
 ANSWERS = {"default": {

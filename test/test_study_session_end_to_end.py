@@ -13,8 +13,8 @@ import torch
 from ros_graph import next_domain_id
 
 from actionmap_teleop.cli.study import main
-from actionmap_teleop.joy.bag import bag_topics, iter_messages
 from actionmap_teleop.resources import model_file
+from actionmap_teleop.ros.bag import bag_topics, iter_messages
 
 torch.set_num_threads(1)
 

@@ -9,7 +9,7 @@ import imageio
 from ros_graph import next_domain_id
 
 from actionmap_teleop.cli.study_sim import main
-from actionmap_teleop.joy.bag import bag_topics, iter_messages
+from actionmap_teleop.ros.bag import bag_topics, iter_messages
 
 
 def test_study_sim_writes_bags_table_and_chart(tmp_path, capsys):

@@ -19,9 +19,9 @@ from sensor_msgs.msg import JointState
 
 from actionmap_teleop.cli.teleop import parse_args
 from actionmap_teleop.graph import LiveGraph, NodeSpec
-from actionmap_teleop.joy.bag import bag_topics
 from actionmap_teleop.robot.panda import READY_POSE
 from actionmap_teleop.ros import topics
+from actionmap_teleop.ros.bag import bag_topics
 from actionmap_teleop.sim.run_log import load_run
 
 ARMS = ("/left", "/right")

@@ -154,7 +154,7 @@ def main(args=None) -> int:
     import torch
 
     from actionmap_teleop.eval.experiments.suite import EXPERIMENTS, run_experiments
-    from actionmap_teleop.train.scheduler import BackendError, ray_missing
+    from actionmap_teleop.jobs.scheduler import BackendError, ray_missing
 
     if ns.ray is not None and ray_missing():
         print(f"evaluate: --ray: {ray_missing()}", file=sys.stderr)

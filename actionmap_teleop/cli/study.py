@@ -3,7 +3,7 @@
     study --participant N [--study-dir study] [--seed S] [--joy joystick|bag|script|sim_user]
           [--joy-file FILE] [--participant-input FILE] [--trial-seconds S] [--resume]
           [--silence-limit S] [--start-wait S] [--show-schedule]
-          [--clips [--clip-size WxH] [--clip-fps FPS]] [--robot R]
+          [--clips [--clip-size WxH] [--clip-fps FPS]] [--robot R] [--namespace NS]
           [--view | --no-view] [--view-size WxH] [--view-fps FPS] [--view-screen N] [--view-display D]
 
 Mode switching first, then the data-driven maps in the participant's balanced, randomised,
@@ -50,6 +50,21 @@ EXIT_OK, EXIT_ERROR, EXIT_STOPPED, EXIT_INTERRUPTED, EXIT_BROKEN_PIPE = 0, 1, 3,
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="study", description=__doc__.split("\n\n")[0])
+    _protocol_options(parser)
+    _graph_options(parser)
+    _session_options(parser)
+    _view_options(parser)
+    args = parser.parse_args(argv)
+    from actionmap_teleop.graph import namespace_args
+
+    try:
+        namespace_args(args.namespace)
+    except ValueError as err:
+        parser.error(str(err))
+    return args
+
+
+def _protocol_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--participant", type=int, required=True, help="participant id (1, 2, ...)")
     parser.add_argument(
         "--study-dir", type=Path, default=Path("study"), help="study folder (default: ./study)"
@@ -64,6 +79,10 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                         help="a trial whose joystick is silent this long is no_input (default 3 s)")
     parser.add_argument("--start-wait", type=float, metavar="S",
                         help="a trial whose stick does not move this long after 'go' is no_input (60 s)")
+
+
+def _graph_options(parser: argparse.ArgumentParser) -> None:
+    """The trial graph: maps, arm, joystick source, task monitor."""
     parser.add_argument(
         "--model",
         action="append",
@@ -89,6 +108,10 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
         default="internal",
         help="run the task monitor in this process, use one running elsewhere, or none",
     )
+
+
+def _session_options(parser: argparse.ArgumentParser) -> None:
+    """Who answers, resuming, the graphs' ROS domain and namespace; or a listing or clips instead."""
     parser.add_argument(
         "--participant-input",
         type=Path,
@@ -102,10 +125,15 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
         help="print the schedule with the true interfaces (experimenter only) and exit",
     )
     parser.add_argument("--domain-id", type=int, help="ROS domain id of the trial graphs")
+    parser.add_argument("--namespace", default="/",
+                        help="ROS namespace of every trial's nodes and the view, e.g. /left (default: /)")
     parser.add_argument("--clips", action="store_true",
                         help="render a clip per data-driven map (what the stick does) and exit")
     parser.add_argument("--clip-size", default="480x360", help="WIDTHxHEIGHT of the clips (480x360)")
     parser.add_argument("--clip-fps", type=float, default=15.0, help="frames per second of the clips (15)")
+
+
+def _view_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--view", action=argparse.BooleanOptionalAction, default=None,
                         help="open the participant view: the live arm, the blind label, the time left "
                              "(default: on when there is a DISPLAY)")
@@ -114,7 +142,6 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--view-screen", type=int, metavar="N", help="the monitor to open it on (0)")
     parser.add_argument("--view-display", metavar="DISPLAY", help="its X display, e.g. :0.1")
     parser.add_argument("--view-fullscreen", action="store_true", help="fill that monitor")
-    return parser.parse_args(argv)
 
 
 CLIP_PUSH_S, CLIP_REST_S, CLIP_DEFLECTION = 1.5, 0.5, 0.7  # each direction: pushed, then released
@@ -138,7 +165,7 @@ def render_clips(args: argparse.Namespace, protocol) -> list[Path]:
 
     from actionmap_teleop.cli import teleop
     from actionmap_teleop.graph import LEARNED_MAPS
-    from actionmap_teleop.joy.bag import write_joy_bag
+    from actionmap_teleop.ros.bag import write_joy_bag
     from actionmap_teleop.study.layout import participant_dir
     from actionmap_teleop.study.protocol import make_schedule
 
@@ -230,10 +257,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _main(args: argparse.Namespace) -> int:
-    from actionmap_teleop.study.protocol import make_schedule
-    from actionmap_teleop.study.questionnaire import ScriptedInput
     from actionmap_teleop.study.session import (
-        SessionOptions,
         SessionStoppedError,
         TrialNotReadyError,
         protocol_from_config,
@@ -257,35 +281,9 @@ def _main(args: argparse.Namespace) -> int:
                 return EXIT_ERROR
             return EXIT_OK
         if args.show_schedule:
-            schedule = make_schedule(args.participant, protocol)
-            print(json.dumps(schedule.to_json()["blind"]), " order:", " -> ".join(schedule.order))
-            for t in schedule.trials:
-                print(
-                    f"{t.number:2d}  {t.display_name:15s} {t.interface:15s} {t.phase:8s} {t.duration_s:g} s"
-                )
-            sys.stdout.flush()
+            _show_schedule(args, protocol)
             return EXIT_OK
-        options = SessionOptions(
-            study_dir=args.study_dir,
-            participant=args.participant,
-            protocol=protocol,
-            trial_seconds=args.trial_seconds,
-            joy=args.joy,
-            joy_file=args.joy_file,
-            joy_dev=args.joy_dev,
-            task_monitor=args.task_monitor,
-            models=_models(args.model),
-            allow_list=args.allow_list,
-            scripted=ScriptedInput.load(args.participant_input) if args.participant_input else None,
-            wait_for_enter=not args.no_wait and args.participant_input is None,
-            resume=args.resume,
-            domain_id=args.domain_id,
-            robot=args.robot,
-            view=view_options(args),
-            study_overrides={k: v for k, v in (("silence_limit_s", args.silence_limit),
-                                               ("start_wait_s", args.start_wait)) if v is not None},
-        )
-        result = run_session(options)
+        result = run_session(session_options(args, protocol))
     except KeyboardInterrupt:
         print("\nstudy: interrupted; continue later with --resume", file=sys.stderr)
         return EXIT_INTERRUPTED
@@ -297,3 +295,44 @@ def _main(args: argparse.Namespace) -> int:
         return EXIT_ERROR
     print(f"study: participant {args.participant} done: {result.folder.root}")
     return EXIT_OK
+
+
+def _show_schedule(args: argparse.Namespace, protocol) -> None:
+    """The participant's schedule with the true interfaces (for the experimenter only)."""
+    from actionmap_teleop.study.protocol import make_schedule
+
+    schedule = make_schedule(args.participant, protocol)
+    print(json.dumps(schedule.to_json()["blind"]), " order:", " -> ".join(schedule.order))
+    for t in schedule.trials:
+        print(
+            f"{t.number:2d}  {t.display_name:15s} {t.interface:15s} {t.phase:8s} {t.duration_s:g} s"
+        )
+    sys.stdout.flush()
+
+
+def session_options(args: argparse.Namespace, protocol):
+    """The session's options from the command line."""
+    from actionmap_teleop.study.questionnaire import ScriptedInput
+    from actionmap_teleop.study.session import SessionOptions
+
+    return SessionOptions(
+        study_dir=args.study_dir,
+        participant=args.participant,
+        protocol=protocol,
+        trial_seconds=args.trial_seconds,
+        joy=args.joy,
+        joy_file=args.joy_file,
+        joy_dev=args.joy_dev,
+        task_monitor=args.task_monitor,
+        models=_models(args.model),
+        allow_list=args.allow_list,
+        scripted=ScriptedInput.load(args.participant_input) if args.participant_input else None,
+        wait_for_enter=not args.no_wait and args.participant_input is None,
+        resume=args.resume,
+        domain_id=args.domain_id,
+        namespace=args.namespace,
+        robot=args.robot,
+        view=view_options(args),
+        study_overrides={k: v for k, v in (("silence_limit_s", args.silence_limit),
+                                           ("start_wait_s", args.start_wait)) if v is not None},
+    )

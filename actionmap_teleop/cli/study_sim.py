@@ -2,7 +2,7 @@
 
     study_sim [--trials N] [--interfaces mode_switching,scn,scn_loss,scl,ae,ae_loss]
               [--out DIR] [--seed S] [--time-limit S] [--model MAP=FILE] [--allow-list FILE]
-              [--user PARAM=VALUE] [--domain-id D] [--dynamics] [--verbose]
+              [--user PARAM=VALUE] [--domain-id D] [--namespace NS] [--dynamics] [--verbose]
               [--video] [--video-fps FPS] [--video-size WxH] [--robot R] [--lockstep]
 
 Each trial runs the full live graph in this process (sim_user -> joy_input -> mapper, or
@@ -58,6 +58,8 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--user", action="append", default=[], metavar="PARAM=VALUE",
                         help="a sim_user parameter (repeatable; YAML value), e.g. reaction_delay=0.3")
     parser.add_argument("--domain-id", type=int, help="ROS domain id of the trial graphs")
+    parser.add_argument("--namespace", default="/",
+                        help="ROS namespace of every trial's nodes, e.g. /left (default: the root, /)")
     parser.add_argument("--dynamics", action="store_true",
                         help="dynamic sim (sim_robot -p dynamics:=true): the arm follows commands with lag")
     parser.add_argument("--lockstep", action="store_true",
@@ -80,6 +82,12 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
         parser.error("--trials must be at least 1")
     if not args.time_limit > 0:
         parser.error("--time-limit must be positive")
+    from actionmap_teleop.graph import namespace_args
+
+    try:
+        namespace_args(args.namespace)
+    except ValueError as err:
+        parser.error(str(err))
     return args
 
 
@@ -136,7 +144,7 @@ def run(args: argparse.Namespace, say=print) -> list[dict[str, str]]:
                              sim={"dynamics": True} if args.dynamics else {}, robot=args.robot,
                              lockstep=args.lockstep)
             bag = out / "bags" / f"{interface}_{k}"
-            rec = run_trial(spec, bag, quiet=not args.verbose)
+            rec = run_trial(spec, bag, quiet=not args.verbose, namespace=args.namespace)
             row = results.trial_row(interface, k, spec.seed, rec.outcome, ended_by=rec.ended_by,
                                     progress=rec.progress, bag=str(Path(rec.bag).relative_to(out)) if rec.bag
                                     else "", elapsed_s=rec.elapsed_s)

@@ -7,9 +7,9 @@ Two ways to run the same step. The definition: the map's TorchScript module
 (`ActionMap.joint_velocity`) and `safety.limits.safe_velocity`. The default, `lean=True`:
 the same weights in NumPy float64 (`maps.lean_step.LeanStep`, checked against the module
 when it is built; float32 only for SCN's one large product) and the same limits in plain
-Python floats (`safety.limits.VelocityLimiter`, bit-identical to safe_velocity). On an AMD
-EPYC (AVX2, no AVX-512; shared, loaded) one lean SCN step took 28 µs median against the
-TorchScript one's 220 µs (bench/bench_mapper.py prints both with the CPU). A map the
+Python floats (`safety.limits.VelocityLimiter`, bit-identical to safe_velocity), several
+times faster than the TorchScript step (bench/bench_mapper.py prints both with the CPU;
+README, Benchmarks). A map the
 lean step cannot reproduce falls back to the definition, with a warning.
 """
 

@@ -31,14 +31,14 @@ from pathlib import Path
 import numpy as np
 
 from actionmap_teleop.data.demos import Demonstrations
-from actionmap_teleop.joy.bag import (
+from actionmap_teleop.robot.profile import default_profile
+from actionmap_teleop.ros.bag import (
     JOINT_STATE_TYPE,
     bag_topics,
     iter_messages,
     stamp_ns,
     unfinished_storage,
 )
-from actionmap_teleop.robot.profile import default_profile
 
 log = logging.getLogger(__name__)
 

@@ -191,8 +191,8 @@ class LeanStep:
         layers[0] = (w0, b0)
         w, b = layers[-1]
         layers[-1] = (w * out_scale, b * out_scale)
-        # One column at a time: OpenBLAS takes ~4x a matrix-vector product for 2 columns
-        # (AVX2 AMD EPYC: 65 µs against 15 µs for a 256×256 layer, float64).
+        # One column at a time: OpenBLAS takes several times a matrix-vector product for
+        # 2 columns (README, Benchmarks).
         self.net = _Dense(layers, final_tanh=False, columns=1)
         self._zero_q: list[float] | None = None  # the state f(q, 0) was last computed for
         self._zero_out: np.ndarray = np.zeros(self.d)

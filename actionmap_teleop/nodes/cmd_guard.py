@@ -41,11 +41,12 @@ waiting for the first command or stopped; INVALID_INPUT / NONFINITE_INPUT / STAL
 `timeout` after a refused message. Values: command_age (s, of the last forwarded command by
 its source timestamp; "none" before the first), stops, refused, and the check loop's cycles
 and late_cycles.
+
+The rules above are safety.command_guard.CommandGuard's (no ROS); this node is its shell.
 """
 
 from __future__ import annotations
 
-import math
 import time
 
 from rclpy.duration import Duration
@@ -56,8 +57,9 @@ from actionmap_teleop.ros.node import PackageNode
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.realtime import REALTIME_PRIORITY, CycleMonitor, request_realtime
 from actionmap_teleop.ros.runner import run_node
-from actionmap_teleop.ros.status import Problem, StatusCode, StatusPublisher
+from actionmap_teleop.ros.status import StatusPublisher
 from actionmap_teleop.ros.throttled_log import ThrottledLogger
+from actionmap_teleop.safety.command_guard import CommandGuard, Verdict
 
 NODE_NAME = "cmd_guard"
 STATUS_RATE_HZ = 20.0  # ~/status at most this often while its code stays the same
@@ -82,35 +84,27 @@ PARAMS = [
 
 
 class CmdGuardNode(PackageNode):
+    """The ROS shell of safety.command_guard.CommandGuard: parameters, topics, timers, logs, the exit."""
+
     def __init__(self, *, context=None, overrides: dict | None = None) -> None:
         super().__init__(NODE_NAME, context=context)
         self.throttled = ThrottledLogger(self.get_logger())
         self.params = p = declare_parameters(self, PARAMS, f"{NODE_NAME}.yaml", overrides,
                                              apply=self._apply_parameters)
         request_realtime(p["realtime_priority"], self.get_logger())
-        self.timeout_ns = int(p["timeout"] * 1e9)
-        self.zero_repeats = p["zero_repeats"]
-        self.joint_count = p["joint_count"]
         self.input_name = self.resolve_topic_name(p["input_topic"])
         self.output_name = self.resolve_topic_name(p["output_topic"])
         if self.input_name == self.output_name:
             raise ValueError(f"input_topic and output_topic are both {self.input_name}: the guard would "
                              "forward its own output; remap the commander's command_topic to another topic")
+        self.guard = CommandGuard(joint_count=p["joint_count"], timeout=p["timeout"],
+                                  zero_repeats=p["zero_repeats"], input_name=self.input_name,
+                                  output_name=self.output_name)
         period = 1.0 / p["check_rate_hz"]
         if period > p["timeout"]:
             self.get_logger().warn(f"check period {period:g} s is longer than the timeout "
                                    f"{p['timeout']:g} s: the arm stops up to one check period after it")
-        self.stops = 0  # times the guard stopped a moving arm
-        self.refused = 0  # messages not forwarded (wrong length, NaN/Inf, too old)
-        self._forwarding = False  # the last valid command is younger than the timeout
-        self._moving = False  # the last forwarded command was non-zero
-        self._last_src_ns = 0  # DDS source timestamp (wall clock) of the last forwarded command; 0: none yet
-        self._last_arrival_ns = 0  # its arrival on the monotonic clock
-        self._stopped_ns = 0  # monotonic time of the last stop (timeout or refusal)
-        self._stopped_by_refusal = False
-        self._refusal: tuple[Problem, int] | None = None  # the last refusal and its monotonic time
-        self._zeros_left = 0  # zeros still to send, one per check
-        self._zero = Float64MultiArray(data=[0.0] * self.joint_count)
+        self._zero = Float64MultiArray(data=[0.0] * p["joint_count"])
         self._others: tuple[str, ...] = ()  # other nodes publishing on output_topic, as last checked
         self.pub = topics.advertise(self, Float64MultiArray, p["output_topic"], topics.CONTROL_QOS)
         self.cycles = CycleMonitor(period, self.throttled)
@@ -121,126 +115,52 @@ class CmdGuardNode(PackageNode):
         self.publishers_timer = self.create_timer(1.0 / PUBLISHERS_CHECK_HZ, self._check_publishers)
         self._exited = False  # on_exit has not run: the zeros are still due on the way out
         self.get_logger().info(
-            f"guarding {self.input_name} -> {self.output_name}: {self.joint_count} joints, zeros "
-            f"{self.zero_repeats}x when no valid command for {p['timeout']:g} s (checked at "
+            f"guarding {self.input_name} -> {self.output_name}: {p['joint_count']} joints, zeros "
+            f"{p['zero_repeats']}x when no valid command for {p['timeout']:g} s (checked at "
             f"{p['check_rate_hz']:g} Hz)")
+
+    @property
+    def stops(self) -> int:
+        """Times the guard stopped a moving arm."""
+        return self.guard.stops
+
+    @property
+    def refused(self) -> int:
+        """Messages not forwarded (wrong length, NaN/Inf, too old)."""
+        return self.guard.refused
 
     def _apply_parameters(self, changes: dict) -> None:
         """The live parameters (ros2 param set); the rest are read-only (ros/params.py)."""
         if "timeout" in changes:
-            self.timeout_ns = int(changes["timeout"] * 1e9)
+            self.guard.timeout_ns = int(changes["timeout"] * 1e9)
         if "zero_repeats" in changes:
-            self.zero_repeats = changes["zero_repeats"]
+            self.guard.zero_repeats = changes["zero_repeats"]
 
-    # --- commands in ------------------------------------------------------------------------------
+    def _act(self, verdict: Verdict, msg: Float64MultiArray | None = None) -> None:
+        """Publish what the guard decided (the message, or a zero), then log its notes."""
+        if verdict.forward:
+            self.pub.publish(msg)  # unchanged, at once
+        elif verdict.zero:
+            self.pub.publish(self._zero)
+        for level, key, text in verdict.notes:
+            if key is not None:
+                getattr(self.throttled, level)(key, text)
+            elif level == "warn":  # one call site per severity: rclpy refuses a site that changes it
+                self.get_logger().warn(text)
+            else:
+                self.get_logger().info(text)
+
     def _on_command(self, msg: Float64MultiArray, info: dict) -> None:
         wall, mono = time.time_ns(), time.monotonic_ns()
         sent = info.get("source_timestamp") or info.get("received_timestamp") or 0
-        problem = self._problem(msg, sent, wall)
-        if problem is not None:
-            self._refuse(problem, mono)
-            return
-        self.pub.publish(msg)  # unchanged, at once
-        self._last_src_ns, self._last_arrival_ns = sent, mono
-        self._moving = any(v != 0.0 for v in msg.data)
-        self._zeros_left = 0  # a fresh command supersedes the zeros still due
-        if not self._forwarding:
-            self._forwarding = True
-            self._log_resumed(mono)
-
-    def _problem(self, msg: Float64MultiArray, sent: int, wall: int) -> Problem | None:
-        """Why the command cannot be forwarded, if it cannot."""
-        if len(msg.data) != self.joint_count:
-            return Problem(StatusCode.INVALID_INPUT,
-                           f"command has {len(msg.data)} values, expected {self.joint_count}")
-        if not all(map(math.isfinite, msg.data)):
-            return Problem(StatusCode.NONFINITE_INPUT, "non-finite command ["
-                           + ", ".join(f"{v:.4g}" for v in msg.data) + "]")
-        if sent:
-            age_ns = wall - sent
-            timeout = self.timeout_ns * 1e-9
-            if age_ns > self.timeout_ns:
-                return Problem(StatusCode.STALE_INPUT, f"command is {age_ns * 1e-9:.3f} s old by its DDS "
-                               f"source timestamp (timeout {timeout:g} s)")
-            if age_ns < -self.timeout_ns:
-                return Problem(StatusCode.STALE_INPUT, f"command's DDS source timestamp is "
-                               f"{-age_ns * 1e-9:.3f} s in the future (limit {timeout:g} s): is the "
-                               "sender's clock synchronised?")
-        return None
-
-    def _refuse(self, problem: Problem, mono: int) -> None:
-        """Not forwarded: counted, warned (throttled), and a zero at once; a stop if the arm was moving."""
-        self.refused += 1
-        self._refusal = (problem, mono)
-        moving = self._forwarding and self._moving
-        if self._forwarding:
-            self._halt(mono, by_refusal=True)
-        else:
-            self.pub.publish(self._zero)
-        what = "arm stopped" if moving else "sent zero instead"
-        self.throttled.warn(f"refused-{problem.code.name}",
-                            f"refused a command ({problem.reason}): {what} ({self.refused} refused)")
-
-    def _log_resumed(self, mono: int) -> None:
-        if not self._stopped_ns:
-            self.get_logger().info(f"commands arriving on {self.input_name}: forwarding to "
-                                   f"{self.output_name}")
-        elif self._stopped_by_refusal:  # refused and valid messages may alternate: not a line each
-            self.throttled.info("resumed-after-refusal",
-                                "valid commands again after a refused one: forwarding")
-        else:
-            gap = (mono - self._stopped_ns) * 1e-9
-            self.get_logger().info(f"commands resumed {gap:.3f} s after the stop: forwarding")
-
-    # --- the watchdog -----------------------------------------------------------------------------
-    def _age_ns(self, wall: int, mono: int) -> int:
-        """Age of the last forwarded command: by its source timestamp and by its arrival, the older."""
-        arrival = mono - self._last_arrival_ns
-        return max(wall - self._last_src_ns, arrival) if self._last_src_ns else arrival
+        self._act(self.guard.on_command(msg.data, sent, wall, mono), msg)
 
     def _check(self) -> None:
         self.cycles.tick()
         wall, mono = time.time_ns(), time.monotonic_ns()
-        if self._forwarding:
-            age = self._age_ns(wall, mono)
-            if age > self.timeout_ns:
-                moving = self._moving
-                self._halt(mono, by_refusal=False)
-                if moving:
-                    self.get_logger().warn(f"commands stopped for {age * 1e-9:.3f} s: arm stopped")
-                else:
-                    self.get_logger().info(f"commands stopped for {age * 1e-9:.3f} s after a zero command")
-        elif self._zeros_left > 0:
-            self._zeros_left -= 1
-            self.pub.publish(self._zero)
-        self._publish_status(wall, mono)
-
-    def _halt(self, mono: int, *, by_refusal: bool) -> None:
-        """Zero now and `zero_repeats` - 1 more, one per check; a stop if the arm was moving."""
-        if self._moving:
-            self.stops += 1
-        self._forwarding = self._moving = False
-        self._stopped_ns, self._stopped_by_refusal = mono, by_refusal
-        self.pub.publish(self._zero)
-        self._zeros_left = self.zero_repeats - 1
-
-    def _publish_status(self, wall: int, mono: int) -> None:
-        age = self._age_ns(wall, mono) * 1e-9 if self._last_arrival_ns else None
-        values = {"command_age": "none" if age is None else f"{age:.3f}", "stops": self.stops,
-                  "refused": self.refused}
-        refusal = self._refusal
-        if self._forwarding:
-            self.status.publish(StatusCode.OK, f"forwarding {self.input_name} -> {self.output_name}",
-                                **values)
-        elif refusal is not None and mono - refusal[1] <= self.timeout_ns:
-            self.status.publish(refusal[0].code, f"refused: {refusal[0].reason}", **values)
-        elif age is None:
-            self.status.publish(StatusCode.COMMAND_TIMEOUT, f"waiting for commands on {self.input_name}",
-                                **values)
-        else:
-            self.status.publish(StatusCode.COMMAND_TIMEOUT,
-                                f"no valid command for {age:.3f} s (timeout {self.timeout_ns * 1e-9:g} s): "
-                                "arm stopped", **values)
+        self._act(self.guard.check(wall, mono))
+        code, reason, values = self.guard.status(wall, mono)
+        self.status.publish(code, reason, **values)
 
     def _check_publishers(self) -> None:
         """WARN when another node publishes on output_topic: the guard cannot stop it."""
@@ -268,12 +188,12 @@ class CmdGuardNode(PackageNode):
         if getattr(self, "_exited", True):  # done already, or the constructor did not get this far
             return
         self._exited = True
-        moving = self._forwarding and self._moving
-        self._forwarding = self._moving = False
+        moving = self.guard.exit()
+        zero_repeats = self.guard.zero_repeats
         try:
             if not self.context.ok():
                 raise RuntimeError("the ROS context is shut down")
-            for _ in range(self.zero_repeats):
+            for _ in range(zero_repeats):
                 self.pub.publish(self._zero)
             self.pub.wait_for_all_acked(Duration(seconds=EXIT_ACK_S))
         except Exception as err:  # noqa: BLE001 - the way out goes on; say what could not be done
@@ -282,8 +202,8 @@ class CmdGuardNode(PackageNode):
                                         "controller keeps the last command it had")
             return
         if moving:
-            self.stops += 1
-        self.get_logger().info(f"exiting: {self.zero_repeats} zeros sent on {self.output_name}"
+            self.guard.stops += 1
+        self.get_logger().info(f"exiting: {zero_repeats} zeros sent on {self.output_name}"
                                + (" (arm stopped)" if moving else ""))
 
     def destroy_node(self) -> None:

@@ -38,10 +38,10 @@ from pathlib import Path
 import numpy as np
 from sensor_msgs.msg import JointState, Joy
 
-from actionmap_teleop.joy.bag import read_joy_bag
 from actionmap_teleop.joy.msgs import JOY_QOS, make_joy
 from actionmap_teleop.resources import package_dir
 from actionmap_teleop.ros import topics
+from actionmap_teleop.ros.bag import read_joy_bag
 from actionmap_teleop.ros.finite_joy_source import FiniteJoySource
 from actionmap_teleop.ros.lockstep import TICK_QOS, LockstepTicks
 from actionmap_teleop.ros.params import Param, declare_parameters

@@ -252,7 +252,7 @@ class MapperNode(PackageNode):
         self._step()
 
     def _step(self) -> None:
-        now = self.get_clock().now()  # ~6 µs each on the AVX2 AMD EPYC: one per step
+        now = self.get_clock().now()  # one read per step: each is a call into rcl (README, Benchmarks)
         inputs = self._inputs(now)
         if isinstance(inputs[0], StatusCode):
             self._halt(*inputs)

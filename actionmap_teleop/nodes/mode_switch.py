@@ -14,6 +14,9 @@ button down, so one already held in the first Joy counts. `next_mode_button` /
 the robot. After a reset the node holds still until the stick has been centred, so a stick
 that is still deflected does not drive the freshly reset robot away. `enable_button` (-1: none) is a deadman.
 The stick-to-twist mapping of each mode is documented in `actionmap_teleop.cartesian.modes`.
+What is decided from the inputs (mode, press edges, the reset hold, freshness, the Cartesian
+step) is `actionmap_teleop.cartesian.mode_switch.ModeSwitcher`, without ROS; this node holds
+the parameters, the topics, the reset call and the shaped output.
 
 Stopping: when the joystick input goes stale (no Joy for `input_timeout` s, by arrival
 on the node clock, or a Joy whose header stamp is further than that from the node clock:
@@ -49,23 +52,25 @@ squares holds what it can.
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.time import Time
 from sensor_msgs.msg import JointState, Joy
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
-from actionmap_teleop.cartesian import (
-    CartesianHold,
-    HoldSettings,
-    Mode,
-    Scales,
-    next_mode,
-    twist_from_axes,
+from actionmap_teleop.cartesian import HoldSettings, Mode, Scales
+from actionmap_teleop.cartesian.mode_switch import (
+    BUTTON_PARAMS,
+    HOLD_TUNING,
+    Buttons,
+    JoySettings,
+    ModeSwitcher,
+    arm_warning,
 )
-from actionmap_teleop.cartesian.hold import unholdable_modes, unreachable_twist
-from actionmap_teleop.joy.mapping import JoyInputError, apply_deadzone, button_held, pick_axes
+from actionmap_teleop.joy.mapping import JoyInputError
 from actionmap_teleop.robot.profile import RobotProfile, load_profile
 from actionmap_teleop.ros import topics
 from actionmap_teleop.ros.command_output import ROBOT_PARAM, SHAPER_PARAMS, CommandOutput
@@ -76,7 +81,7 @@ from actionmap_teleop.ros.realtime import REALTIME_PRIORITY, CycleMonitor, reque
 from actionmap_teleop.ros.runner import run_node
 from actionmap_teleop.ros.status import StatusCode, StatusPublisher, fresh_refusal, read_status
 from actionmap_teleop.ros.throttled_log import ThrottledLogger
-from actionmap_teleop.safety.motion_status import motion_status
+from actionmap_teleop.status_codes import Problem
 
 NODE_NAME = "mode_switch"
 RESET_TIMEOUT_S = 5.0  # a reset call unanswered this long is given up (the sim may have died)
@@ -134,6 +139,50 @@ PARAMS = [
 ]
 
 
+class ResetCall:
+    """The reset service (std_srvs/Trigger) called asynchronously, one call at a time; a call
+    unanswered for RESET_TIMEOUT_S is given up. `on_reset` runs when a call succeeds."""
+
+    def __init__(self, node: PackageNode, service: str, on_reset: Callable[[], None]) -> None:
+        self.node = node
+        self.client = node.create_client(Trigger, service)
+        self.on_reset = on_reset
+        self._future = None
+        self._sent: Time | None = None
+
+    def pending(self) -> bool:
+        """A call is on its way (one unanswered too long is cancelled here, and logged)."""
+        if self._future is None:
+            return False
+        if (self.node.get_clock().now() - self._sent).nanoseconds * 1e-9 > RESET_TIMEOUT_S:
+            self.node.get_logger().error(f"reset call unanswered after {RESET_TIMEOUT_S:g} s: giving up")
+            self._future.cancel()
+            self._future = None
+            return False
+        return True
+
+    def call(self) -> None:
+        self._sent = self.node.get_clock().now()
+        self._future = self.client.call_async(Trigger.Request())
+        self._future.add_done_callback(self._done)
+
+    def _done(self, future) -> None:
+        if future is not self._future:
+            return  # a call given up on
+        self._future = None
+        if future.cancelled():
+            return
+        try:
+            result = future.result()
+        except Exception as err:  # noqa: BLE001 - any failure of the call is only logged
+            self.node.get_logger().error(f"reset failed: {err}")
+            return
+        if result is not None and result.success:
+            self.on_reset()
+        else:
+            self.node.get_logger().error(f"reset refused: {getattr(result, 'message', 'no response')}")
+
+
 class ModeSwitchNode(PackageNode):
     def __init__(self, *, context=None, overrides: dict | None = None) -> None:
         super().__init__(NODE_NAME, context=context)
@@ -141,32 +190,22 @@ class ModeSwitchNode(PackageNode):
         p = declare_parameters(self, PARAMS, "mode_switch.yaml", overrides, apply=self._apply_parameters)
         request_realtime(p["realtime_priority"], self.get_logger())
         self._p = p
-        self._mode = Mode.from_label(p["initial_mode"])
-        self._check_buttons(p)
+        mode = Mode.from_label(p["initial_mode"])
+        Buttons.from_params(p)
 
         self._robot = load_profile(p["robot"])
         self._kin = self._robot.kinematics()  # of the hand frame
-        self._hold = CartesianHold(self._kin)  # the closed loop of the held DOFs (cartesian.hold)
-        self._q: np.ndarray | None = None
-        self._q_time = None  # arrival times on the node clock
-        self._joy_time = None
-        self._h = self._v = 0.0
-        self._enabled = False
-        self._prev_buttons: list[int] | None = None
-        self._hold_after_reset = False
-        self._reset_future = None
-        self._joy_problem = (StatusCode.STALE_INPUT, "no joystick input yet")
-        self._q_problem = (StatusCode.STALE_STATE, "no joint state yet")
-        self._robot_status = None
         self._dt = 1.0 / p["rate_hz"]
         self._lockstep = p["lockstep"]
+        self._core = ModeSwitcher(self._kin, mode, self._dt, self._lockstep)  # what is decided (cartesian)
+        self._robot_status = None
 
         # Halted until fresh input; shaped within the acceleration limits; zeros on the way out.
         self._output = CommandOutput(self, p["command_topic"], self._dt, p, self._robot.motion_limits())
         self._mode_pub = topics.advertise(self, String, p["mode_topic"], MODE_QOS)
         self.cycles = CycleMonitor(1.0 / p["rate_hz"], self.throttled)
         self.status = StatusPublisher(self, cycles=self.cycles)
-        self._reset_client = self.create_client(Trigger, p["reset_service"])
+        self._reset = ResetCall(self, p["reset_service"], self._on_reset)
         joy = topics.subscribe(self, Joy, p["joy_topic"], self._on_joy, topics.JOY_QOS)
         self.unstamped = ReceiptStamp(self.get_logger(), "Joy", joy.topic_name)
         # Best effort matches any publisher's reliability; only the newest state matters.
@@ -178,7 +217,7 @@ class ModeSwitchNode(PackageNode):
         self.create_timer(1.0, self._publish_mode)
         self._publish_mode()
         self.get_logger().info(
-            f"mode {self._mode.label}; next={p['next_mode_button']} previous={p['previous_mode_button']} "
+            f"mode {mode.label}; next={p['next_mode_button']} previous={p['previous_mode_button']} "
             f"reset={p['reset_button']} enable={p['enable_button']}; {joy.topic_name} -> "
             f"{self._output.topic_name}, mode on {self._mode_pub.topic_name}"
         )
@@ -186,7 +225,7 @@ class ModeSwitchNode(PackageNode):
 
     @property
     def mode(self) -> Mode:
-        return self._mode
+        return self._core.mode
 
     @property
     def robot(self) -> RobotProfile:
@@ -197,27 +236,14 @@ class ModeSwitchNode(PackageNode):
         log = self.get_logger()
         log.info(f"robot {robot.name}: {robot.n_joints} joints ({', '.join(robot.arm_joints)}), "
                  f"hand frame {robot.hand_frame}")
-        short = unholdable_modes(robot.n_joints)
-        if not short:
-            return
-        twist = unreachable_twist(self._kin, robot.home_pose())
-        log.warn(f"{robot.name} has {robot.n_joints} joints: modes {', '.join(m.label for m in short)} "
-                 f"command 2 DOFs and hold 4, more than it can control at once; the damped least squares "
-                 f"holds what it can and the hand drifts in the rest (at home it cannot move along the twist "
-                 f"{np.round(twist, 2).tolist()}, (vx, vy, vz, wx, wy, wz))")
-
-    @staticmethod
-    def _check_buttons(p: dict) -> None:
-        names = ("next_mode_button", "previous_mode_button", "reset_button", "enable_button")
-        buttons = [p[k] for k in names]
-        used = [b for b in buttons if b >= 0]
-        if len(used) != len(set(used)):
-            raise ValueError(f"next/previous/reset/enable buttons must differ, got {buttons}")
+        warning = arm_warning(robot, self._kin)
+        if warning:
+            log.warn(warning)
 
     def _apply_parameters(self, changes: dict) -> None:
         """The live parameters are read where they are used (`_param`); check the buttons, pass
         the shaper's on (ros.command_output)."""
-        self._check_buttons({**self._p, **changes})
+        Buttons.from_params({**self._p, **changes})
         self._output.apply(changes)
         self.get_logger().debug(f"applied {', '.join(changes)} (read where used, from the next message)")
 
@@ -246,53 +272,39 @@ class ModeSwitchNode(PackageNode):
         problem = None if self._lockstep else stamp_problem(now, msg.header.stamp, timeout, "Joy")
         if problem:  # late, from the future or from another clock: untrusted, like no input
             self.throttled.warn("stale-joy", f"{problem.reason}: stopping")
-            self._joy_time, self._joy_problem = None, problem
+            self._core.lose_joy(problem)
             return
         try:
-            axes = pick_axes(msg.axes, (self._param("axis_horizontal"), self._param("axis_vertical")))
+            update = self._core.take_joy(msg.axes, msg.buttons, now.nanoseconds, self._joy_settings(),
+                                         self._reset.pending)
         except JoyInputError as err:  # too few axes (INVALID_INPUT), NaN/Inf (NONFINITE_INPUT)
             self.throttled.warn("bad-joy", f"{err}: stopping")
-            self._joy_time, self._joy_problem = None, err.problem
+            self._core.lose_joy(err.problem)
             return
-        stick = apply_deadzone(np.clip(axes, -1.0, 1.0), self._param("deadzone"))
-        self._h, self._v = float(stick[0]), float(stick[1])
-        self._joy_time = now
-
-        buttons = list(msg.buttons)
-        pressed = self._pressed_edges(buttons)
-        self._prev_buttons = buttons
-        enable = self._param("enable_button")
-        self._enabled = enable < 0 or button_held(buttons, enable)
-
-        if self._hold_after_reset and self._h == 0.0 and self._v == 0.0 and not self._reset_pending():
-            self._hold_after_reset = False
-        if self._param("reset_button") in pressed:
+        if update.reset:
             self._request_reset()
-        step = int(self._param("next_mode_button") in pressed)
-        step -= int(self._param("previous_mode_button") in pressed)
-        if pressed:
-            self.get_logger().debug(f"buttons pressed: {sorted(pressed)}")
-        if step:
-            before, self._mode = self._mode, next_mode(self._mode, step)
-            self.get_logger().debug(f"mode {before.label} -> {self._mode.label}: "
-                                    + ("next" if step > 0 else "previous") + "_mode_button pressed")
-            self.get_logger().info(f"mode {self._mode.label}")
+        if update.pressed:
+            self.get_logger().debug(f"buttons pressed: {sorted(update.pressed)}")
+        if update.mode_step:
+            which = "next" if update.mode_step > 0 else "previous"
+            self.get_logger().debug(f"mode {update.before.label} -> {self._core.mode.label}: "
+                                    f"{which}_mode_button pressed")
+            self.get_logger().info(f"mode {self._core.mode.label}")
             self._publish_mode()
 
-    def _pressed_edges(self, buttons: list[int]) -> set[int]:
-        """Buttons that went down since the last message. Before the first message every button
-        counts as up (joy_teleop's convention): a button held in the first Joy is a press."""
-        prev = self._prev_buttons or []
-        return {i for i, b in enumerate(buttons) if b and not (i < len(prev) and prev[i])}
+    def _joy_settings(self) -> JoySettings:
+        """The live parameters a Joy is read with (button roles checked when they are set)."""
+        axes = (self._param("axis_horizontal"), self._param("axis_vertical"))
+        buttons = Buttons(*(self._param(name) for name in BUTTON_PARAMS))
+        return JoySettings(axes, self._param("deadzone"), buttons)
 
     def _on_joint_state(self, msg: JointState) -> None:
         q, problem = joint_problem(msg, self._robot.arm_joints)
         if q is None:
             self.throttled.warn("bad-joint-state", f"{problem.reason}: stopping")
-            self._q_time, self._q_problem = None, problem
+            self._core.lose_joint_state(problem)
             return
-        self._q = q
-        self._q_time = self.get_clock().now()
+        self._core.take_joint_state(q, self.get_clock().now().nanoseconds)
 
     def _on_robot_status(self, msg: DiagnosticStatus) -> None:
         code, reason = read_status(msg)
@@ -300,116 +312,57 @@ class ModeSwitchNode(PackageNode):
 
     # --- reset -----------------------------------------------------------------------------
 
-    def _reset_pending(self) -> bool:
-        if self._reset_future is None:
-            return False
-        if (self.get_clock().now() - self._reset_sent).nanoseconds * 1e-9 > RESET_TIMEOUT_S:
-            self.get_logger().error(f"reset call unanswered after {RESET_TIMEOUT_S:g} s: giving up")
-            self._reset_future.cancel()
-            self._reset_future = None
-            return False
-        return True
-
     def _request_reset(self) -> None:
-        if self._reset_pending():
+        if self._reset.pending():
             return  # one reset at a time; the pending one will do
-        if not self._reset_client.service_is_ready():
+        if not self._reset.client.service_is_ready():
             self.throttled.warn("reset-unavailable",
                 f"reset service {self._p['reset_service']} is not available")
             return
-        self._hold_after_reset = True
+        self._core.begin_reset()
         # A reset puts the (simulated) arm at rest at home: no deceleration to carry over, or its
         # steps, arriving after the reset, would move the fresh arm. The sim has no limits to keep.
         self._output.reset()
         self._stop()
-        self._reset_sent = self.get_clock().now()
-        self._reset_future = self._reset_client.call_async(Trigger.Request())
-        self._reset_future.add_done_callback(self._on_reset_done)
+        self._reset.call()
 
-    def _on_reset_done(self, future) -> None:
-        if future is not self._reset_future:
-            return  # a call given up on
-        self._reset_future = None
-        if future.cancelled():
-            return
-        try:
-            result = future.result()
-        except Exception as err:  # noqa: BLE001 - any failure of the call is only logged
-            self.get_logger().error(f"reset failed: {err}")
-            return
-        if result is not None and result.success:
-            self._output.reset()  # the robot is at rest at home: the next command starts from zero
-            self.get_logger().info("robot reset; centre the stick to move again")
-        else:
-            self.get_logger().error(f"reset refused: {getattr(result, 'message', 'no response')}")
+    def _on_reset(self) -> None:
+        self._output.reset()  # the robot is at rest at home: the next command starts from zero
+        self.get_logger().info("robot reset; centre the stick to move again")
 
     # --- output ----------------------------------------------------------------------------
-
-    def _inactive_reason(self) -> tuple[StatusCode, str] | None:
-        """Why nothing is commanded now, if so (in lockstep ages on the wall clock do not apply:
-        the sim waits for this answer)."""
-        now = self.get_clock().now()
-
-        def age(stamp) -> float:
-            return (now - stamp).nanoseconds * 1e-9
-
-        timeout = self._param("input_timeout")
-        if self._joy_time is None:
-            return self._joy_problem
-        if not self._lockstep and age(self._joy_time) > timeout:
-            return StatusCode.STALE_INPUT, f"no Joy for {age(self._joy_time):.3f} s (limit {timeout:g})"
-        timeout = self._param("joint_state_timeout")
-        if self._q_time is None or self._q is None:
-            return self._q_problem
-        if not self._lockstep and age(self._q_time) > timeout:
-            return StatusCode.STALE_STATE, f"no joint state for {age(self._q_time):.3f} s (limit {timeout:g})"
-        return self._command_reason()
-
-    def _command_reason(self) -> tuple[StatusCode, str] | None:
-        """Why fresh input still commands nothing (deadman, a reset), if it does."""
-        if not self._enabled:
-            return StatusCode.DEADMAN_RELEASED, "enable button released"
-        if self._hold_after_reset:
-            return StatusCode.RESETTING, "reset pending, or holding until the stick is centred"
-        return None
 
     def _on_tick(self) -> None:
         self.cycles.tick()
         self._step()
 
     def _step(self) -> None:
-        inactive = self._inactive_reason()
-        if inactive is not None:
-            self._halt(*inactive)
+        """One period: halt when the core says why, else command its motion (in lockstep ages
+        on the wall clock do not apply: the sim waits for this answer)."""
+        core = self._core
+        now_ns = self.get_clock().now().nanoseconds
+        motion = (core.inactive(now_ns, self._param("input_timeout"), self._param("joint_state_timeout"))
+                  or core.step(*self._motion_settings()))
+        if isinstance(motion, Problem):
+            self._halt(*motion)
             return
-        scales = Scales(self._param("scale_linear"), self._param("scale_angular"))
-        twist = twist_from_axes(self._mode, self._h, self._v, scales)
-        tuning = ("hold_gain", "lower_singularity_threshold", "hard_stop_singularity_threshold", "damping",
-                  "singularity_threshold", "singularity_damping", "joint_limit_margin")
-        settings = HoldSettings(max_correction=(scales.linear, scales.angular),
-                                **{name: self._param(name) for name in tuning})
-        step = self._hold.step(self._q, self._mode, twist, settings, self._dt)
-        if not np.all(np.isfinite(step.velocity)):
-            self._halt(StatusCode.NONFINITE_MODEL_OUTPUT, "the DLS solve returned a non-finite velocity")
-            return
-        info, safe = step.resolve, step.safe
-        shaped, resumed = self._output.move(safe.velocity)
+        shaped, resumed = self._output.move(motion.hold.velocity)
         if resumed:
             self.get_logger().info("input fresh: commanding motion")
-        singular = np.any(twist) and (info.manipulability < self._param("singularity_threshold")
-                                      or step.singularity_scale < 1.0)
         refused = fresh_refusal(self._robot_status, self.get_clock().now(), self._param("input_timeout"))
-        status = motion_status(safe.limit_scale, safe.limited_joints, safe.velocity_scale, refused=refused,
-                               manipulability=info.manipulability if singular else None,
-                               condition=step.condition, singularity_scale=step.singularity_scale,
-                               accel_scale=shaped.scale,
-                               ok_reason=f"commanding motion in mode {self._mode.label}")
+        status = core.status(motion, shaped.scale, refused)
         if status.warning is not None:
             self.throttled.warn(*status.warning)
         self.status.publish(status.code, status.reason, **status.values)
-        self.debug_every("move", lambda: f"moving in mode {self._mode.label}: inputs fresh, stick "
-                         f"({self._h:.3f}, {self._v:.3f}), twist {np.round(twist, 3).tolist()}, "
+        self.debug_every("move", lambda: f"moving in mode {core.mode.label}: inputs fresh, stick "
+                         f"({core.h:.3f}, {core.v:.3f}), twist {np.round(motion.twist, 3).tolist()}, "
                          f"status {status.code.name}")
+
+    def _motion_settings(self) -> tuple[Scales, HoldSettings]:
+        """The live parameters of a moving period (the scales also cap the hold's correction)."""
+        scales = Scales(self._param("scale_linear"), self._param("scale_angular"))
+        return scales, HoldSettings(max_correction=(scales.linear, scales.angular),
+                                    **{name: self._param(name) for name in HOLD_TUNING})
 
     def _halt(self, code: StatusCode, reason: str) -> None:
         """Decelerate within the limits, then zero `zero_repeats` times (one per period), then
@@ -417,7 +370,7 @@ class ModeSwitchNode(PackageNode):
         if not self._output.halted:
             self.get_logger().info(f"stopping: {reason}")
         self.debug_every("halt", lambda: f"halted ({code.name}): {reason}")
-        self._hold.reset()  # moving again latches a fresh reference
+        self._core.halt()  # moving again latches a fresh reference
         if self._stop():
             self.status.publish(code, reason, decelerating="true")
         else:
@@ -429,7 +382,7 @@ class ModeSwitchNode(PackageNode):
         return self._output.halt(answer=self._lockstep)
 
     def _publish_mode(self) -> None:
-        self._mode_pub.publish(String(data=self._mode.label))
+        self._mode_pub.publish(String(data=self._core.mode.label))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -19,9 +19,9 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from sensor_msgs.msg import JointState, Joy
 from std_msgs.msg import Bool, String
 
-from actionmap_teleop.joy.bag import write_messages
 from actionmap_teleop.joy.msgs import JOY_QOS
 from actionmap_teleop.ros import topics
+from actionmap_teleop.ros.bag import write_messages
 from actionmap_teleop.ros.node import PackageNode
 from actionmap_teleop.sim import run_log
 

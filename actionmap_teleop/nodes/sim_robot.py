@@ -60,9 +60,9 @@ burst or a pause of the executor. The plain 7-value ros2_control layout is uncha
 
 The task (sim/cup.py: a weld grasp, a straight-down fall, contents that pour), at most
 `cup_state_rate_hz` (every k-th tick, k = round(rate_hz / cup_state_rate_hz): every tick
-at the default 100 Hz, every 5th at 500 Hz, where building and publishing it every tick was
-~200 µs of a 2 ms step) and after every reset, with the joint state's stamp, for the task
-monitor: the `cup_object`'s state as a std_msgs/String JSON object on `cup_state_topic`
+at the default 100 Hz, every 5th at 500 Hz, where building and publishing it every tick took
+a large share of the step: README, Benchmarks) and after every reset, with the joint state's
+stamp, for the task monitor: the `cup_object`'s state as a std_msgs/String JSON object on `cup_state_topic`
 (actionmap_teleop.task.snapshot.TaskSnapshot: t, cup, position, quaternion, tilt, held,
 location, clearance, contents fractions by place, `resets` = how many times /reset ran,
 the monitor counts them from it) and its pose as geometry_msgs/PoseStamped on
@@ -79,6 +79,9 @@ absolute file:// URIs, sim.scene.robot_description; its joints are the JointStat
 once at start-up; the scene (table, objects, the cup where it is, its contents) as a
 visualization_msgs/MarkerArray in the root link on `scene_markers_topic`, at start-up, on
 every reset and whenever the cup or its contents moved (checked at MARKERS_RATE_HZ).
+
+The command rules above (intake, staleness, arbitration, reset, stepping, the status) are
+sim.robot_core.SimRobotCore's (no ROS); this node is its shell.
 """
 
 from __future__ import annotations
@@ -86,7 +89,6 @@ from __future__ import annotations
 import os
 import threading
 import time
-from dataclasses import dataclass, field
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped
@@ -103,14 +105,16 @@ from actionmap_teleop.ros.node import PackageNode
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.realtime import REALTIME_PRIORITY, CycleMonitor, request_realtime
 from actionmap_teleop.ros.runner import run_node
-from actionmap_teleop.ros.status import Problem, StatusCode, StatusPublisher
+from actionmap_teleop.ros.status import StatusPublisher
 from actionmap_teleop.ros.throttled_log import ThrottledLogger
-from actionmap_teleop.safety.limits import scale_text
+from actionmap_teleop.safety.arbiter import CommandArbiter
 from actionmap_teleop.sim.arm_dynamics import substeps
-from actionmap_teleop.sim.panda_sim import PandaSim, StepResult
+from actionmap_teleop.sim.panda_sim import PandaSim
+from actionmap_teleop.sim.robot_core import SimRobotCore, Tick, step_warnings
 from actionmap_teleop.sim.scene import load_scene_for, sim_robot
 from actionmap_teleop.sim.scene import robot_description as arm_description
 from actionmap_teleop.sim.scene_shapes import cup_shapes, cups_state, static_shapes
+from actionmap_teleop.sim.step_result import StepResult
 from actionmap_teleop.sim.task_reach import check_task_reach, has_cup_task
 
 MARKERS_RATE_HZ = 10.0  # how often the scene markers are checked for a moved cup
@@ -118,36 +122,7 @@ MARKERS_TOLERANCE = 1e-3  # m (and quaternion components): smaller moves are not
 COMMANDERS_CHECK_HZ = 1.0  # how often the publishers on command_topic are listed
 VIEWER_CLOSE_S = 5.0  # wait this long for the viewer's window to close at shutdown
 
-
-@dataclass
-class CommandArbiter:
-    """The first commander keeps the arm until silent for `timeout_ns`; any other is refused.
-
-    Commanders are publisher GIDs (bytes); times are monotonic ns. A timeout of 0 turns
-    arbitration off (every command admitted), as does a command whose sender is unknown.
-    """
-
-    timeout_ns: int
-    owner: bytes | None = None
-    owner_heard_ns: int = 0
-    refused: dict[bytes, int] = field(default_factory=dict)  # GID -> when it was last refused
-
-    def admit(self, gid: bytes | None, now_ns: int) -> bool:
-        if self.timeout_ns <= 0 or gid is None:
-            return True
-        if gid != self.owner and (self.owner is None or now_ns - self.owner_heard_ns > self.timeout_ns):
-            self.owner = gid  # the first, or the owner has been silent that long: this one takes over
-            self.refused.pop(gid, None)
-        if gid == self.owner:
-            self.owner_heard_ns = now_ns
-            return True
-        self.refused[gid] = now_ns
-        return False
-
-    def ignored(self, now_ns: int) -> tuple[bytes, ...]:
-        """The refused commanders heard within the timeout (the others have given up)."""
-        self.refused = {g: t for g, t in self.refused.items() if now_ns - t <= self.timeout_ns}
-        return tuple(sorted(self.refused))
+__all__ = ["PARAMS", "SimRobotNode", "main"]
 
 
 PARAMS = [
@@ -185,7 +160,11 @@ PARAMS = [
     Param("robot_description_topic", str, "the simulated URDF out (std_msgs/String, latched)", None, True),
     Param("scene_markers_topic", str, "the scene out (visualization_msgs/MarkerArray, latched)", None, True),
 ]
+
+
 class SimRobotNode(PackageNode):
+    """The ROS shell of SimRobotCore (sim/robot_core.py): parameters, topics, timers, logs, viewers."""
+
     def __init__(self, *, context=None, overrides: dict | None = None) -> None:
         super().__init__("sim_robot", context=context)
         self.throttled = ThrottledLogger(self.get_logger())
@@ -194,21 +173,44 @@ class SimRobotNode(PackageNode):
         profile = load_profile(p["robot"])
         self.sim = self._make_sim(profile, p)
         self.base_frame = self.sim.robot.root_bodies[0]
-        self.tracking_error = 0.0  # dynamic mode: of the latest tick (rad/s)
-        self.tracking_error_max = 0.0  # the largest since start-up or the last reset
         self.dt = 1.0 / p["rate_hz"]
-        self._cup_every = max(1, round(p["rate_hz"] / p["cup_state_rate_hz"]))  # ticks per cup state
-        self._ticks = 0
-        self.timeout_ns = int(p["command_timeout"] * 1e9)
+        self.lockstep = p["lockstep"]
+        self.core = SimRobotCore(self.sim, dt=self.dt, command_timeout=p["command_timeout"],
+                                 arbitration_timeout=p["arbitration_timeout"], lockstep=self.lockstep,
+                                 cup_every=round(p["rate_hz"] / p["cup_state_rate_hz"]))
         self._lock = threading.Lock()  # the executor may be multi-threaded: reset vs tick vs commands
-        self._command: np.ndarray | None = None
-        self._command_ns = 0  # node-clock time the held command arrived
-        self._command_src_ns = 0  # its DDS source timestamp (wall clock of the sender), 0: unknown
-        self._reset_wall_ns = 0  # commands sent (DDS source time) before this are discarded
-        self._invalid: Problem | None = None  # why the last command was rejected, until a valid one
-        self.arbiter = CommandArbiter(int(p["arbitration_timeout"] * 1e9))
-        self._ignored: tuple[bytes, ...] = ()  # the refused commanders, as last reported
-        self._gid_names: dict[bytes, str] = {}  # publisher GID -> node name, from the graph
+        self._next_step_s = 0.0  # lockstep with the viewer: the monotonic time of the next step
+        endpoints = self._connect(p)
+        self.viewers = SceneViewers(self, self.sim, self.base_frame, self._lock, p)
+        self.timer = None if self.lockstep else self.create_timer(self.dt, self._tick)
+        self.commanders = CommanderWatch(self, p["command_topic"], self.core.arbiter, self._lock,
+                                         p["arbitration_timeout"])
+        self._publish(self.sim.state())
+        self._log_start(profile, p, *endpoints)
+
+    @property
+    def tracking_error(self) -> float:
+        """Dynamic mode: the latest tick's (rad/s)."""
+        return self.core.tracking_error
+
+    @property
+    def tracking_error_max(self) -> float:
+        """Dynamic mode: the largest since start-up or the last reset (rad/s)."""
+        return self.core.tracking_error_max
+
+    @staticmethod
+    def _make_sim(profile: RobotProfile, p: dict) -> PandaSim:
+        """The sim of the profile's arm in its scene, the cup task's poses checked reachable."""
+        sim_robot(profile)  # refuses a gripper the sim lacks before anything is built
+        home = parameter_home(profile, p["home_pose"])  # its default is the Panda's ready pose
+        scene = load_scene_for(profile, p["scene_file"])
+        if has_cup_task(scene):
+            check_task_reach(profile, scene, scene_name=p["scene_file"] or f"{profile.name}'s scene")
+        return PandaSim(scene, home, p["finger_speed"], dynamics=p["dynamics"], profile=profile)
+
+    def _connect(self, p: dict) -> tuple:
+        """The state and status publishers, the command and gripper subscriptions, the reset
+        service and the cup's topics; returns (command, gripper, reset) for the start-up line."""
         self.state_pub = topics.advertise(self, JointState, p["joint_state_topic"], topics.CONTROL_QOS)
         self.pose_pub = topics.advertise(self, PoseStamped, p["hand_pose_topic"], topics.CONTROL_QOS)
         self.cycles = CycleMonitor(1.0 / p["rate_hz"], self.throttled)
@@ -223,14 +225,9 @@ class SimRobotNode(PackageNode):
         if self.cup:
             self.cup_state_pub = topics.advertise(self, String, p["cup_state_topic"], topics.STATUS_QOS)
             self.cup_pose_pub = topics.advertise(self, PoseStamped, p["cup_pose_topic"], topics.CONTROL_QOS)
-        self._advertise_viewer_topics(p)
-        self.viewer = self._open_viewer() if p["viewer"] else None
-        self.lockstep = p["lockstep"]
-        self._next_step_s = 0.0  # lockstep with the viewer: the monotonic time of the next step
-        self.timer = None if self.lockstep else self.create_timer(self.dt, self._tick)
-        self._commanders: tuple[str, ...] = ()  # the nodes publishing on command_topic, as last checked
-        self.commanders_timer = self.create_timer(1.0 / COMMANDERS_CHECK_HZ, self._check_commanders)
-        self._publish(self.sim.state())
+        return command, gripper, reset
+
+    def _log_start(self, profile: RobotProfile, p: dict, command, gripper, reset) -> None:
         rate = p["rate_hz"]
         pace = f"in lockstep (one step of 1/{rate:g} s per command)" if self.lockstep else f"at {rate:g} Hz"
         n = substeps(self.dt)
@@ -243,20 +240,10 @@ class SimRobotNode(PackageNode):
             f"scene {p['scene_file'] or 'config/scene.yaml'}"
         )
 
-    @staticmethod
-    def _make_sim(profile: RobotProfile, p: dict) -> PandaSim:
-        """The sim of the profile's arm in its scene, the cup task's poses checked reachable."""
-        sim_robot(profile)  # refuses a gripper the sim lacks before anything is built
-        home = parameter_home(profile, p["home_pose"])  # its default is the Panda's ready pose
-        scene = load_scene_for(profile, p["scene_file"])
-        if has_cup_task(scene):
-            check_task_reach(profile, scene, scene_name=p["scene_file"] or f"{profile.name}'s scene")
-        return PandaSim(scene, home, p["finger_speed"], dynamics=p["dynamics"], profile=profile)
-
     # --- inputs ----------------------------------------------------------------------------------
     def _on_command(self, msg: Float64MultiArray, info: dict) -> None:
         if self._take_command(msg, info) and self.lockstep:
-            if self.viewer is not None:
+            if self.viewers.viewer is not None:
                 self._hold_to_real_time()
             self._tick()  # the held command if it was taken valid and fresh, else zero
 
@@ -268,116 +255,54 @@ class SimRobotNode(PackageNode):
         time.sleep(self._next_step_s - now)
 
     def _take_command(self, msg: Float64MultiArray, info: dict) -> bool:
-        """Hold a valid, fresh command (or drop the held one); False: sent before a reset, or by a
-        commander that is not the one holding the arm (CommandArbiter)."""
-        qdot, invalid = self.sim.validate(msg.data)
+        """SimRobotCore.take; False: sent before a reset, or by a commander that is not the one
+        holding the arm (safety.arbiter)."""
         now = self.get_clock().now().nanoseconds
+        sent = info.get("source_timestamp") or info.get("received_timestamp") or 0
         with self._lock:
-            if not self.arbiter.admit(info.get(topics.PUBLISHER_GID), time.monotonic_ns()):
-                return False
-            sent = info.get("source_timestamp") or info.get("received_timestamp") or 0
-            if sent and sent < self._reset_wall_ns:
-                return False  # sent before a reset that has already been done
-            age = (time.time_ns() - sent) * 1e-9 if sent else 0.0
-            if age > self.timeout_ns * 1e-9 and not self.lockstep:  # lockstep: the sim waited for it
-                self._command = None  # a late command is never executed, nor the one before it
-                self.throttled.warn("late-command",
-                    f"dropped a velocity command {age:.3f} s old (its DDS source timestamp; "
-                    f"timeout {self.params['command_timeout']:g} s)")
-                return True
-            if invalid:
-                self._command, self._invalid = None, invalid  # halt now rather than keep the previous one
-                self.throttled.warn("invalid-command", f"rejected velocity command: {invalid.reason}")
-                return True
-            self._command, self._command_ns, self._command_src_ns = qdot, now, sent
-            self._invalid = None
-            return True
+            intake = self.core.take(msg.data, info.get(topics.PUBLISHER_GID), sent, now_ns=now,
+                                    mono_ns=time.monotonic_ns(), wall_ns=time.time_ns())
+        if intake.late_s is not None:
+            self.throttled.warn("late-command",
+                f"dropped a velocity command {intake.late_s:.3f} s old (its DDS source timestamp; "
+                f"timeout {self.params['command_timeout']:g} s)")
+        elif intake.invalid:
+            self.throttled.warn("invalid-command", f"rejected velocity command: {intake.invalid.reason}")
+        return intake.admitted
 
     def _on_gripper(self, msg: Bool) -> None:
         with self._lock:
-            self.sim.set_gripper(msg.data)
+            self.core.set_gripper(msg.data)
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         with self._lock:
-            self._command = None
-            self._reset_wall_ns = time.time_ns()
-            result = self.sim.reset()
-            self.tracking_error = self.tracking_error_max = 0.0
+            result = self.core.reset(time.time_ns())
             self._publish(result)
-            self._publish_markers()
+            self.viewers.publish_markers()
         response.success = True
         response.message = "reset to the home pose " + np.array2string(self.sim.home, precision=4)
         self.get_logger().info("reset to the home pose")
         return response
 
     # --- control loop ----------------------------------------------------------------------------
-    def _fresh(self, now: int) -> bool:
-        """The held command is younger than the timeout by arrival (node clock) and by source stamp
-        (in lockstep the command just taken: the step waits for it, however long it took)."""
-        if self.lockstep or self._command is None:
-            return self._command is not None
-        if abs(now - self._command_ns) > self.timeout_ns:
-            return False
-        return not self._command_src_ns or time.time_ns() - self._command_src_ns <= self.timeout_ns
-
     def _tick(self) -> None:
         if not self.lockstep:  # lockstep steps come when commands do: no period to keep
             self.cycles.tick()
         now = self.get_clock().now().nanoseconds
         with self._lock:
-            fresh = self._fresh(now)
-            if self._command is not None and not fresh:
-                self._command = None
+            tick = self.core.tick(now, time.time_ns())
+            if tick.timed_out:
                 self.throttled.info("command-timeout",
                     f"no joint velocity command for {self.params['command_timeout']:g} s: halting")
-            result = self.sim.step(self._command if fresh else np.zeros(self.sim.n), self.dt)
-            self.tracking_error = result.tracking_error
-            self.tracking_error_max = max(self.tracking_error_max, result.tracking_error)
-            self._ticks += 1
-            self._publish(result, cup=self._ticks % self._cup_every == 0)
-            invalid = self._invalid
-        self._report(result)
-        self._publish_status(result, fresh, invalid)
-        if self.viewer is not None and self.viewer.is_running():
-            self.viewer.sync()
+            self._publish(tick.result, cup=tick.cup_due)
+        for level, key, text in step_warnings(tick.result):
+            getattr(self.throttled, level)(key, text)
+        self._publish_status(tick)
+        self.viewers.sync()
 
-    def _report(self, r: StepResult) -> None:
-        if r.collision_refused:
-            self.throttled.warn("collision", f"collision: {r.contact.describe()}; holding the safe pose")
-        if r.gripper_contact is not None:
-            self.throttled.warn("fingers-blocked", f"fingers blocked: {r.gripper_contact.describe()}")
-        if r.joint_limit:
-            self.throttled.warn("joint-limit", "position limit reached at " + ", ".join(r.joint_limit))
-        if r.velocity_scaled:
-            self.throttled.info("velocity-scaled",
-                                f"command scaled by {scale_text(r.velocity_scale)} to the limits")
-
-    def _publish_status(self, r: StepResult, fresh: bool, invalid: Problem | None) -> None:
-        extra = ({"tracking_error": f"{self.tracking_error:.4f}",
-                  "tracking_error_max": f"{self.tracking_error_max:.4f}"} if self.sim.dynamics else {})
-        conflict = self._conflict()
-        if r.collision_refused:
-            self.status.publish(StatusCode.COLLISION_REFUSED, r.contact.describe(), halted=False, **extra)
-        elif r.joint_limit:
-            self.status.publish(StatusCode.JOINT_LIMIT, "position limit at " + ", ".join(r.joint_limit),
-                                halted=False, **extra)
-        elif conflict:
-            owner, ignored = conflict
-            self.status.publish(StatusCode.CONFLICTING_COMMANDERS,
-                                f"ignoring commands from {ignored}: {owner} came first and keeps the arm",
-                                halted=not fresh, commander=owner, ignored=ignored, **extra)
-        elif invalid:
-            self.status.publish(invalid.code, f"rejected command: {invalid.reason}", **extra)
-        elif not fresh:
-            limit = self.params["command_timeout"]
-            self.status.publish(StatusCode.COMMAND_TIMEOUT, f"no command younger than {limit:g} s: holding",
-                                **extra)
-        elif r.velocity_scaled:
-            self.status.publish(StatusCode.VELOCITY_SCALED,
-                                f"command scaled by {scale_text(r.velocity_scale)}",
-                                scale=f"{r.velocity_scale:.4f}", **extra)
-        else:
-            self.status.publish(StatusCode.OK, "executing the command", **extra)
+    def _publish_status(self, tick: Tick) -> None:
+        line = self.core.status(tick.result, tick.fresh, tick.invalid, self.commanders.conflict())
+        self.status.publish(line.code, line.reason, halted=line.halted, **line.values)
 
     def _publish(self, r: StepResult, cup: bool = True) -> None:
         stamp = self.get_clock().now().to_msg()
@@ -387,31 +312,48 @@ class SimRobotNode(PackageNode):
         state.position = r.positions.tolist()
         state.velocity = r.velocities.tolist()
         self.state_pub.publish(state)
-        pose = PoseStamped()
-        pose.header.stamp = stamp
-        pose.header.frame_id = self.base_frame
-        pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = r.hand_position.tolist()
-        w, x, y, z = r.hand_quaternion.tolist()
-        o = pose.pose.orientation
-        o.w, o.x, o.y, o.z = w, x, y, z
-        self.pose_pub.publish(pose)
+        self.pose_pub.publish(self._pose(stamp, r.hand_position.tolist(), r.hand_quaternion.tolist()))
         if self.cup and cup:
             self._publish_cup(stamp)
 
     def _publish_cup(self, stamp) -> None:
         snap = self.sim.task_snapshot(stamp.sec + stamp.nanosec * 1e-9, self.cup)
         self.cup_state_pub.publish(String(data=snap.to_json()))
+        self.cup_pose_pub.publish(self._pose(stamp, snap.position, snap.quaternion))
+
+    def _pose(self, stamp, position, wxyz) -> PoseStamped:
+        """A pose in the root link; the quaternion (w, x, y, z) as MuJoCo and TaskSnapshot give it."""
         pose = PoseStamped()
         pose.header.stamp = stamp
         pose.header.frame_id = self.base_frame
-        pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = snap.position
+        pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = position
         o = pose.pose.orientation
-        o.w, o.x, o.y, o.z = snap.quaternion
-        self.cup_pose_pub.publish(pose)
+        o.w, o.x, o.y, o.z = wxyz
+        return pose
 
-    def _conflict(self) -> tuple[str, str] | None:
+    def destroy_node(self) -> None:
+        if getattr(self, "viewers", None) is not None:  # None when __init__ failed before the viewers
+            self.viewers.close()
+        super().destroy_node()
+
+
+class CommanderWatch:
+    """Who commands the arm, from the ROS graph: the nodes of the arbiter's publisher GIDs for the
+    status, a line at each change of the refused set, and a WARN when more than one publisher is
+    matched on the command topic (`check`, a timer at COMMANDERS_CHECK_HZ, off the control path)."""
+
+    def __init__(self, node: PackageNode, topic: str, arbiter: CommandArbiter, lock: threading.Lock,
+                 arbitration_timeout: float) -> None:
+        self.node, self.topic, self.arbiter, self.lock = node, topic, arbiter, lock
+        self.arbitration_timeout = arbitration_timeout  # s, for the log line
+        self._ignored: tuple[bytes, ...] = ()  # the refused commanders, as last reported
+        self._gid_names: dict[bytes, str] = {}  # publisher GID -> node name, from the graph
+        self._commanders: tuple[str, ...] = ()  # the nodes publishing on the topic, as last checked
+        self.timer = node.create_timer(1.0 / COMMANDERS_CHECK_HZ, self.check)
+
+    def conflict(self) -> tuple[str, str] | None:
         """(the commander's node, the ignored ones' nodes) while one is refused; logs each change."""
-        with self._lock:
+        with self.lock:
             ignored, owner = self.arbiter.ignored(time.monotonic_ns()), self.arbiter.owner
         if ignored != self._ignored:
             self._log_conflict(owner, ignored)
@@ -421,33 +363,28 @@ class SimRobotNode(PackageNode):
         return self._node_of(owner), ", ".join(self._node_of(g) for g in ignored)
 
     def _log_conflict(self, owner: bytes | None, ignored: tuple[bytes, ...]) -> None:
-        topic = self.params["command_topic"]
         if ignored:
             names = ", ".join(self._node_of(g) for g in ignored)
-            self.get_logger().warn(
-                f"conflicting commanders on {topic}: ignoring {names}; "
+            self.node.get_logger().warn(
+                f"conflicting commanders on {self.topic}: ignoring {names}; "
                 f"{self._node_of(owner)} came first and keeps the arm until silent for "
-                f"{self.params['arbitration_timeout']:g} s")
+                f"{self.arbitration_timeout:g} s")
         else:
-            self.get_logger().info(f"no conflicting commander on {topic} any more: {self._node_of(owner)} "
-                                   "commands the arm")
+            self.node.get_logger().info(f"no conflicting commander on {self.topic} any more: "
+                                        f"{self._node_of(owner)} commands the arm")
 
     def _node_of(self, gid: bytes | None) -> str:
         """The node of a publisher GID, from the graph (looked up again for a GID not seen yet)."""
         if gid is not None and gid not in self._gid_names:
-            topic = self.resolve_topic_name(self.params["command_topic"])
-            for i in self.get_publishers_info_by_topic(topic):
-                name = (i.node_namespace.rstrip("/") + "/" + i.node_name) if i.node_name else "(unknown node)"
-                self._gid_names[bytes(i.endpoint_gid)[:len(gid)]] = name
+            topic = self.node.resolve_topic_name(self.topic)
+            for i in self.node.get_publishers_info_by_topic(topic):
+                self._gid_names[bytes(i.endpoint_gid)[:len(gid)]] = _node_name(i)
         return self._gid_names.get(gid, f"(a publisher not in the graph, GID {gid.hex() if gid else '?'})")
 
-    def _check_commanders(self) -> None:
-        """WARN when more than one publisher commands the arm (timer at COMMANDERS_CHECK_HZ)."""
-        topic = self.resolve_topic_name(self.params["command_topic"])  # as remapped, in this namespace
-        infos = self.get_publishers_info_by_topic(topic)
-        names = tuple(sorted(
-            (i.node_namespace.rstrip("/") + "/" + i.node_name) if i.node_name else "(unknown node)"
-            for i in infos))
+    def check(self) -> None:
+        """WARN when more than one publisher commands the arm; INFO when one is left."""
+        topic = self.node.resolve_topic_name(self.topic)  # as remapped, in this namespace
+        names = tuple(sorted(_node_name(i) for i in self.node.get_publishers_info_by_topic(topic)))
         if names == self._commanders:
             return
         before, self._commanders = self._commanders, names
@@ -455,27 +392,41 @@ class SimRobotNode(PackageNode):
             rule = ("the first to send keeps the arm, the others' commands are refused"
                     if self.arbiter.timeout_ns > 0 else
                     "they fight over the arm (arbitration off: each tick executes the latest command)")
-            self.get_logger().warn(f"{len(names)} publishers on {topic}: {', '.join(names)}: {rule}; "
-                                   "stop all but one commander")
+            self.node.get_logger().warn(f"{len(names)} publishers on {topic}: {', '.join(names)}: {rule}; "
+                                        "stop all but one commander")
         elif len(before) > 1:
-            self.get_logger().info(f"one commander on {topic} again: {', '.join(names) or 'none'}")
+            self.node.get_logger().info(f"one commander on {topic} again: {', '.join(names) or 'none'}")
 
-    # --- viewers: /robot_description, /scene_markers -----------------------------------------------
-    def _advertise_viewer_topics(self, p: dict) -> None:
-        description = arm_description(self.sim.profile)
+
+def _node_name(info) -> str:
+    """A publisher's node, namespace included, from rclpy's TopicEndpointInfo."""
+    return (info.node_namespace.rstrip("/") + "/" + info.node_name) if info.node_name else "(unknown node)"
+
+
+class SceneViewers:
+    """What viewers see of the sim: its URDF on robot_description_topic (once), the scene as
+    markers on scene_markers_topic (at start-up, on each reset, and when a cup or its contents
+    moved: checked at MARKERS_RATE_HZ), and MuJoCo's passive viewer where `viewer` is set."""
+
+    def __init__(self, node: PackageNode, sim: PandaSim, base_frame: str, lock: threading.Lock,
+                 p: dict) -> None:
+        self.node, self.sim, self.base_frame, self.lock = node, sim, base_frame, lock
+        description = arm_description(sim.profile)
         missing = missing_meshes(description)
         if missing:
-            self.get_logger().warn(f"{len(missing)} mesh file(s) of the URDF not found, e.g. {missing[0]}")
+            node.get_logger().warn(f"{len(missing)} mesh file(s) of the URDF not found, e.g. {missing[0]}")
         latched = topics.LATCHED_QOS
-        self.description_pub = topics.advertise(self, String, p["robot_description_topic"], latched)
+        self.description_pub = topics.advertise(node, String, p["robot_description_topic"], latched)
         self.description_pub.publish(String(data=description))
-        self.markers_pub = topics.advertise(self, MarkerArray, p["scene_markers_topic"], latched)
-        self._static_markers = shape_markers(static_shapes(self.sim.scene), self.base_frame)  # built once
+        self.markers_pub = topics.advertise(node, MarkerArray, p["scene_markers_topic"], latched)
+        self._static_markers = shape_markers(static_shapes(sim.scene), base_frame)  # built once
         self._markers_state = np.zeros(0)
-        self._publish_markers()
-        self.markers_timer = self.create_timer(1.0 / MARKERS_RATE_HZ, self._update_markers)
+        self.publish_markers()
+        self.markers_timer = node.create_timer(1.0 / MARKERS_RATE_HZ, self._update_markers)
+        self._threads: list[threading.Thread] = []
+        self.viewer = self._open_viewer() if p["viewer"] else None
 
-    def _publish_markers(self) -> None:
+    def publish_markers(self) -> None:
         """The scene as it is now (the caller holds the lock or owns the sim)."""
         self._markers_state = cups_state(self.sim.cups)
         moving = shape_markers(cup_shapes(self.sim.scene, self.sim.cups), self.base_frame)
@@ -483,15 +434,15 @@ class SimRobotNode(PackageNode):
 
     def _update_markers(self) -> None:
         """Republish the markers when the cup or its contents moved (timer at MARKERS_RATE_HZ)."""
-        with self._lock:
+        with self.lock:
             state = cups_state(self.sim.cups)
             if state.shape != self._markers_state.shape or np.any(np.abs(state - self._markers_state)
                                                                    > MARKERS_TOLERANCE):
-                self._publish_markers()
+                self.publish_markers()
 
     def _open_viewer(self):
         if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
-            self.get_logger().warn("viewer requested but there is no DISPLAY: running without it")
+            self.node.get_logger().warn("viewer requested but there is no DISPLAY: running without it")
             return None
         try:
             import mujoco.viewer
@@ -500,19 +451,23 @@ class SimRobotNode(PackageNode):
             viewer = mujoco.viewer.launch_passive(self.sim.model, self.sim.data)
             # The viewer's render loop runs on its own thread; it must end before the process
             # exits, or glfw's atexit terminate races it (an abort in pthread_mutex_lock).
-            self._viewer_threads = [t for t in threading.enumerate() if t not in before]
+            self._threads = [t for t in threading.enumerate() if t not in before]
             return viewer
         except Exception as err:  # noqa: BLE001 - a missing GL backend must not stop the sim
-            self.get_logger().warn(f"cannot open the MuJoCo viewer ({err}): running without it")
+            self.node.get_logger().warn(f"cannot open the MuJoCo viewer ({err}): running without it")
             return None
 
-    def destroy_node(self) -> None:
-        if getattr(self, "viewer", None) is not None:  # None too when __init__ failed before the viewer
+    def sync(self) -> None:
+        if self.viewer is not None and self.viewer.is_running():
+            self.viewer.sync()
+
+    def close(self) -> None:
+        """Close the viewer's window and wait for its thread (VIEWER_CLOSE_S at most)."""
+        if self.viewer is not None:
             self.viewer.close()
             self.viewer = None
-            for thread in getattr(self, "_viewer_threads", ()):
+            for thread in self._threads:
                 thread.join(VIEWER_CLOSE_S)
-        super().destroy_node()
 
 
 def main(args=None) -> int:

@@ -135,6 +135,8 @@ PARAMS = [
 
 
 class SimUserNode(PackageNode):
+    """The ROS shell of sim_user.user.SimUser: parameters, topics, the clock (timer or lockstep)."""
+
     def __init__(self, *, context=None, overrides: dict | None = None) -> None:
         super().__init__(NODE_NAME, context=context)
         self.throttled = ThrottledLogger(self.get_logger())
@@ -144,38 +146,7 @@ class SimUserNode(PackageNode):
         self.robot = profile = load_profile(p["robot"])
         arm = sim_robot(profile)  # the joints the sim publishes; refuses a gripper it lacks
         self.arm_joints, self.finger_joints = arm.arm_joints, arm.finger_joints
-        scene = load_scene_for(profile, p["scene_file"])
-        home = self._home(profile, p["home_pose"])
-        plan_config = PlanConfig(pour_angle=math.radians(p["pour_angle_deg"]), timeout=p["via_point_timeout"])
-        tracker = PlanTracker(cup_task_plan(scene, home, plan_config, profile), plan_config,
-                              cup_height=scene.object("cup").size[2])
-        user_config = dict(decision_hz=p["decision_hz"], reaction_delay=p["reaction_delay"],
-                           stick_noise=p["stick_noise"], press_s=p["press_s"], time_limit=p["time_limit"],
-                           gripper_button=p["gripper_button"], n_buttons=p["joy_buttons"], seed=p["seed"],
-                           compensate_delay=p["compensate_delay"])
-        if p["strategy"] == GREEDY:
-            path = p["model"] or str(bundled_map_file(p["default_model"], self.robot.name))
-            action_map = self._load_model(path)
-            policy = GreedyMapPolicy(action_map, GreedyConfig(
-                samples=p["samples"], horizon=p["horizon"], steps=p["steps"], action_norm=p["action_norm"],
-                rotation_weight=p["rotation_weight"], speed_scale=p["speed_scale"],
-                zero_offset=p["zero_offset"]), profile)
-            stick = StickModel(joy_input_mapping(p["joy_input_config"]), n_axes=p["joy_axes"])
-            if stick.mapping.enable_button >= 0:  # a deadman: the user holds it all along
-                user_config["hold_buttons"] = (stick.mapping.enable_button,)
-            what = f"map {action_map.path}"
-        else:
-            ms = mode_switch_settings(p["mode_switch_config"])
-            policy = ModeSwitchingPolicy(ModeConfig(
-                hysteresis=p["mode_hysteresis"], gain=p["mode_gain"], action_norm=p["action_norm"],
-                rotation_weight=p["rotation_weight"], scale_linear=ms.scale_linear,
-                scale_angular=ms.scale_angular), profile)
-            stick = StickModel(ms.mapping, n_axes=p["joy_axes"])
-            user_config.update(next_mode_button=ms.next_button, previous_mode_button=ms.previous_button)
-            if ms.enable_button >= 0:  # a deadman: the user holds it all along
-                user_config["hold_buttons"] = (ms.enable_button,)
-            what = "mode switching"
-        self.user = SimUser(tracker, policy, stick, UserConfig(**user_config), profile)
+        self.user, what = self._make_user(p, profile)
         self._log_len = -1
         self.joy_pub = topics.advertise(self, Joy, p["joy_topic"], topics.JOY_QOS)
         self.progress_pub = self.create_publisher(String, "~/progress", PROGRESS_QOS)
@@ -195,6 +166,52 @@ class SimUserNode(PackageNode):
             f"noise {p['stick_noise']:g}, action norm {p['action_norm']:g}, "
             f"time limit {p['time_limit']:g} s, seed {p['seed']} -> {p['joy_topic']}"
         )
+
+    def _make_user(self, p: dict, profile: RobotProfile) -> tuple[SimUser, str]:
+        """The user (its plan in the scene, its policy and stick) and what drives it, for the log."""
+        scene = load_scene_for(profile, p["scene_file"])
+        home = self._home(profile, p["home_pose"])
+        plan_config = PlanConfig(pour_angle=math.radians(p["pour_angle_deg"]), timeout=p["via_point_timeout"])
+        tracker = PlanTracker(cup_task_plan(scene, home, plan_config, profile), plan_config,
+                              cup_height=scene.object("cup").size[2])
+        user_config = dict(decision_hz=p["decision_hz"], reaction_delay=p["reaction_delay"],
+                           stick_noise=p["stick_noise"], press_s=p["press_s"], time_limit=p["time_limit"],
+                           gripper_button=p["gripper_button"], n_buttons=p["joy_buttons"], seed=p["seed"],
+                           compensate_delay=p["compensate_delay"])
+        if p["strategy"] == GREEDY:
+            policy, stick, what = self._greedy(p, profile, user_config)
+        else:
+            policy, stick, what = self._mode_switching(p, profile, user_config)
+        return SimUser(tracker, policy, stick, UserConfig(**user_config), profile), what
+
+    def _greedy(self, p: dict, profile: RobotProfile,
+                user_config: dict) -> tuple[GreedyMapPolicy, StickModel, str]:
+        """Greedy through the learned map, the stick inverted from joy_input's mapping."""
+        path = p["model"] or str(bundled_map_file(p["default_model"], self.robot.name))
+        action_map = self._load_model(path)
+        policy = GreedyMapPolicy(action_map, GreedyConfig(
+            samples=p["samples"], horizon=p["horizon"], steps=p["steps"], action_norm=p["action_norm"],
+            rotation_weight=p["rotation_weight"], speed_scale=p["speed_scale"],
+            zero_offset=p["zero_offset"]), profile)
+        stick = StickModel(joy_input_mapping(p["joy_input_config"]), n_axes=p["joy_axes"])
+        if stick.mapping.enable_button >= 0:  # a deadman: the user holds it all along
+            user_config["hold_buttons"] = (stick.mapping.enable_button,)
+        return policy, stick, f"map {action_map.path}"
+
+    @staticmethod
+    def _mode_switching(p: dict, profile: RobotProfile,
+                        user_config: dict) -> tuple[ModeSwitchingPolicy, StickModel, str]:
+        """Mode switching with mode_switch's buttons, axes and speeds."""
+        ms = mode_switch_settings(p["mode_switch_config"])
+        policy = ModeSwitchingPolicy(ModeConfig(
+            hysteresis=p["mode_hysteresis"], gain=p["mode_gain"], action_norm=p["action_norm"],
+            rotation_weight=p["rotation_weight"], scale_linear=ms.scale_linear,
+            scale_angular=ms.scale_angular), profile)
+        stick = StickModel(ms.mapping, n_axes=p["joy_axes"])
+        user_config.update(next_mode_button=ms.next_button, previous_mode_button=ms.previous_button)
+        if ms.enable_button >= 0:  # a deadman: the user holds it all along
+            user_config["hold_buttons"] = (ms.enable_button,)
+        return policy, stick, "mode switching"
 
     @staticmethod
     def _home(profile: RobotProfile, value: list) -> np.ndarray:

@@ -12,12 +12,12 @@ publishes the outcome). A participant's reset is the sim's /reset: the monitor s
 counts it and scores the attempt after the last reset (actionmap_teleop.task.monitor).
 Protocol defaults (maps, trial counts and durations, seed) and the topic/service names are
 parameters in config/study.yaml. The `study` command is actionmap_teleop.cli.study.
+What it keeps of the trial (counts, the stick, holds, events, outcome) is ROS-free:
+actionmap_teleop.ros.trial_log.TrialLog, the node's `log`.
 """
 
 from __future__ import annotations
 
-import math
-import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -27,15 +27,15 @@ from sensor_msgs.msg import JointState, Joy
 from std_msgs.msg import Bool, Float64MultiArray, String
 from std_srvs.srv import Trigger
 
-from actionmap_teleop.joy.bag import BagStreamThread
 from actionmap_teleop.joy.msgs import JOY_QOS
 from actionmap_teleop.nodes.participant_view import VIEW_QOS, view_message
 from actionmap_teleop.ros import topics
-from actionmap_teleop.ros.messages import parse_json_message
+from actionmap_teleop.ros.bag import BagStreamThread
 from actionmap_teleop.ros.node import PackageNode
 from actionmap_teleop.ros.params import Param, declare_parameters
 from actionmap_teleop.ros.status import StatusCode, read_status
 from actionmap_teleop.ros.throttled_log import ThrottledLogger
+from actionmap_teleop.ros.trial_log import TrialLog
 from actionmap_teleop.sim.run_log import run_info_message
 
 NODE_NAME = "study"
@@ -100,45 +100,32 @@ RECORD_QOS = QoSProfile(
     durability=DurabilityPolicy.VOLATILE,
 )
 
+# Recorded as they arrive: (type, the topic's parameter, type name, QoS).
+RECORDED = (
+    (Joy, "joy_topic", "sensor_msgs/msg/Joy", JOY_QOS),
+    (Joy, "action_topic", "sensor_msgs/msg/Joy", RECORD_QOS),
+    (Float64MultiArray, "command_topic", "std_msgs/msg/Float64MultiArray", RECORD_QOS),
+    (Bool, "gripper_topic", "std_msgs/msg/Bool", RECORD_QOS),
+    (JointState, "joint_state_topic", "sensor_msgs/msg/JointState", RECORD_QOS),
+    (PoseStamped, "hand_pose_topic", "geometry_msgs/msg/PoseStamped", RECORD_QOS),
+    (PoseStamped, "cup_pose_topic", "geometry_msgs/msg/PoseStamped", RECORD_QOS),
+    (String, "mode_topic", "std_msgs/msg/String", topics.MODE_QOS),
+    (String, "cup_state_topic", "std_msgs/msg/String", RECORD_QOS),
+    (DiagnosticStatus, "robot_status_topic", "diagnostic_msgs/msg/DiagnosticStatus", RECORD_QOS),
+)
+
 
 class StudyNode(PackageNode):
-    """Recorder and task-monitor client of one trial."""
+    """Recorder and task-monitor client of one trial: the ROS shell over `log` (ros.trial_log)."""
 
     def __init__(self, *, context=None, overrides: dict | None = None) -> None:
         super().__init__(NODE_NAME, context=context)
         self.throttled = ThrottledLogger(self.get_logger())
         self.params = p = declare_parameters(self, PARAMS, f"{NODE_NAME}.yaml", overrides)
-        self.recording = False
-        self.messages: list[tuple[str, str, int, Any]] = []  # start() without a bag
-        self.stream: BagStreamThread | None = None  # start(bag)
-        self.recorded: dict[str, int] = {}  # topic -> messages recorded in this trial
-        self.joy_received = 0  # /joy messages since start-up, recording or not: the source is live
-        self.joint_states_received = 0  # the sim is up
-        self.mode: str | None = None  # the interface's current mode (mode switching)
-        self.events: list[dict[str, Any]] = []
-        self.outcome: dict[str, Any] | None = None
-        self.outcomes_received = 0
-        self.resets = 0
-        self.last_joy_at = 0.0  # time.monotonic() of the last /joy message
-        self.last_deflection_at = 0.0  # ... of the last /joy with an axis beyond the dead zone
-        self.deflected = False  # the stick left the dead zone while recording
-        self.holds: dict[str, int] = {}  # robot status code name -> times it began while recording
-        self.hold: tuple[str, float] | None = None  # the current hold (code name, since), if any
+        self.log = TrialLog(p["dead_zone"], lambda: self.get_clock().now().nanoseconds)
         self._pending: list = []  # service futures, kept so their results can be read
-        record = [
-            (Joy, p["joy_topic"], "sensor_msgs/msg/Joy", JOY_QOS),
-            (Joy, p["action_topic"], "sensor_msgs/msg/Joy", RECORD_QOS),
-            (Float64MultiArray, p["command_topic"], "std_msgs/msg/Float64MultiArray", RECORD_QOS),
-            (Bool, p["gripper_topic"], "std_msgs/msg/Bool", RECORD_QOS),
-            (JointState, p["joint_state_topic"], "sensor_msgs/msg/JointState", RECORD_QOS),
-            (PoseStamped, p["hand_pose_topic"], "geometry_msgs/msg/PoseStamped", RECORD_QOS),
-            (PoseStamped, p["cup_pose_topic"], "geometry_msgs/msg/PoseStamped", RECORD_QOS),
-            (String, p["mode_topic"], "std_msgs/msg/String", topics.MODE_QOS),
-            (String, p["cup_state_topic"], "std_msgs/msg/String", RECORD_QOS),
-            (DiagnosticStatus, p["robot_status_topic"], "diagnostic_msgs/msg/DiagnosticStatus", RECORD_QOS),
-        ]
-        for msg_type, topic, type_name, qos in record:
-            self.create_subscription(msg_type, topic, self._recorder(topic, type_name), qos)
+        for msg_type, key, type_name, qos in RECORDED:
+            self.create_subscription(msg_type, p[key], self._recorder(p[key], type_name), qos)
         self.create_subscription(String, p["events_topic"], self._on_event, RECORD_QOS)
         self.create_subscription(String, p["outcome_topic"], self._on_outcome, RECORD_QOS)
         self.view_pub = self.create_publisher(String, p["view_topic"], VIEW_QOS)
@@ -148,103 +135,64 @@ class StudyNode(PackageNode):
 
     # --- recording -------------------------------------------------------------------------------
     def start(self, bag=None, info: dict[str, Any] | None = None) -> None:
-        """Start recording: streamed to a new bag folder `bag`, or into `messages` (bag None).
+        """Start recording: streamed to a new bag folder `bag`, or into `log.messages` (bag None).
 
         info: a /run_info record (JSON) written first, for the render tool.
         """
-        self.messages, self.events, self.outcome = [], [], None
-        self.outcomes_received = self.resets = 0
-        self.recorded, self.holds, self.hold = {}, {}, None
-        self.deflected = False
-        self.stream = BagStreamThread(bag) if bag is not None else None
+        self.log.begin(BagStreamThread(bag) if bag is not None else None)
         if info is not None:
             topic, msgtype, text = run_info_message(info)
             self._record(topic, msgtype, String(data=text))
-        if self.mode is not None:  # latched, so it came before the start: the trial's first mode
-            self._record(self.params["mode_topic"], "std_msgs/msg/String", String(data=self.mode))
-        self.recording = True
+        if self.log.mode is not None:  # latched, so it came before the start: the trial's first mode
+            self._record(self.params["mode_topic"], "std_msgs/msg/String", String(data=self.log.mode))
+        self.log.recording = True
 
     def stop(self) -> list[tuple[str, str, int, Any]]:
         """Stop recording (a bag is finished: metadata.yaml); the messages kept in memory."""
-        self.recording = False
-        if self.stream is not None:
-            self.stream.close()
-        return self.messages
-
-    @property
-    def message_count(self) -> int:
-        return sum(self.recorded.values())
-
-    def _now_ns(self) -> int:
-        return self.get_clock().now().nanoseconds
+        return self.log.end()
 
     def _record(self, topic: str, type_name: str, msg) -> None:
-        self.recorded[topic] = self.recorded.get(topic, 0) + 1
-        name = topics.root_name(topic)  # the bag's name in any namespace (analyze reads /joint_states)
-        if self.stream is not None:
-            self.stream.write(name, type_name, self._now_ns(), msg)
-        else:
-            self.messages.append((name, type_name, self._now_ns(), msg))
+        # the bag's name in any namespace (analyze reads /joint_states)
+        self.log.record(topic, topics.root_name(topic), type_name, msg)
 
     def _recorder(self, topic: str, type_name: str):
-        is_joy = topic == self.params["joy_topic"]
-        is_state = topic == self.params["joint_state_topic"]
-        is_mode = topic == self.params["mode_topic"]
-        is_status = topic == self.params["robot_status_topic"]
+        p, log = self.params, self.log
+        kind = next((k for k in ("joy_topic", "robot_status_topic", "joint_state_topic", "mode_topic")
+                     if topic == p[k]), None)
 
         def on_message(msg) -> None:
-            if is_joy:
-                self.joy_received += 1
-                self._on_joy(msg)
-            elif is_status:
+            if kind == "joy_topic":
+                log.on_joy(msg.axes)
+            elif kind == "robot_status_topic":
                 self._on_robot_status(msg)
-            elif is_state:
-                self.joint_states_received += 1
-            elif is_mode:
-                self.mode = msg.data
-            if self.recording:
+            elif kind == "joint_state_topic":
+                log.joint_states_received += 1
+            elif kind == "mode_topic":
+                log.mode = msg.data
+            if log.recording:
                 self._record(topic, type_name, msg)
 
         return on_message
 
-    def _on_joy(self, msg: Joy) -> None:
-        self.last_joy_at = time.monotonic()
-        if any(abs(a) > self.params["dead_zone"] for a in msg.axes if math.isfinite(a)):
-            self.last_deflection_at = self.last_joy_at
-            self.deflected = self.deflected or self.recording
-
     def _on_robot_status(self, msg: DiagnosticStatus) -> None:
         """Track the sim's holds the experimenter should see: refused collisions, joint limits."""
         code, _ = read_status(msg)
-        name = code.name if code in SHOWN_HOLDS else None
-        if name is None:
-            self.hold = None
-        elif self.hold is None or self.hold[0] != name:
-            self.hold = (name, time.monotonic())
-            if self.recording:
-                self.holds[name] = self.holds.get(name, 0) + 1
+        self.log.on_hold(code.name if code in SHOWN_HOLDS else None)
 
     def _on_event(self, msg: String) -> None:
-        if not self.recording:
+        if not self.log.recording:
             return
         self._record(self.params["events_topic"], "std_msgs/msg/String", msg)
-        doc = parse_json_message(msg.data)
-        if doc is None:
+        if not self.log.on_event(msg.data):
             self.throttled.warn("bad-event", f"task event is not a JSON object: {msg.data[:80]!r}")
-            doc = {"raw": msg.data}
-        self.events.append(doc)
 
     def _on_outcome(self, msg: String) -> None:
-        if not self.recording:
+        if not self.log.recording:
             return
         self._record(self.params["outcome_topic"], "std_msgs/msg/String", msg)
-        doc = parse_json_message(msg.data)
-        if doc is None:
+        if not self.log.on_outcome(msg.data):
             self.throttled.warn("bad-outcome",
                 f"trial outcome is not a JSON object: {msg.data[:80]!r}; ignored")
-            return
-        self.outcome = doc
-        self.outcomes_received += 1
 
     def show(self, label: str, left_s: float, running: bool) -> None:
         """Tell the participant view what to show: the blind label and the time left (nothing else)."""
@@ -255,8 +203,8 @@ class StudyNode(PackageNode):
         return self.end_client.service_is_ready()
 
     def destroy_node(self) -> None:
-        if self.stream is not None:
-            self.stream.close()
+        if self.log.stream is not None:
+            self.log.stream.close()
         super().destroy_node()
 
     def request_reset(self) -> bool:
@@ -266,7 +214,7 @@ class StudyNode(PackageNode):
                 f"reset requested but {self.robot_reset_client.srv_name} is not available")
             return False
         self._pending.append(self.robot_reset_client.call_async(Trigger.Request()))
-        self.resets += 1
+        self.log.resets += 1
         return True
 
     def request_start(self) -> bool:

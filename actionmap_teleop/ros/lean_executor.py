@@ -2,17 +2,16 @@
 
 rclpy's SingleThreadedExecutor rebuilds everything for every wait, in Python: it lists each
 node's entities, enters every handle's context, allocates a new rcl wait set, and wraps each
-ready callback in a Task (a coroutine and a future). Measured on a 2-core AMD EPYC (AVX2):
-371 µs of CPU per timer callback for a node with the mapper's entities (this one: ~105), which at 500 Hz
-(the mapper's timer, its joint states, its actions) is most of a core and the cause of late
-control cycles. `LeanExecutor` does the same work with what does not change kept:
+ready callback in a Task (a coroutine and a future). For a node with the mapper's entities at
+500 Hz (the mapper's timer, its joint states, its actions) that was most of a core and the
+cause of late control cycles (README, Benchmarks). `LeanExecutor` does the same work with
+what does not change kept:
 
 - the entities, their entered handles and the wait set are built once and rebuilt only
   when the set of entities changes. A node wakes its executor (`wake()`) whenever it
   creates or destroys an entity, and that wake marks the entities for a check (compared by
-  identity, then); otherwise a wait only compares the node list (1 µs against 8 µs for
-  listing every entity of the mapper at each wait on the AVX2 AMD EPYC, ~1000 waits a
-  second at 500 Hz);
+  identity, then); otherwise a wait only compares the node list, far cheaper than listing
+  every entity of the mapper at each of ~1000 waits a second at 500 Hz;
 - waitables (QoS event handlers) are waited on and checked every WAITABLES_EVERY waits;
 - ready timers, subscriptions, services, clients and guard conditions are taken and their
   callbacks called directly, in the order SingleThreadedExecutor uses (timers,
@@ -31,6 +30,9 @@ coroutine callback becomes a task that rclpy's path then runs.
 `make_executor` is how the package gets one (node processes: ros.runner; in-process graphs:
 graph.LiveGraph). ACTIONMAP_TELEOP_EXECUTOR=rclpy gives rclpy's SingleThreadedExecutor
 instead: the fallback if this one ever misbehaves, and bench/bench_live_loop.py's baseline.
+This file reads rclpy's private attributes, so it runs only on the rclpy releases in
+TESTED_RCLPY and only where those attributes are there; elsewhere make_executor logs one
+WARN and gives rclpy's SingleThreadedExecutor.
 """
 
 from __future__ import annotations
@@ -38,16 +40,39 @@ from __future__ import annotations
 import inspect
 import os
 from collections.abc import Callable
-from contextlib import ExitStack
+from contextlib import ExitStack, suppress
+from importlib.metadata import PackageNotFoundError, version
 
+import rclpy.logging
 from rclpy.exceptions import InvalidHandle
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor, TimeoutObject
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.subscription import Subscription
+from rclpy.task import Future
 from rclpy.utilities import timeout_sec_to_nsec
 from rclpy.waitable import NumberOfEntities
 
+try:  # not rclpy's public API: a release without them gets rclpy's executor (make_executor)
+    from rclpy.executors import TimeoutObject
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+    _MISSING_IMPORT: str | None = None
+except ImportError as err:
+    _MISSING_IMPORT = str(err)
+
 EXECUTOR_ENV = "ACTIONMAP_TELEOP_EXECUTOR"  # lean (default) | rclpy
+# The rclpy releases this file was run against (test/test_lean_executor*.py): any other one
+# gets rclpy's executor, since a private attribute can change meaning without changing name.
+TESTED_RCLPY = ("7.1.6",)
+# Where the installed release is read: the ros-jazzy-rclpy wheel, its ros-rclpy core, a colcon
+# or apt build of rclpy.
+RCLPY_DISTRIBUTIONS = ("ros-jazzy-rclpy", "ros-rclpy", "rclpy")
+# rclpy's private attributes read here, on the executor and on classes. Subscriptions'
+# `_callback_type` and waitables' `_futures` exist only per entity: TESTED_RCLPY covers them.
+EXECUTOR_PRIVATES = ("_guard", "_sigint_gc", "_tasks", "_cb_iter", "_is_shutdown", "_context",
+                     "_work_tracker")
+CLASS_PRIVATES = ((Future, "_set_executor"), (SingleThreadedExecutor, "_spin_once_impl"))
+FALLBACK_COST = ("it rebuilds its wait set in Python at every wait: more CPU per callback and more late "
+                 "control cycles at 500 Hz, README Benchmarks")
+_fallback_warned = False  # one WARN per process, however many executors it makes
 # Waitables (rclpy's QoS event handlers: about two per publisher and subscription, 14 in the
 # mapper) join every this many waits only: an incompatible-QoS event keeps until it is taken,
 # and checking them at every wait was a fifth of the executor's own time.
@@ -55,13 +80,62 @@ WAITABLES_EVERY = 16
 
 
 def make_executor(context=None) -> SingleThreadedExecutor:
-    """The package's single-threaded executor: LeanExecutor unless the environment says rclpy."""
+    """The package's single-threaded executor: LeanExecutor unless the environment says rclpy
+    or this rclpy is not one LeanExecutor runs on (one WARN, then rclpy's)."""
+    global _fallback_warned
     kind = os.environ.get(EXECUTOR_ENV, "lean")
     if kind == "rclpy":
         return SingleThreadedExecutor(context=context)
     if kind != "lean":
         raise ValueError(f"{EXECUTOR_ENV} must be lean or rclpy, not {kind!r}")
-    return LeanExecutor(context=context)
+    problem = _MISSING_IMPORT or untested_rclpy()
+    executor = None
+    if problem is None:
+        executor = LeanExecutor(context=context)
+        problem = missing_private(executor)
+    if problem is None:
+        return executor
+    if executor is not None:
+        executor.shutdown()
+    if not _fallback_warned:
+        _fallback_warned = True
+        rclpy.logging.get_logger("lean_executor").warning(
+            f"LeanExecutor off: {problem}; using rclpy's SingleThreadedExecutor instead ({FALLBACK_COST}). "
+            f"{EXECUTOR_ENV}=rclpy chooses it without this warning.")
+    return SingleThreadedExecutor(context=context)
+
+
+def rclpy_version() -> str | None:
+    """The installed rclpy release, from the first of RCLPY_DISTRIBUTIONS that is installed."""
+    for name in RCLPY_DISTRIBUTIONS:
+        with suppress(PackageNotFoundError):
+            return version(name)
+    return None
+
+
+def untested_rclpy() -> str | None:
+    """Why this rclpy is not one LeanExecutor was tested on, or None."""
+    found = rclpy_version()
+    if found in TESTED_RCLPY:
+        return None
+    tested = ", ".join(TESTED_RCLPY)
+    if found is None:
+        names = ", ".join(RCLPY_DISTRIBUTIONS)
+        return f"rclpy's version is unknown (none of {names} is installed; tested: {tested})"
+    return f"rclpy {found} is untested (tested: {tested})"
+
+
+def missing_private(executor: SingleThreadedExecutor) -> str | None:
+    """The first private rclpy attribute LeanExecutor reads that this rclpy lacks, or None."""
+    for owner, name in CLASS_PRIVATES:
+        if not hasattr(owner, name):
+            return f"rclpy has no {owner.__name__}.{name}"
+    for name in EXECUTOR_PRIVATES:
+        if not hasattr(executor, name):
+            return f"rclpy has no Executor.{name}"
+    if not hasattr(executor._guard, "_executor_triggered"):
+        return "rclpy has no GuardCondition._executor_triggered"
+    return None
 
 
 class _Entities:

@@ -36,9 +36,9 @@ def freeze_startup_objects() -> None:
     """Exempt everything allocated so far from the cyclic garbage collector.
 
     A node that has imported torch, numpy and MuJoCo tracks about 185 000 long-lived
-    objects; one full (generation 2) collection of them took 152 ms in the mapper
-    (measured), a stall of 76 cycles at 500 Hz, at a moment nobody chooses. After
-    gc.freeze() a collection scans only what the loop allocates since (< 1 ms).
+    objects; one full (generation 2) collection of them stalls the control loop for dozens
+    of cycles at 500 Hz, at a moment nobody chooses (README, Benchmarks). After gc.freeze()
+    a collection scans only what the loop allocates since.
     """
     gc.collect()
     gc.freeze()

@@ -1,10 +1,8 @@
 """Throttled logging that costs one clock read while it is throttled.
 
 rclpy's `logger.warn(..., throttle_duration_sec=...)` finds its call site with
-inspect.getframeinfo on *every* call, before the throttle drops the message: about 70 µs
-a call (measured with cProfile in the mapper at 500 Hz, where a warning that fires each
-cycle cost 3.5 % of a core and made control cycles late; the CPU of that session is not on
-record; on the AVX2 AMD EPYC a throttled call from a `python -c` script took 1.4 ms).
+inspect.getframeinfo on *every* call, before the throttle drops the message: in the mapper
+at 500 Hz a warning that fired each cycle made control cycles late (README, Benchmarks).
 Here each call site names a key instead, and a throttled call is a dict lookup and a
 monotonic-clock read.
 """

@@ -172,7 +172,7 @@ def advertise(node: Node, msg_type, topic: str, qos: QoSProfile):
 # info it hands a callback (rclpy#1466 added it later). `subscribe_with_publisher_gid` gives
 # it in any rclpy: its subscription handle takes the message through
 # rcl_take_serialized_message (ctypes, the same librcl rclpy runs on), which fills the whole
-# rmw message info, and deserializes it (~30 µs for a 7-joint command on a 2-core AMD EPYC).
+# rmw message info, and deserializes it (its cost per message: README, Benchmarks).
 # The GID is that of the endpoint in get_publishers_info_by_topic (`endpoint_gid`).
 PUBLISHER_GID = "publisher_gid"  # key in the message info: bytes, or absent where unknown
 _GID_BYTES = 16  # RMW_GID_STORAGE_SIZE in Jazzy's rmw/types.h

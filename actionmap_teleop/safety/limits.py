@@ -83,9 +83,9 @@ def safe_velocity(
 class VelocityLimiter:
     """`safe_velocity` for one command at a time, in plain Python floats: the same values, bit for bit.
 
-    For the d joints of one control step (7 for the Panda) a loop over floats costs a few µs where the
-    NumPy version's ~20 small-array calls cost tens (AVX2 AMD EPYC, 2026-12-17: 4.0 µs
-    against 67 µs for safe_velocity, timeit, the machine loaded); every operation (the divisions,
+    For the d joints of one control step (7 for the Panda) a loop over floats costs far less than
+    the NumPy version's ~20 small-array calls, each paying NumPy's per-call overhead (README,
+    Benchmarks); every operation (the divisions,
     the ramp, min/max) is the same IEEE double operation in the same order. q and qdot
     are sequences of floats; qdot must be finite (MapCommand checks it first).
     """

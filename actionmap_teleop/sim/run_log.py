@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from actionmap_teleop.joy.bag import (
+from actionmap_teleop.ros.bag import (
     JOINT_STATE_TYPE,
     bag_topics,
     iter_messages,

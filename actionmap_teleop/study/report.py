@@ -30,7 +30,7 @@ import numpy as np
 
 from actionmap_teleop.study import plots
 from actionmap_teleop.study.layout import MISSING, NO_INPUT, SUBTASKS, participants, read_outcomes
-from actionmap_teleop.study.protocol import TESTING, Schedule, load_schedule
+from actionmap_teleop.study.protocol import TESTING, Schedule, Trial, load_schedule
 from actionmap_teleop.study.questionnaire import (
     LIKERT_ITEMS,
     LIKERT_KEYS,
@@ -127,75 +127,78 @@ def load_study(study_dir: str | Path, phase: str = TESTING) -> StudyData:
     found = participants(study_dir)
     if not found:
         raise FileNotFoundError(f"{study_dir} has no participant_<id> folders")
-    interfaces: list[str] = []
-    trials: dict[str, dict[str, list[tuple[int, int]]]] = {}
-    answers: dict[str, dict[str, dict[int, float]]] = {}
-    missing: dict[str, int] = {}
-    warnings: list[str] = []
-    times: dict[str, list[tuple[int, float]]] = {}
-    no_input: dict[str, int] = {}
-    by_experimenter: dict[str, list[str]] = {}
-    ids = []
+    data = StudyData([], {}, {}, [], {})
     for pid, folder in found:
         if not folder.schedule.is_file():
-            warnings.append(f"participant {pid}: no schedule.json, skipped")
+            data.warnings.append(f"participant {pid}: no schedule.json, skipped")
             continue
         schedule: Schedule = load_schedule(folder.schedule)
-        ids.append(pid)
+        data.participants.append(pid)
         for name in ([schedule.config.baseline] if schedule.config.baseline else []) + list(
             schedule.config.maps
         ):
-            if name not in interfaces:
-                interfaces.append(name)
+            if name not in data.interfaces:
+                data.interfaces.append(name)
         by_number = {t.number: t for t in schedule.trials}
         if folder.outcomes.is_file():
             for row in read_outcomes(folder.outcomes):
-                try:
-                    trial = by_number[int(row["trial"])]
-                except (KeyError, ValueError):
-                    warnings.append(f"participant {pid}: outcome row for unknown trial {row.get('trial')!r}")
-                    continue
-                if row["interface"] != trial.interface:
-                    warnings.append(
-                        f"participant {pid}, trial {trial.number}: outcomes.csv says "
-                        f"{row['interface']!r}, schedule says {trial.interface!r}"
-                    )
-                if phase != "all" and trial.phase != phase:
-                    continue
-                if row.get("outcome") == NO_INPUT:  # not a trial: run again
-                    no_input[trial.interface] = no_input.get(trial.interface, 0) + 1
-                    continue
-                if row.get("ended_by") == "experimenter":
-                    by_experimenter.setdefault(trial.interface, []).append(row.get("outcome") or MISSING)
-                    continue
-                if row.get("outcome") == "full":
-                    with contextlib.suppress(KeyError, ValueError):
-                        times.setdefault(trial.interface, []).append((pid, float(row["elapsed_s"])))
-                if row.get("outcome", MISSING) not in ("full", "partial", "failure"):
-                    missing[trial.interface] = missing.get(trial.interface, 0) + 1
-                for key, value in _indicators(row).items():
-                    trials.setdefault(trial.interface, {}).setdefault(key, []).append((pid, value))
+                _add_outcome(data, pid, by_number, row, phase)
         else:
-            warnings.append(f"participant {pid}: no outcomes.csv")
+            data.warnings.append(f"participant {pid}: no outcomes.csv")
         if folder.questionnaire.is_file():
             for r in read_responses(folder.questionnaire):
-                try:
-                    interface = schedule.interface_of(r.label)
-                except KeyError as err:
-                    warnings.append(f"participant {pid}: {err}")
-                    continue
-                if r.interface and r.interface != interface:
-                    warnings.append(
-                        f"participant {pid}, label {r.label}: questionnaire.csv says "
-                        f"{r.interface!r}, schedule says {interface!r}"
-                    )
-                values = {f"tlx_{k}": r.tlx[k] for k in TLX_KEYS} | {"tlx_raw": r.tlx_raw}
-                values |= {f"likert_{k}": r.likert[k] for k in LIKERT_KEYS}
-                for key, value in values.items():
-                    answers.setdefault(interface, {}).setdefault(key, {})[pid] = float(value)
+                _add_response(data, pid, schedule, r)
         else:
-            warnings.append(f"participant {pid}: no questionnaire.csv")
-    return StudyData(interfaces, trials, answers, ids, missing, warnings, times, no_input, by_experimenter)
+            data.warnings.append(f"participant {pid}: no questionnaire.csv")
+    return data
+
+
+def _add_outcome(data: StudyData, pid: int, by_number: Mapping[int, Trial], row: dict[str, str],
+                 phase: str) -> None:
+    """One outcomes.csv row into `data`: scored, or counted apart (no input, ended by hand)."""
+    try:
+        trial = by_number[int(row["trial"])]
+    except (KeyError, ValueError):
+        data.warnings.append(f"participant {pid}: outcome row for unknown trial {row.get('trial')!r}")
+        return
+    if row["interface"] != trial.interface:
+        data.warnings.append(
+            f"participant {pid}, trial {trial.number}: outcomes.csv says "
+            f"{row['interface']!r}, schedule says {trial.interface!r}"
+        )
+    if phase != "all" and trial.phase != phase:
+        return
+    if row.get("outcome") == NO_INPUT:  # not a trial: run again
+        data.no_input[trial.interface] = data.no_input.get(trial.interface, 0) + 1
+        return
+    if row.get("ended_by") == "experimenter":
+        data.ended_by_experimenter.setdefault(trial.interface, []).append(row.get("outcome") or MISSING)
+        return
+    if row.get("outcome") == "full":
+        with contextlib.suppress(KeyError, ValueError):
+            data.times.setdefault(trial.interface, []).append((pid, float(row["elapsed_s"])))
+    if row.get("outcome", MISSING) not in ("full", "partial", "failure"):
+        data.missing_outcomes[trial.interface] = data.missing_outcomes.get(trial.interface, 0) + 1
+    for key, value in _indicators(row).items():
+        data.trials.setdefault(trial.interface, {}).setdefault(key, []).append((pid, value))
+
+
+def _add_response(data: StudyData, pid: int, schedule: Schedule, r) -> None:
+    """One questionnaire.csv answer into `data`, its interface resolved through the schedule."""
+    try:
+        interface = schedule.interface_of(r.label)
+    except KeyError as err:
+        data.warnings.append(f"participant {pid}: {err}")
+        return
+    if r.interface and r.interface != interface:
+        data.warnings.append(
+            f"participant {pid}, label {r.label}: questionnaire.csv says "
+            f"{r.interface!r}, schedule says {interface!r}"
+        )
+    values = {f"tlx_{k}": r.tlx[k] for k in TLX_KEYS} | {"tlx_raw": r.tlx_raw}
+    values |= {f"likert_{k}": r.likert[k] for k in LIKERT_KEYS}
+    for key, value in values.items():
+        data.answers.setdefault(interface, {}).setdefault(key, {})[pid] = float(value)
 
 
 def _by_participant(pairs: Sequence[tuple[int, float]]) -> dict[int, list[float]]:
@@ -323,6 +326,33 @@ def _table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
     ]
 
 
+@dataclass(frozen=True)
+class _Setting:
+    """What every section of the report needs: the run's options and the interfaces' names."""
+
+    study_dir: Path
+    phase: str
+    adjust: str
+    alpha: float
+    names: list[str]
+    show: dict[str, str]  # interface -> the name the report shows
+
+    @property
+    def n_pairs(self) -> int:
+        return len(self.names) * (len(self.names) - 1) // 2
+
+
+Measure = tuple[str, str, dict[str, dict[int, float]]]  # key, title, interface -> {participant: score}
+
+
+@dataclass(frozen=True)
+class _Tests:
+    fr: dict[str, FriedmanResult]
+    wx: dict[str, list[WilcoxonPair]]
+    kw: dict[str, KruskalResult]
+    posthoc: dict[str, list[DunnPair]]
+
+
 def analyze(
     study_dir: str | Path,
     out_dir: str | Path,
@@ -336,10 +366,36 @@ def analyze(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     names = data.interfaces
-    show = {i: plots.display_name(i) for i in names}
-    n_pairs = len(names) * (len(names) - 1) // 2
+    s = _Setting(Path(study_dir), phase, adjust, alpha, names, {i: plots.display_name(i) for i in names})
+    success = _pooled_success(data, names)
+    success_rates = _success_rates(data, names)
+    time_scores = _time_scores(data, names)
+    measures = _measures(data, names, success_rates, time_scores)
+    tests = _run_tests(measures, names, adjust, alpha)
+    # Completion time needs a full success on every interface: its own column 'dropped' says so.
+    stat_warnings = sample_size_warnings({k: r for k, r in tests.fr.items() if k != TIME_KEY}, len(names),
+                                         adjust=adjust, alpha=alpha)
+    warnings = [*data.warnings, *stat_warnings]
+    figures = _figures(data, success_rates, s, out)
+    lines = [
+        *_intro_lines(data, s, warnings),
+        *_success_lines(data, success, success_rates, s),
+        *_completion_and_excluded(data, names, s.show),
+        *_questionnaire_lines(data, s),
+        *_friedman_lines(measures, tests, s),
+        *_kruskal_lines(measures, tests, s),
+    ]
+    report = out / "report.md"
+    report.write_text("\n".join(lines))
+    stats_doc = _stats_doc(data, s, success, success_rates, time_scores, tests, warnings)
+    (out / "stats.json").write_text(json.dumps(_json_safe(stats_doc), indent=2) + "\n")
+    return Analysis(report, figures, success, success_rates, tests.fr, tests.wx, tests.kw, tests.posthoc,
+                    data, warnings)
 
-    success = {
+
+def _pooled_success(data: StudyData, names: Sequence[str]) -> dict[str, dict[str, tuple[int, int]]]:
+    """interface -> measure -> (successes, trials), pooled over participants."""
+    return {
         i: {
             key: (
                 sum(v for _, v in data.trials.get(i, {}).get(key, [])),
@@ -349,15 +405,28 @@ def analyze(
         }
         for i in names
     }
+
+
+def _success_rates(data: StudyData, names: Sequence[str]) -> dict[str, dict[str, RateSummary]]:
     success_rates: dict[str, dict[str, RateSummary]] = {}
     for i in names:
         success_rates[i] = {}
         for key, _ in SUCCESS_MEASURES:
             rates = per_participant_rates(data.trials.get(i, {}).get(key, []))
             success_rates[i][key] = RateSummary(rates, *mean_ci(list(rates.values())))
+    return success_rates
 
-    # measure key -> (title, interface -> {participant: score})
-    measures: list[tuple[str, str, dict[str, dict[int, float]]]] = []
+
+def _time_scores(data: StudyData, names: Sequence[str]) -> dict[str, dict[int, float]]:
+    """interface -> participant -> median completion time of their full successes."""
+    return {i: {p: float(np.median(v)) for p, v in _by_participant(data.times.get(i, [])).items()}
+            for i in names}
+
+
+def _measures(data: StudyData, names: Sequence[str], success_rates: dict[str, dict[str, RateSummary]],
+              time_scores: dict[str, dict[int, float]]) -> list[Measure]:
+    """Every measure the tests run on, one score per participant and interface."""
+    measures: list[Measure] = []
     for key, title in SUCCESS_MEASURES:
         measures.append(
             (
@@ -366,12 +435,14 @@ def analyze(
                 {i: success_rates[i][key].rates for i in names},
             )
         )
-    time_scores = {i: {p: float(np.median(v)) for p, v in _by_participant(data.times.get(i, [])).items()}
-                   for i in names}
     measures.append((TIME_KEY, TIME_TITLE, time_scores))
     for key, title in (*TLX_MEASURES, *LIKERT_MEASURES):
         measures.append((key, title, {i: dict(data.answers.get(i, {}).get(key, {})) for i in names}))
+    return measures
 
+
+def _run_tests(measures: Sequence[Measure], names: Sequence[str], adjust: str, alpha: float) -> _Tests:
+    """Friedman (then Wilcoxon where significant) and Kruskal–Wallis (then Dunn where significant)."""
     fr = {key: friedman(scores, names) for key, _, scores in measures}
     wx = {
         key: wilcoxon_pairs(scores, names, adjust=adjust, alpha=alpha)
@@ -384,11 +455,12 @@ def analyze(
         for key, _, scores in measures
         if kw[key].significant(alpha)
     }
-    # Completion time needs a full success on every interface: its own column 'dropped' says so.
-    stat_warnings = sample_size_warnings({k: r for k, r in fr.items() if k != TIME_KEY}, len(names),
-                                         adjust=adjust, alpha=alpha)
-    warnings = [*data.warnings, *stat_warnings]
+    return _Tests(fr, wx, kw, posthoc)
 
+
+def _figures(data: StudyData, success_rates: dict[str, dict[str, RateSummary]], s: _Setting,
+             out: Path) -> list[Path]:
+    names = s.names
     tlx_values = {
         i: {k: list(data.answers.get(i, {}).get(f"tlx_{k}", {}).values()) for k in TLX_KEYS}
         | {"raw": list(data.answers.get(i, {}).get("tlx_raw", {}).values())}
@@ -398,7 +470,7 @@ def analyze(
         i: {k: list(data.answers.get(i, {}).get(f"likert_{k}", {}).values()) for k in LIKERT_KEYS}
         for i in names
     }
-    figures = [
+    return [
         plots.tlx_violins(
             tlx_values,
             [(k, t) for k, t, _ in TLX_SCALES] + [("raw", RAW_TLX_TITLE)],
@@ -412,36 +484,44 @@ def analyze(
             },
             SUCCESS_MEASURES,
             out / "success_rates.png",
-            title=f"success per interface ({phase} trials): mean of per-participant rates",
+            title=f"success per interface ({s.phase} trials): mean of per-participant rates",
         ),
     ]
 
+
+def _intro_lines(data: StudyData, s: _Setting, warnings: Sequence[str]) -> list[str]:
     lines = [
         "# User study report",
         "",
-        f"Study folder: `{Path(study_dir)}`; {len(data.participants)} participant(s), every one meant to "
-        f"use every interface (a within-subjects design); success over **{phase}** trials; tests at "
-        f"p < {alpha:g}; post-hoc p-values adjusted with **{adjust}** over the {n_pairs} pairs of "
+        f"Study folder: `{s.study_dir}`; {len(data.participants)} participant(s), every one meant to "
+        f"use every interface (a within-subjects design); success over **{s.phase}** trials; tests at "
+        f"p < {s.alpha:g}; post-hoc p-values adjusted with **{s.adjust}** over the {s.n_pairs} pairs of "
         "each measure.",
         "",
         "Interfaces: "
-        + ", ".join(show[i] for i in names)
+        + ", ".join(s.show[i] for i in s.names)
         + " (blind labels resolved through each participant's schedule.json).",
         "",
     ]
     if warnings:
         lines += ["## Warnings", "", *(f"- {w}" for w in warnings), ""]
-    lines += [
+    return lines
+
+
+def _success_lines(data: StudyData, success: dict[str, dict[str, tuple[int, int]]],
+                   success_rates: dict[str, dict[str, RateSummary]], s: _Setting) -> list[str]:
+    """The per-participant success table, then the pooled one (for reference)."""
+    lines = [
         "## Success rates (per participant)",
         "",
-        f"Each participant's rate over their {phase} trials, then the mean over participants with a "
+        f"Each participant's rate over their {s.phase} trials, then the mean over participants with a "
         "95 % t-interval over participants (clipped to 0–100 %); n = participants with a scored trial "
         "for that measure.",
         "",
     ]
     rows = []
-    for i in names:
-        cells = [show[i]]
+    for i in s.names:
+        cells = [s.show[i]]
         for key, _ in SUCCESS_MEASURES:
             r = success_rates[i][key]
             interval = f" ({_pct(r.lo)}–{_pct(r.hi)})" if math.isfinite(r.lo) else ""
@@ -459,18 +539,21 @@ def analyze(
         "",
     ]
     rows = []
-    for i in names:
-        cells = [show[i], str(success[i]["full"][1]), str(data.missing_outcomes.get(i, 0))]
+    for i in s.names:
+        cells = [s.show[i], str(success[i]["full"][1]), str(data.missing_outcomes.get(i, 0))]
         for key, _ in SUCCESS_MEASURES:
-            s, n = success[i][key]
-            lo, hi = wilson_interval(s, n)
-            cells.append(f"{s}/{n} ({s / n:.0%}, {lo:.0%}–{hi:.0%})" if n else "–")
+            k, n = success[i][key]
+            lo, hi = wilson_interval(k, n)
+            cells.append(f"{k}/{n} ({k / n:.0%}, {lo:.0%}–{hi:.0%})" if n else "–")
         rows.append(cells)
-    lines += _table(
+    return lines + _table(
         ["interface", "scored trials", "no outcome", *(f"{t} (pooled)" for _, t in SUCCESS_MEASURES)], rows
     )
-    lines += _completion_and_excluded(data, names, show)
-    lines += [
+
+
+def _questionnaire_lines(data: StudyData, s: _Setting) -> list[str]:
+    """The NASA-TLX and Likert tables (median [IQR] over participants)."""
+    lines = [
         "## NASA-TLX",
         "",
         "Median [IQR] over participants. Each scale 0 = very low .. 100 = very high, except "
@@ -481,8 +564,8 @@ def analyze(
     lines += _table(
         ["interface", *(f"{t}: median [IQR]" for _, t in TLX_MEASURES)],
         [
-            [show[i], *(_median_iqr(data.answers.get(i, {}).get(k, {}).values()) for k, _ in TLX_MEASURES)]
-            for i in names
+            [s.show[i], *(_median_iqr(data.answers.get(i, {}).get(k, {}).values()) for k, _ in TLX_MEASURES)]
+            for i in s.names
         ],
     )
     lines += [
@@ -496,21 +579,28 @@ def analyze(
     lines += _table(
         ["interface", *(f"{k}: median [IQR]" for k in LIKERT_KEYS)],
         [
-            [show[i], *(_median_iqr(data.answers.get(i, {}).get(k, {}).values()) for k, _ in LIKERT_MEASURES)]
-            for i in names
+            [s.show[i],
+             *(_median_iqr(data.answers.get(i, {}).get(k, {}).values()) for k, _ in LIKERT_MEASURES)]
+            for i in s.names
         ],
     )
-    lines += [
-        *(f"- **{k}**: {s}" for k, s in LIKERT_ITEMS),
-        "",
-        "![Likert](likert.png)",
-        "",
+    return lines + [*(f"- **{k}**: {text}" for k, text in LIKERT_ITEMS), "", "![Likert](likert.png)", ""]
+
+
+def _yes(significant: bool) -> str:
+    return "**yes**" if significant else "no"
+
+
+def _friedman_lines(measures: Sequence[Measure], tests: _Tests, s: _Setting) -> list[str]:
+    """The default analysis: Friedman per measure, then its Wilcoxon post-hoc tests."""
+    fr, alpha = tests.fr, s.alpha
+    lines = [
         "## Friedman test (within subjects, the default analysis)",
         "",
         "One score per participant and interface (success: the participant's rate; questionnaires: "
         "their answer), complete cases only: a participant without a score for some interface is left "
         "out of that measure (column *dropped*). *smallest p*: the lowest p-value the test can give "
-        f"with n participants and {len(names)} interfaces.",
+        f"with n participants and {len(s.names)} interfaces.",
         "",
     ]
     lines += _table(
@@ -524,49 +614,63 @@ def analyze(
                 str(fr[key].df),
                 _p(fr[key].p) + (f" ({fr[key].note})" if fr[key].note else ""),
                 _num(fr[key].min_p, ".3g"),
-                "**yes**" if fr[key].significant(alpha) else "no",
+                _yes(fr[key].significant(alpha)),
             ]
             for key, title, _ in measures
         ],
     )
-    lines += [
+    return lines + _wilcoxon_lines(measures, tests.wx, s)
+
+
+def _wilcoxon_lines(measures: Sequence[Measure], wx: dict[str, list[WilcoxonPair]], s: _Setting) -> list[str]:
+    show, alpha = s.show, s.alpha
+    lines = [
         "## Wilcoxon signed-rank post-hoc (within subjects)",
         "",
-        f"Pairwise, on the same complete cases, {adjust}-adjusted over the {n_pairs} pairs; only for "
+        f"Pairwise, on the same complete cases, {s.adjust}-adjusted over the {s.n_pairs} pairs; only for "
         f"measures whose Friedman test has p < {alpha:g}. *median a − b*: the median over participants "
         "of the first interface's score minus the second's; *n ≠ 0*: participants who scored the two "
         "differently (the test's sample).",
         "",
     ]
+    if not wx:
+        return lines + [f"No measure's Friedman test has p < {alpha:g}: no post-hoc tests.", ""]
     titles = {key: title for key, title, _ in measures}
-    if wx:
-        lines += _table(
-            ["measure", "pair", "n ≠ 0", "median a − b", "W", "p", "p adj", f"p adj < {alpha:g}"],
+    lines += _table(
+        ["measure", "pair", "n ≠ 0", "median a − b", "W", "p", "p adj", f"p adj < {alpha:g}"],
+        [
             [
-                [
-                    titles[key],
-                    f"{show[q.a]} vs {show[q.b]}",
-                    str(q.nonzero),
-                    f"{q.median_diff:+.3g}",
-                    _num(q.w, "g"),
-                    _p(q.p),
-                    _p(q.p_adj),
-                    "**yes**" if q.significant else "no",
-                ]
-                for key, pairs in wx.items()
-                for q in pairs
-            ],
-        )
-        sig = [
-            f"{titles[k]}: {show[q.a]} vs {show[q.b]} (p adj {_p(q.p_adj)})"
-            for k, v in wx.items()
-            for q in v
-            if q.significant
-        ]
-        lines += ["Significant pairs: " + ("; ".join(sig) if sig else "none"), ""]
-    else:
-        lines += [f"No measure's Friedman test has p < {alpha:g}: no post-hoc tests.", ""]
-    lines += [
+                titles[key],
+                f"{show[q.a]} vs {show[q.b]}",
+                str(q.nonzero),
+                f"{q.median_diff:+.3g}",
+                _num(q.w, "g"),
+                _p(q.p),
+                _p(q.p_adj),
+                _yes(q.significant),
+            ]
+            for key, pairs in wx.items()
+            for q in pairs
+        ],
+    )
+    return lines + _significant_pairs(wx, titles, show)
+
+
+def _significant_pairs(pairs: Mapping[str, Sequence[WilcoxonPair | DunnPair]], titles: Mapping[str, str],
+                       show: Mapping[str, str]) -> list[str]:
+    sig = [
+        f"{titles[k]}: {show[q.a]} vs {show[q.b]} (p adj {_p(q.p_adj)})"
+        for k, v in pairs.items()
+        for q in v
+        if q.significant
+    ]
+    return ["Significant pairs: " + ("; ".join(sig) if sig else "none"), ""]
+
+
+def _kruskal_lines(measures: Sequence[Measure], tests: _Tests, s: _Setting) -> list[str]:
+    """The paper's analysis: Kruskal–Wallis per measure, then its Dunn post-hoc tests."""
+    kw, alpha = tests.kw, s.alpha
+    lines = [
         "## Kruskal–Wallis (the paper's analysis)",
         "",
         "As in the paper; treats interfaces as independent groups, which this within-subjects design "
@@ -584,50 +688,53 @@ def analyze(
                 "–" if math.isnan(kw[key].h) else f"{kw[key].h:.2f}",
                 str(kw[key].df),
                 _p(kw[key].p) + (f" ({kw[key].note})" if kw[key].note else ""),
-                "**yes**" if kw[key].significant(alpha) else "no",
+                _yes(kw[key].significant(alpha)),
             ]
             for key, title, _ in measures
         ],
     )
-    lines += [
+    return lines + _dunn_lines(measures, tests.posthoc, s)
+
+
+def _dunn_lines(measures: Sequence[Measure], posthoc: dict[str, list[DunnPair]], s: _Setting) -> list[str]:
+    show, alpha = s.show, s.alpha
+    lines = [
         "## Dunn post-hoc (the paper's analysis)",
         "",
-        f"Tie-corrected, {adjust}-adjusted; only for measures whose Kruskal–Wallis test has p < {alpha:g}. "
+        f"Tie-corrected, {s.adjust}-adjusted; only for measures whose Kruskal–Wallis test has p < {alpha:g}. "
         "Independent groups, as in the paper. z > 0: the first interface ranks higher.",
         "",
     ]
-    if posthoc:
-        lines += _table(
-            ["measure", "pair", "z", "p", "p adj", f"p adj < {alpha:g}"],
+    if not posthoc:
+        return lines + [f"No measure's Kruskal–Wallis test has p < {alpha:g}: no post-hoc tests.", ""]
+    titles = {key: title for key, title, _ in measures}
+    lines += _table(
+        ["measure", "pair", "z", "p", "p adj", f"p adj < {alpha:g}"],
+        [
             [
-                [
-                    titles[key],
-                    f"{show[pair.a]} vs {show[pair.b]}",
-                    f"{pair.z:+.2f}",
-                    _p(pair.p),
-                    _p(pair.p_adj),
-                    "**yes**" if pair.significant else "no",
-                ]
-                for key, pairs in posthoc.items()
-                for pair in pairs
-            ],
-        )
-        sig = [
-            f"{titles[k]}: {show[p.a]} vs {show[p.b]} (p adj {_p(p.p_adj)})"
-            for k, v in posthoc.items()
-            for p in v
-            if p.significant
-        ]
-        lines += ["Significant pairs: " + ("; ".join(sig) if sig else "none"), ""]
-    else:
-        lines += [f"No measure's Kruskal–Wallis test has p < {alpha:g}: no post-hoc tests.", ""]
-    report = out / "report.md"
-    report.write_text("\n".join(lines))
+                titles[key],
+                f"{show[pair.a]} vs {show[pair.b]}",
+                f"{pair.z:+.2f}",
+                _p(pair.p),
+                _p(pair.p_adj),
+                _yes(pair.significant),
+            ]
+            for key, pairs in posthoc.items()
+            for pair in pairs
+        ],
+    )
+    return lines + _significant_pairs(posthoc, titles, show)
 
-    stats_doc: dict[str, Any] = {
-        "phase": phase,
-        "adjust": adjust,
-        "alpha": alpha,
+
+def _stats_doc(data: StudyData, s: _Setting, success: dict[str, dict[str, tuple[int, int]]],
+               success_rates: dict[str, dict[str, RateSummary]], time_scores: dict[str, dict[int, float]],
+               tests: _Tests, warnings: list[str]) -> dict[str, Any]:
+    """stats.json: every figure of the report, machine-readable."""
+    names = s.names
+    return {
+        "phase": s.phase,
+        "adjust": s.adjust,
+        "alpha": s.alpha,
         "interfaces": names,
         "participants": data.participants,
         "success_pooled": {i: {k: list(v) for k, v in success[i].items()} for i in names},
@@ -638,10 +745,11 @@ def analyze(
             }
             for i in names
         },
-        "friedman": {k: r.__dict__ for k, r in fr.items()},
-        "wilcoxon": {k: [p.__dict__ for p in v] for k, v in wx.items()},
-        "kruskal": {k: {"h": r.h, "p": r.p, "df": r.df, "n": r.n, "note": r.note} for k, r in kw.items()},
-        "dunn": {k: [p.__dict__ for p in v] for k, v in posthoc.items()},
+        "friedman": {k: r.__dict__ for k, r in tests.fr.items()},
+        "wilcoxon": {k: [p.__dict__ for p in v] for k, v in tests.wx.items()},
+        "kruskal": {k: {"h": r.h, "p": r.p, "df": r.df, "n": r.n, "note": r.note}
+                    for k, r in tests.kw.items()},
+        "dunn": {k: [p.__dict__ for p in v] for k, v in tests.posthoc.items()},
         "completion_time_s": {i: {"trials": [t for _, t in data.times.get(i, [])],
                                   "per_participant_median": {str(p): v for p, v in time_scores[i].items()}}
                               for i in names},
@@ -649,5 +757,3 @@ def analyze(
                            "ended_by_experimenter": data.ended_by_experimenter.get(i, [])} for i in names},
         "warnings": warnings,
     }
-    (out / "stats.json").write_text(json.dumps(_json_safe(stats_doc), indent=2) + "\n")
-    return Analysis(report, figures, success, success_rates, fr, wx, kw, posthoc, data, warnings)

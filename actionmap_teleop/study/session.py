@@ -31,7 +31,7 @@ not to the participant's terminal (the countdown line stays clean).
 Ctrl-D at any prompt stops the session cleanly (`SessionStoppedError`); Ctrl-C interrupts it
 (KeyboardInterrupt; `install_interrupt_flag` remembers it, for a Ctrl-C that surfaced as an
 rclpy error); both can be resumed. A bag left by a killed run gets its metadata.yaml rebuilt
-when it is set aside (joy.bag.reindex).
+when it is set aside (ros.bag.reindex).
 
 Single-blind: everything this module prints names the blind label only, trial folders are
 named by it (layout.py), the bag's run info names it (render's overlay), and the graph's
@@ -63,8 +63,8 @@ from actionmap_teleop.graph import (
     quiet_loggers,
     with_overrides,
 )
-from actionmap_teleop.joy.bag import reindex
 from actionmap_teleop.resources import config_file
+from actionmap_teleop.ros.bag import reindex
 from actionmap_teleop.ros.messages import parse_json_message
 from actionmap_teleop.ros.params import load_yaml_parameters
 from actionmap_teleop.study.layout import (
@@ -192,6 +192,7 @@ class SessionOptions:
     ready_timeout: float = READY_TIMEOUT_S  # scripted sessions only
     view: ViewOptions | None = None  # the participant view (study/view.py); None: none
     robot: str = PANDA  # the arm of every trial (graph.live_loop's robot): a profile's name or file
+    namespace: str = "/"  # of every trial's nodes and the view's (graph.LiveGraph's namespace)
 
 
 @dataclass
@@ -457,11 +458,11 @@ def set_aside(bag: Path, kind: str, note: dict[str, Any]) -> Path | None:
 def _missing(opts: SessionOptions, study, monitor_needed: bool) -> list[str]:
     missing = []
     name = study.resolve_topic_name  # as the experimenter sees them: /joy, or /left/joy in a namespace
-    if not study.joint_states_received:
+    if not study.log.joint_states_received:
         missing.append(f"the robot simulation ({name(study.params['joint_state_topic'])})")
     if monitor_needed and not study.monitor_available():
         missing.append(f"the task monitor ({study.params['end_trial_service']})")
-    if not study.joy_received and opts.joy != "sim_user":  # the simulated user starts with the trial
+    if not study.log.joy_received and opts.joy != "sim_user":  # the simulated user starts with the trial
         joy = name(study.params["joy_topic"])
         if opts.joy == "joystick":
             dev = opts.joy_dev or "the joystick device"
@@ -525,7 +526,7 @@ def wait_for_stick(graph) -> str:
     study = graph["study"]
     since = time.monotonic()
     limit = study.params["start_wait_s"]
-    while study.last_deflection_at <= since:
+    while study.log.last_deflection_at <= since:
         graph.spin_once(0.02)
         if time.monotonic() - since > limit:
             return f"the stick did not leave the dead zone within {limit:g} s of 'go'"
@@ -563,6 +564,30 @@ def _ask_redo(prompt: Callable[[str], str], elapsed: float) -> bool:
             return False
 
 
+@dataclass
+class _TrialRun:
+    """One run of a trial, as run_trial's steps fill it in: how it ended and what it recorded."""
+
+    trial: Trial
+    block_size: int
+    bag: Path
+    hold: tuple[str, ...]  # nodes started with the trial (the simulated participant), not with the graph
+    started: bool = False  # recording: an interruption keeps the bag
+    start: float = field(default_factory=time.monotonic)
+    elapsed: float = 0.0
+    ended_by: str = "time"  # time | experimenter | task | no_input
+    no_input: str = ""  # why the run is not a result ('' when it is)
+    outcome: dict[str, Any] | None = None
+    response_text: str = ""  # the end-trial service's answer
+    counts: dict[str, int] = field(default_factory=dict)  # topic -> messages recorded
+    joy_messages: int = 0
+    events: list[dict[str, Any]] = field(default_factory=list)
+    resets: int = 0
+    deflected: bool = False
+    holds: dict[str, int] = field(default_factory=dict)
+    bag_error: BaseException | None = None
+
+
 def run_trial(
     opts: SessionOptions,
     folder: ParticipantDir,
@@ -575,167 +600,227 @@ def run_trial(
     """One trial; None when it is not a result (no input, or ended by the experimenter and redone)."""
     keys = Keys(interactive_stdin) if interactive_stdin is not None else None
     block_size = sum(1 for t in schedule.trials if t.block == trial.block)
-    scripted_resets = opts.scripted.resets_for(trial.number) if opts.scripted else []
-    ended_by, outcome, response_text = "time", None, ""
-    trial_dir = folder.trial_dir(trial)
+    folder.trial_dir(trial).mkdir(parents=True, exist_ok=True)
     bag = folder.bag(trial)
-    trial_dir.mkdir(parents=True, exist_ok=True)
     left = set_aside(bag, "interrupted", {"why": "left by a run of this trial that did not finish"})
     if left is not None:
         ui.say(f"  the recording of the run that did not finish is kept in {left.relative_to(folder.root)}")
-    started, start, elapsed, counts = False, time.monotonic(), 0.0, {}
-    no_input, deflected, holds = "", False, {}
-    log = folder.root / "ros.log" if opts.ros_log else None
+    # A simulated participant is live by construction; its clock starts with the trial.
+    run = _TrialRun(trial, block_size, bag, ("sim_user",) if opts.joy == "sim_user" else ())
     try:
-        # A simulated participant is live by construction; its clock starts with the trial.
-        hold = ("sim_user",) if opts.joy == "sim_user" else ()
-        specs = trial_graph(opts, trial)
-        with ros_logs_to(log), LiveGraph(specs, domain_id=opts.domain_id, hold=hold) as graph:
-            study = graph["study"]
-            graph.discover()
-            wait_until_ready(opts, graph, ui, keys)
-            if keys is not None:
-                keys.discard()  # keys typed before the start mean nothing now
-            study.show(trial.display_name, trial.duration_s, running=False)  # the participant view
-            ui.say(f"{trial.display_name}, trial {trial.index_in_block}/{block_size} ({trial.phase}): go!"
-                   + ("" if hold else " (the clock starts when the stick moves)"))
-            no_input = "" if hold else wait_for_stick(graph)
-            if no_input:
-                record_no_input(folder, schedule, trial, ui, no_input, 0.0)
-                return None
-            # The bag names the blind label only (render's overlay shows it); the key is the schedule's.
-            shown = trial.interface if trial.label == BASELINE_LABEL else trial.display_name
-            study.start(bag, info={"interface": shown, "label": trial.label, "source": "study",
-                                   "participant": schedule.participant, "trial": trial.number})
-            started = True
-            if opts.task_monitor != "none" and not study.request_start():
-                ui.say(f"  (the task monitor offers no {study.params['reset_trial_service']}: "
-                       "it scores from its own start)")
-            if hold:
-                graph.spin_for(0.1)  # the set-up reset first
-                graph.start("sim_user")
-            start = time.monotonic()
-            study.show(trial.display_name, trial.duration_s, running=True)
-            shown_at = start  # the view counts down itself; a message a second keeps it in step
-            confirm_end = False
-            silence = study.params["silence_limit_s"]
-            while elapsed < trial.duration_s:
-                graph.spin_once(0.02)
-                elapsed = time.monotonic() - start
-                if start + elapsed - shown_at >= 1.0:
-                    study.show(trial.display_name, trial.duration_s - elapsed, running=True)
-                    shown_at = start + elapsed
-                quiet = time.monotonic() - max(study.last_joy_at, start)
-                if quiet > silence:
-                    no_input, ended_by = f"no joystick messages for {quiet:.1f} s", NO_INPUT
-                    break
-                while scripted_resets and elapsed >= scripted_resets[0]:
-                    scripted_resets.pop(0)
-                    study.request_reset()
-                command = keys.line() if keys is not None else None
-                if command == "r":
-                    if study.request_reset():
-                        ui.say("  reset: back to the home pose")
-                elif command == "e" and (confirm_end or elapsed >= EARLY_END_S):
-                    ended_by = "experimenter"
-                    break
-                elif command == "e":
-                    confirm_end = True
-                    ui.say(f"  only {elapsed:.1f} s into the trial: e + Enter again ends it "
-                           "(you can then redo it)")
-                elif command == EOF_KEY:
-                    ui.say("  (Ctrl-D does nothing during a trial: e + Enter ends it, "
-                           "Ctrl-C stops the session)")
-                elif command:
-                    ui.say(f"  unknown key {command!r}: r + Enter = reset to the home pose, "
-                           "e + Enter = end the trial")
-                if study.outcome is not None:  # the monitor ended the trial itself
-                    ended_by = "task"
-                    break
-                last = describe_event(study.events[-1]) if study.events else ""
-                ui.status(format_status(trial, block_size, trial.duration_s - elapsed, study.resets, last,
-                                        study.mode if trial.interface == MODE_SWITCHING else None,
-                                        study.hold[0] if study.hold else ""))
-            elapsed = min(time.monotonic() - start, trial.duration_s) if ended_by == "time" else elapsed
-            study.show(trial.display_name, trial.duration_s - elapsed, running=False)
-            mode = study.mode if trial.interface == MODE_SWITCHING else None
-            ui.status(format_status(trial, block_size, trial.duration_s - elapsed, study.resets, mode=mode),
-                      force=True)
-            ui.end_status()
-            ui.say({"time": "  time's up: the trial is over.",
-                    "experimenter": f"  trial ended by the experimenter after {elapsed:.1f} s.",
-                    NO_INPUT: f"  trial stopped after {elapsed:.1f} s: the joystick went silent.",
-                    "task": f"  trial ended after {elapsed:.1f} s: the cup is in the green bin."}[ended_by])
-            if study.outcome is None and opts.task_monitor != "none" and not no_input:
-                future = study.request_end()
-                if future is not None:
-                    graph.spin_until(lambda: study.outcome is not None, study.params["outcome_timeout"])
-                    if future.done() and future.result() is not None:
-                        response_text = future.result().message
-            graph.spin_for(0.1)  # the last messages into the bag
-            outcome = study.outcome
-            if outcome is None and response_text:  # a monitor may answer with the outcome itself
-                doc = parse_json_message(response_text)
-                outcome = doc if doc is not None and "outcome" in doc else None
-            study.stop()
-            counts, events, resets = dict(study.recorded), list(study.events), study.resets
-            deflected, holds = study.deflected or not hold, dict(study.holds)  # not held: moved to start
-            bag_error = study.stream.error if study.stream is not None else None
+        if not _run_graph(opts, folder, schedule, ui, keys, run):
+            return None
     except BaseException as err:
-        if started:  # the graph (and with it the bag's writer) is gone: the bag is finished
-            why = ("KeyboardInterrupt (Ctrl-C)" if interrupted()
-                   else type(err).__name__ + (f": {err}" if str(err) else ""))
-            spare = set_aside(bag, "interrupted", {
-                "why": why,
-                "elapsed_s": round(time.monotonic() - start, 3)})
-            if spare is not None:
-                ui.say(f"\n  trial interrupted: its recording so far is kept in "
-                       f"{spare.relative_to(folder.root)}")
+        _keep_interrupted(run, folder, ui, err)
         raise
+    return _score(opts, folder, schedule, ui, prompt, run)
 
-    count = sum(counts.values())
-    joy = counts.get(study.params["joy_topic"], 0)
-    if bag_error is not None:
-        ui.say(f"  warning: the bag could not be written completely: {bag_error}")
-    if holds:
-        ui.say("  robot: " + ", ".join(f"{HOLD_NAMES.get(k, k)} {n}x" for k, n in holds.items()))
-    if not no_input and (joy == 0 or not deflected):
-        no_input = "no joystick input during the trial" if joy == 0 else "the stick never left the dead zone"
-    if no_input:
-        record_no_input(folder, schedule, trial, ui, no_input, elapsed)
+
+def _run_graph(opts: SessionOptions, folder: ParticipantDir, schedule: Schedule, ui: TerminalUI,
+               keys: Keys | None, run: _TrialRun) -> bool:
+    """The trial's graph from 'ready' to its outcome; False: the stick never moved (recorded)."""
+    trial = run.trial
+    log = folder.root / "ros.log" if opts.ros_log else None
+    specs = trial_graph(opts, trial)
+    with ros_logs_to(log), LiveGraph(specs, domain_id=opts.domain_id, hold=run.hold,
+                                     namespace=opts.namespace) as graph:
+        study = graph["study"]
+        graph.discover()
+        wait_until_ready(opts, graph, ui, keys)
+        if keys is not None:
+            keys.discard()  # keys typed before the start mean nothing now
+        study.show(trial.display_name, trial.duration_s, running=False)  # the participant view
+        ui.say(f"{trial.display_name}, trial {trial.index_in_block}/{run.block_size} ({trial.phase}): go!"
+               + ("" if run.hold else " (the clock starts when the stick moves)"))
+        run.no_input = "" if run.hold else wait_for_stick(graph)
+        if run.no_input:
+            record_no_input(folder, schedule, trial, ui, run.no_input, 0.0)
+            return False
+        _start_recording(opts, graph, schedule, ui, run)
+        scripted_resets = opts.scripted.resets_for(trial.number) if opts.scripted else []
+        _countdown(graph, keys, scripted_resets, ui, run)
+        _say_end(study, ui, run)
+        _collect(opts, graph, run)
+    return True
+
+
+def _start_recording(opts: SessionOptions, graph, schedule: Schedule, ui: TerminalUI, run: _TrialRun) -> None:
+    """The bag, the monitor's trial and (held) the simulated participant start: the clock runs."""
+    study, trial = graph["study"], run.trial
+    # The bag names the blind label only (render's overlay shows it); the key is the schedule's.
+    shown = trial.interface if trial.label == BASELINE_LABEL else trial.display_name
+    study.start(run.bag, info={"interface": shown, "label": trial.label, "source": "study",
+                               "participant": schedule.participant, "trial": trial.number})
+    run.started = True
+    if opts.task_monitor != "none" and not study.request_start():
+        ui.say(f"  (the task monitor offers no {study.params['reset_trial_service']}: "
+               "it scores from its own start)")
+    if run.hold:
+        graph.spin_for(0.1)  # the set-up reset first
+        graph.start("sim_user")
+    run.start = time.monotonic()
+
+
+def _countdown(graph, keys: Keys | None, scripted_resets: list[float], ui: TerminalUI,
+               run: _TrialRun) -> None:
+    """Spin until the time is up, the experimenter ends it, the monitor scores it or the stick goes
+    silent (run.ended_by says which); the status line and the participant view follow the clock."""
+    study, trial, start = graph["study"], run.trial, run.start
+    study.show(trial.display_name, trial.duration_s, running=True)
+    shown_at = start  # the view counts down itself; a message a second keeps it in step
+    confirm_end = False
+    silence = study.params["silence_limit_s"]
+    while run.elapsed < trial.duration_s:
+        graph.spin_once(0.02)
+        run.elapsed = elapsed = time.monotonic() - start
+        if start + elapsed - shown_at >= 1.0:
+            study.show(trial.display_name, trial.duration_s - elapsed, running=True)
+            shown_at = start + elapsed
+        quiet = time.monotonic() - max(study.log.last_joy_at, start)
+        if quiet > silence:
+            run.no_input, run.ended_by = f"no joystick messages for {quiet:.1f} s", NO_INPUT
+            break
+        while scripted_resets and elapsed >= scripted_resets[0]:
+            scripted_resets.pop(0)
+            study.request_reset()
+        command = keys.line() if keys is not None else None
+        if command == "e" and (confirm_end or elapsed >= EARLY_END_S):
+            run.ended_by = "experimenter"
+            break
+        confirm_end = _on_key(command, study, ui, elapsed) or confirm_end
+        if study.log.outcome is not None:  # the monitor ended the trial itself
+            run.ended_by = "task"
+            break
+        last = describe_event(study.log.events[-1]) if study.log.events else ""
+        ui.status(format_status(trial, run.block_size, trial.duration_s - elapsed, study.log.resets, last,
+                                study.log.mode if trial.interface == MODE_SWITCHING else None,
+                                study.log.hold[0] if study.log.hold else ""))
+
+
+def _on_key(command: str | None, study, ui: TerminalUI, elapsed: float) -> bool:
+    """A key typed during the trial (not the `e` that ends it); True: an early `e`, to be confirmed."""
+    if command == "r":
+        if study.request_reset():
+            ui.say("  reset: back to the home pose")
+    elif command == "e":
+        ui.say(f"  only {elapsed:.1f} s into the trial: e + Enter again ends it "
+               "(you can then redo it)")
+        return True
+    elif command == EOF_KEY:
+        ui.say("  (Ctrl-D does nothing during a trial: e + Enter ends it, "
+               "Ctrl-C stops the session)")
+    elif command:
+        ui.say(f"  unknown key {command!r}: r + Enter = reset to the home pose, "
+               "e + Enter = end the trial")
+    return False
+
+
+def _say_end(study, ui: TerminalUI, run: _TrialRun) -> None:
+    """The final status line and why the trial ended; the view shows the time it stopped at."""
+    trial = run.trial
+    if run.ended_by == "time":
+        run.elapsed = min(time.monotonic() - run.start, trial.duration_s)
+    elapsed = run.elapsed
+    study.show(trial.display_name, trial.duration_s - elapsed, running=False)
+    mode = study.log.mode if trial.interface == MODE_SWITCHING else None
+    ui.status(format_status(trial, run.block_size, trial.duration_s - elapsed, study.log.resets, mode=mode),
+              force=True)
+    ui.end_status()
+    ui.say({"time": "  time's up: the trial is over.",
+            "experimenter": f"  trial ended by the experimenter after {elapsed:.1f} s.",
+            NO_INPUT: f"  trial stopped after {elapsed:.1f} s: the joystick went silent.",
+            "task": f"  trial ended after {elapsed:.1f} s: the cup is in the green bin."}[run.ended_by])
+
+
+def _collect(opts: SessionOptions, graph, run: _TrialRun) -> None:
+    """The monitor's outcome (asked for when it gave none), then the recording closed and tallied."""
+    study = graph["study"]
+    if study.log.outcome is None and opts.task_monitor != "none" and not run.no_input:
+        future = study.request_end()
+        if future is not None:
+            graph.spin_until(lambda: study.log.outcome is not None, study.params["outcome_timeout"])
+            if future.done() and future.result() is not None:
+                run.response_text = future.result().message
+    graph.spin_for(0.1)  # the last messages into the bag
+    run.outcome = study.log.outcome
+    if run.outcome is None and run.response_text:  # a monitor may answer with the outcome itself
+        doc = parse_json_message(run.response_text)
+        run.outcome = doc if doc is not None and "outcome" in doc else None
+    study.stop()
+    run.counts, run.events, run.resets = dict(study.log.recorded), list(study.log.events), study.log.resets
+    run.joy_messages = run.counts.get(study.params["joy_topic"], 0)
+    run.deflected = study.log.deflected or not run.hold  # not held: the stick moved to start the clock
+    run.holds = dict(study.log.holds)
+    run.bag_error = study.log.stream.error if study.log.stream is not None else None
+
+
+def _keep_interrupted(run: _TrialRun, folder: ParticipantDir, ui: TerminalUI, err: BaseException) -> None:
+    """An interrupted trial's partial bag, set aside with why (the graph, and its writer, are gone)."""
+    if not run.started:
+        return
+    why = ("KeyboardInterrupt (Ctrl-C)" if interrupted()
+           else type(err).__name__ + (f": {err}" if str(err) else ""))
+    spare = set_aside(run.bag, "interrupted", {
+        "why": why,
+        "elapsed_s": round(time.monotonic() - run.start, 3)})
+    if spare is not None:
+        ui.say(f"\n  trial interrupted: its recording so far is kept in "
+               f"{spare.relative_to(folder.root)}")
+
+
+def _score(opts: SessionOptions, folder: ParticipantDir, schedule: Schedule, ui: TerminalUI,
+           prompt: Callable[[str], str] | None, run: _TrialRun) -> TrialResult | None:
+    """The finished run: not a result (no input; ended early and redone), or its row and record."""
+    trial, elapsed = run.trial, run.elapsed
+    if run.bag_error is not None:
+        ui.say(f"  warning: the bag could not be written completely: {run.bag_error}")
+    if run.holds:
+        ui.say("  robot: " + ", ".join(f"{HOLD_NAMES.get(k, k)} {n}x" for k, n in run.holds.items()))
+    if not run.no_input and (run.joy_messages == 0 or not run.deflected):
+        run.no_input = ("no joystick input during the trial" if run.joy_messages == 0
+                        else "the stick never left the dead zone")
+    if run.no_input:
+        record_no_input(folder, schedule, trial, ui, run.no_input, elapsed)
         return None
-    if ended_by == "experimenter" and prompt is not None and _ask_redo(prompt, elapsed):
-        set_aside(bag, "redone", {"why": "ended early, redone", "elapsed_s": elapsed})
+    if run.ended_by == "experimenter" and prompt is not None and _ask_redo(prompt, elapsed):
+        set_aside(run.bag, "redone", {"why": "ended early, redone", "elapsed_s": elapsed})
         ui.say("  the trial will be run again.")
         return None
+    return _keep_result(opts, folder, schedule, ui, run)
+
+
+def _keep_result(opts: SessionOptions, folder: ParticipantDir, schedule: Schedule, ui: TerminalUI,
+                 run: _TrialRun) -> TrialResult:
+    """The trial's outcomes.csv row and trial.json; the outcome said to the experimenter."""
+    trial, count = run.trial, sum(run.counts.values())
     row = outcome_row(
         schedule.participant,
         trial,
-        outcome,
-        elapsed_s=elapsed,
-        ended_by=ended_by,
-        study_resets=resets,
-        bag=str(bag.relative_to(folder.root)) if count else "",
+        run.outcome,
+        elapsed_s=run.elapsed,
+        ended_by=run.ended_by,
+        study_resets=run.resets,
+        bag=str(run.bag.relative_to(folder.root)) if count else "",
     )
     write_trial_record(
-        trial_dir / "trial.json",
+        folder.trial_dir(trial) / "trial.json",
         {
             "trial": trial.__dict__,
             "robot": opts.robot,
-            "elapsed_s": elapsed,
-            "ended_by": ended_by,
-            "outcome": outcome,
-            "study_resets": resets,
+            "elapsed_s": run.elapsed,
+            "ended_by": run.ended_by,
+            "outcome": run.outcome,
+            "study_resets": run.resets,
             "messages": count,
-            "topics": counts,
-            "events": events,
-            "robot_holds": holds,
-            "end_trial_response": response_text,
+            "topics": run.counts,
+            "events": run.events,
+            "robot_holds": run.holds,
+            "end_trial_response": run.response_text,
         },
     )
     append_outcome(folder.outcomes, row)
-    ui.say("  " + describe_outcome(outcome, row))
-    return TrialResult(trial, row, outcome, count, events)
+    ui.say("  " + describe_outcome(run.outcome, row))
+    return TrialResult(trial, row, run.outcome, count, run.events)
 
 
 # --- the session ---------------------------------------------------------------------------------
@@ -812,32 +897,17 @@ def _session(opts: SessionOptions, ui: TerminalUI | None, input_fn: Callable[[st
         schedule = with_trial_seconds(schedule, opts.trial_seconds)
     resumed = opts.resume and participant_dir(opts.study_dir, opts.participant).schedule.exists()
     folder, done_trials, done_labels = _prepare_folder(opts, schedule)
-    stack.enter_context(participant_view(opts.view, folder.root / "view.log", opts.domain_id, ui.say))
+    stack.enter_context(participant_view(opts.view, folder.root / "view.log", opts.domain_id, ui.say,
+                                         opts.namespace))
     interactive = opts.scripted is None
     stdin = stdin if stdin is not None else (sys.stdin if interactive else None)
     keys = Keys(stdin)
     # On this process's terminal (Keys checked it): terminal_input; a pipe may hold several lines.
     prompt = prompter(input_fn or (terminal_input if keys.tty and stdin is sys.stdin else input), keys)
-    results: list[TrialResult] = []
-    responses = []
-    ui.say(
-        f"Participant {opts.participant}: {len(schedule.blocks())} interfaces, "
-        f"{len(schedule.trials)} trials. Task: {TASK_TEXT}."
-    )
-    ui.say(grasp_hint())
-    if interactive:
-        ui.say("During a trial: r + Enter = reset to the home pose, e + Enter = end the trial "
-               "(you may then redo it). The clock starts when the stick moves.")
+    result = SessionResult(folder, schedule, [], [])
+    _greet(opts, schedule, ui, interactive)
     if resumed:
-        done_dirs = {folder.trial_dir(t) for t in schedule.trials if t.number in done_trials}
-        interrupted = sorted(str(p.relative_to(folder.root)) for p in folder.root.glob("trials/*/bag*")
-                             if p.is_dir() and (".interrupted" in p.name
-                                                or (p.name == "bag" and p.parent not in done_dirs)))
-        next_up = where_it_picks_up(schedule, done_trials, done_labels)
-        ui.say(f"Resuming: {len(done_trials)} of {len(schedule.trials)} trials and {len(done_labels)} "
-               f"questionnaire(s) done; picking up at {next_up}.")
-        if interrupted:
-            ui.say("  recordings of interrupted trials (kept): " + ", ".join(interrupted))
+        _say_resumed(folder, schedule, done_trials, done_labels, ui)
     for block in schedule.blocks():
         first = block[0]
         if all(t.number in done_trials for t in block) and first.label in done_labels:
@@ -847,29 +917,65 @@ def _session(opts: SessionOptions, ui: TerminalUI | None, input_fn: Callable[[st
             ui.say(f"Before the first trial, show the clip of what the stick does with {first.display_name}: "
                    f"{folder.clip(first.label)}")
         for trial in block:
-            if trial.number in done_trials:
-                continue
-            retries = 0
-            while True:
-                if opts.wait_for_enter:
-                    wait_for_start(prompt, ui, f"Press Enter to start trial {trial.index_in_block}/"
-                                   f"{len(block)} ({trial.phase}, {_clock(trial.duration_s)}) ")
-                result = run_trial(opts, folder, schedule, trial, ui, stdin if interactive else None,
-                                   prompt if interactive else None)
-                if result is not None:
-                    results.append(result)
-                    break
-                retries += 1
-                if not interactive and retries > NO_INPUT_RETRIES:
-                    raise TrialNotReadyError(f"trial {trial.number} got no joystick input in {retries} tries")
+            if trial.number not in done_trials:
+                result.trials.append(_run_until_result(opts, result, trial, ui, prompt, stdin, len(block)))
         if first.label not in done_labels:
-            if opts.scripted is not None:
-                answers = opts.scripted.answers(first.label)
-            else:
-                answers = ask(first.display_name, prompt, ui.say)
-            response = make_response(schedule.participant, first.block, first.label, first.interface, answers)
-            append_response(folder.questionnaire, response)
-            responses.append(response)
-            ui.say(f"questionnaire for {first.display_name} saved")
+            result.responses.append(_questionnaire(opts, result, first, ui, prompt))
     ui.say("\nSession complete. Thank you!")
-    return SessionResult(folder, schedule, results, responses)
+    return result
+
+
+def _greet(opts: SessionOptions, schedule: Schedule, ui: TerminalUI, interactive: bool) -> None:
+    ui.say(
+        f"Participant {opts.participant}: {len(schedule.blocks())} interfaces, "
+        f"{len(schedule.trials)} trials. Task: {TASK_TEXT}."
+    )
+    ui.say(grasp_hint())
+    if interactive:
+        ui.say("During a trial: r + Enter = reset to the home pose, e + Enter = end the trial "
+               "(you may then redo it). The clock starts when the stick moves.")
+
+
+def _say_resumed(folder: ParticipantDir, schedule: Schedule, done_trials: set[int], done_labels: set[str],
+                 ui: TerminalUI) -> None:
+    """Where a resumed session picks up, and the recordings that interrupted runs left."""
+    done_dirs = {folder.trial_dir(t) for t in schedule.trials if t.number in done_trials}
+    interrupted = sorted(str(p.relative_to(folder.root)) for p in folder.root.glob("trials/*/bag*")
+                         if p.is_dir() and (".interrupted" in p.name
+                                            or (p.name == "bag" and p.parent not in done_dirs)))
+    next_up = where_it_picks_up(schedule, done_trials, done_labels)
+    ui.say(f"Resuming: {len(done_trials)} of {len(schedule.trials)} trials and {len(done_labels)} "
+           f"questionnaire(s) done; picking up at {next_up}.")
+    if interrupted:
+        ui.say("  recordings of interrupted trials (kept): " + ", ".join(interrupted))
+
+
+def _run_until_result(opts: SessionOptions, session: SessionResult, trial: Trial, ui: TerminalUI,
+                      prompt: Callable[[str], str], stdin: TextIO | None, block_size: int) -> TrialResult:
+    """The trial, run again until it gives a result (a scripted session gives up after NO_INPUT_RETRIES)."""
+    interactive = opts.scripted is None
+    retries = 0
+    while True:
+        if opts.wait_for_enter:
+            wait_for_start(prompt, ui, f"Press Enter to start trial {trial.index_in_block}/"
+                           f"{block_size} ({trial.phase}, {_clock(trial.duration_s)}) ")
+        result = run_trial(opts, session.folder, session.schedule, trial, ui, stdin if interactive else None,
+                           prompt if interactive else None)
+        if result is not None:
+            return result
+        retries += 1
+        if not interactive and retries > NO_INPUT_RETRIES:
+            raise TrialNotReadyError(f"trial {trial.number} got no joystick input in {retries} tries")
+
+
+def _questionnaire(opts: SessionOptions, session: SessionResult, first: Trial, ui: TerminalUI,
+                   prompt: Callable[[str], str]):
+    """The block's questionnaire (asked, or the scripted answers), saved at once."""
+    if opts.scripted is not None:
+        answers = opts.scripted.answers(first.label)
+    else:
+        answers = ask(first.display_name, prompt, ui.say)
+    response = make_response(session.schedule.participant, first.block, first.label, first.interface, answers)
+    append_response(session.folder.questionnaire, response)
+    ui.say(f"questionnaire for {first.display_name} saved")
+    return response

@@ -143,13 +143,16 @@ def in_sim_time(outcome: dict | None, messages: list, dt: float) -> dict | None:
             "wall_duration": outcome.get("duration"), "wall_times": outcome.get("times"), "clock": "sim"}
 
 
-def run_trial(spec: TrialSpec, bag: Path | str | None = None, quiet: bool = True) -> TrialRecord:
-    """Run one trial (in real time, or in lockstep on the sim's clock); write its bag to `bag`
-    (a new folder) unless None."""
-    from actionmap_teleop.joy.bag import write_messages
+def run_trial(spec: TrialSpec, bag: Path | str | None = None, quiet: bool = True,
+              namespace: str = "/") -> TrialRecord:
+    """Run one trial (in real time, or in lockstep on the sim's clock), every node in `namespace`
+    (graph.LiveGraph's; not a TrialSpec field: the spec is the trial's cache key in eval/); write
+    its bag to `bag` (a new folder) unless None."""
+    from actionmap_teleop.ros.bag import write_messages
     from actionmap_teleop.sim.run_log import run_info_message
 
-    with LiveGraph(trial_graph(spec), domain_id=spec.domain_id, quiet=quiet, hold=("sim_user",)) as graph:
+    with LiveGraph(trial_graph(spec), domain_id=spec.domain_id, quiet=quiet, hold=("sim_user",),
+                   namespace=namespace) as graph:
         study, user = graph["study"], graph["sim_user"]
         progress = _progress_listener(study, "sim_user/progress")
         graph.discover()
@@ -164,7 +167,7 @@ def run_trial(spec: TrialSpec, bag: Path | str | None = None, quiet: bool = True
         ended_by, done_at, t0 = "time", None, clock()
         while clock() - t0 < spec.time_limit + SETTLE_S and time.monotonic() - start < wall_limit:
             graph.spin_once(0.01)
-            if study.outcome is not None:
+            if study.log.outcome is not None:
                 ended_by = "task"
                 break
             if user.user.finished and done_at is None:
@@ -173,17 +176,17 @@ def run_trial(spec: TrialSpec, bag: Path | str | None = None, quiet: bool = True
                 ended_by = "user_done" if user.user.why_finished == "plan done" else "time"
                 break
         elapsed = time.monotonic() - start
-        if study.outcome is None and started:
+        if study.log.outcome is None and started:
             study.request_end()
-            graph.spin_until(lambda: study.outcome is not None, 3.0)
+            graph.spin_until(lambda: study.log.outcome is not None, 3.0)
         graph.spin_for(0.1)  # the last progress report
         messages = study.stop()
         watch = graph["trial_watch"]
         watch.tally.close(watch.now())
-        outcome = study.outcome
+        outcome = study.log.outcome
         if spec.lockstep:
             outcome = in_sim_time(outcome, messages, sim_tick_s(spec.sim))
-        record = TrialRecord(spec, outcome, dict(progress) or user.progress(), list(study.events),
+        record = TrialRecord(spec, outcome, dict(progress) or user.progress(), list(study.log.events),
                              elapsed, ended_by, 0, "", watch.tally.summary())
     if bag is not None and messages:
         bag = Path(bag)

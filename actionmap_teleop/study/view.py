@@ -22,6 +22,8 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
+from actionmap_teleop.graph import namespace_args
+
 READY_TIMEOUT_S = 60.0  # the first frame compiles the scene's GL objects: slow on a busy software renderer
 STOP_TIMEOUT_S = 10.0
 ROS_PREFIX = re.compile(r"^\[\w+\] \[[0-9.]+\] \[[^\]]*\]: ")
@@ -87,8 +89,9 @@ def _stop(proc: subprocess.Popen) -> None:
 
 @contextlib.contextmanager
 def participant_view(options: ViewOptions | None, log: Path, domain_id: int | None,
-                     say: Callable[[str], None]) -> Iterator[subprocess.Popen | None]:
-    """The view's process while the block runs (None: no view asked for, or it could not open)."""
+                     say: Callable[[str], None], namespace: str = "/") -> Iterator[subprocess.Popen | None]:
+    """The view's process while the block runs (None: no view asked for, or it could not open), in the
+    trial graphs' `namespace`."""
     if options is None:
         yield None
         return
@@ -99,7 +102,7 @@ def participant_view(options: ViewOptions | None, log: Path, domain_id: int | No
         env["ROS_DOMAIN_ID"] = str(domain_id)
     log.parent.mkdir(parents=True, exist_ok=True)
     node = "actionmap_teleop.nodes.participant_view"
-    argv = [sys.executable, "-m", node, "--ros-args", *options.ros_args()]
+    argv = [sys.executable, "-m", node, "--ros-args", *namespace_args(namespace)[1:], *options.ros_args()]
     with log.open("ab") as out:
         # A process group of its own (the terminal's Ctrl-C reaches the study only), in the study's
         # session: a new session is a new scheduler autogroup on Linux, which gets a share of the

@@ -4,7 +4,7 @@ metrics.py   metric functions on any map f(x, a): linearisation error, reversibi
              bounds, the greedy simulated user
 datasets.py  the data sets by name (pose:<task>, joint:<task>, cup, planar), split as METHOD §2
 runs.py      what to train (variants SCL, AE, AE (Loss), SCN, SCN (Loss)), the training job and
-             the run cache (train.scheduler runs the jobs: here, in processes or on Ray)
+             the run cache (jobs.scheduler runs the jobs: here, in processes or on Ray)
 suite.py     Settings and the experiments: regression, linearization, teleop-sim,
              reversibility, lipschitz; run_experiments(settings, names)
 record.py    the run record (settings.json): every invocation's command, commit, CPU, wall time

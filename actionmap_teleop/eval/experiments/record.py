@@ -18,7 +18,7 @@ import subprocess
 import time
 from pathlib import Path
 
-from ...train.atomic import atomic_write
+from ...jobs.atomic import atomic_write
 from ...train.autotune import read_cpu
 
 PACKAGE = Path(__file__).resolve().parents[2]

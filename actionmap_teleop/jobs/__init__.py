@@ -1,0 +1,1 @@
+"""Running many training/eval jobs and writing their outputs atomically."""
