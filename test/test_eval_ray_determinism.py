@@ -35,7 +35,8 @@ def cache(out: Path) -> dict[str, bytes | dict]:
             files[key] = path.read_bytes()
         elif path.suffix == ".json":
             rec = {k: v for k, v in json.loads(path.read_text()).items() if k not in WHO}
-            rec["history"] = [{k: v for k, v in epoch.items() if k != "seconds"} for epoch in rec["history"]]
+            if "history" in rec:  # a map's record (not figures/*.json, computed from it)
+                rec["history"] = [{k: v for k, v in e.items() if k != "seconds"} for e in rec["history"]]
             files[key] = rec
     return files
 

@@ -3,7 +3,7 @@
 Training is the cost of every experiment, so each trained map is stored once under
 <out>/runs/<data set>/<run>.{pt,json} and reused by every sub-command (and by a later,
 resumed run). The cache is the one source of truth: a map trained anywhere (in this process,
-a worker process or a Ray task on another machine, train.scheduler) comes back as a
+a worker process or a Ray task on another machine, jobs.scheduler) comes back as a
 `TrainedMap`, is written here as soon as it arrives (each file atomically, the JSON last) and
 is read back from here. A cached run is used only when its data fingerprint, variant, seed,
 epochs, λ, training-set cap and preprocessing (the EMA, also in its file name) all match;
@@ -27,8 +27,8 @@ import torch
 from torch import nn
 
 from ...data.preprocess import Normalisation, ema_label
+from ...jobs.atomic import atomic_write, remove_stale
 from ...maps.models import MapConfig, build_map
-from ...train.atomic import atomic_write, remove_stale
 from ...train.autotune import auto_settings, read_cpu
 from ...train.loop import EpochStats, TrainResult, train_map
 from ...train.settings import TrainSettings
@@ -157,24 +157,67 @@ def _torch_save(obj: object, path: Path) -> None:
 
 
 def save_run(spec: RunSpec, out: Path, trained: TrainedMap) -> None:
-    """Into the cache, each file atomically (train.atomic), weights first and the JSON last: a
-    JSON present means a complete run. Temporary files a killed run left are removed first."""
+    """Into the cache, each file atomically (jobs.atomic), weights first and the JSON last: a
+    JSON present means a complete run. Temporary files a killed run left are removed first,
+    and so are figures computed from an earlier map of this name (they describe another map)."""
     path_pt, path_json = spec.files(out)
     path_pt.parent.mkdir(parents=True, exist_ok=True)
     remove_stale(path_pt.parent)
+    for what in FIGURES:
+        figures_file(spec, out, what).unlink(missing_ok=True)
     atomic_write(path_pt, lambda tmp: _torch_save(trained.state, tmp))
     atomic_write(path_json, lambda tmp: tmp.write_text(json.dumps(trained.record, indent=1)))
 
 
+# Figures an experiment computes from one map, kept beside its record under runs/<set>/figures/:
+# with them a table is made again from the records alone, so the weights of maps that only those
+# tables read need not be kept (docs/results/README.md: what is committed).
+FIGURES = ("regression", "lipschitz")
+
+
+def figures_file(spec: RunSpec, out: Path, what: str) -> Path:
+    path_json = spec.files(out)[1]
+    return path_json.parent / "figures" / path_json.with_suffix(f".{what}.json").name
+
+
+def read_figures(spec: RunSpec, out: Path, what: str, key: dict) -> dict | None:
+    """The figures `what` of the cached map, or None when missing or computed under another key."""
+    try:
+        rec = json.loads(figures_file(spec, out, what).read_text())
+    except (OSError, ValueError):
+        return None
+    return rec["values"] if isinstance(rec, dict) and rec.get("key") == key else None
+
+
+def write_figures(spec: RunSpec, out: Path, what: str, key: dict, values: dict) -> None:
+    path = figures_file(spec, out, what)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write(path, lambda tmp: tmp.write_text(json.dumps({"key": key, "values": values}, indent=1)))
+
+
+def has_weights(spec: RunSpec, out: Path) -> bool:
+    return spec.files(out)[0].is_file()
+
+
+def load_record(spec: RunSpec, data: Dataset, out: Path) -> dict | None:
+    """The cached run's record (its JSON), or None when there is none that matches this spec and data."""
+    try:
+        rec = json.loads(spec.files(out)[1].read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(rec, dict) or rec.get("spec") != dataclasses.asdict(spec) \
+            or rec.get("fingerprint") != data.split.fingerprint:
+        return None
+    return rec
+
+
 def load_run(spec: RunSpec, data: Dataset, out: Path) -> TrainedRun | None:
     """The cached run, or None when there is none that matches (missing, foreign or unreadable)."""
-    path_pt, path_json = spec.files(out)
-    if not (path_pt.is_file() and path_json.is_file()):
+    path_pt = spec.files(out)[0]
+    rec = load_record(spec, data, out)
+    if rec is None or not path_pt.is_file():
         return None
     try:
-        rec = json.loads(path_json.read_text())
-        if rec["spec"] != dataclasses.asdict(spec) or rec["fingerprint"] != data.split.fingerprint:
-            return None
         mcfg = rec["map_config"]
         mcfg["scn_hidden"] = tuple(mcfg["scn_hidden"])
         map_config = MapConfig(**mcfg)
@@ -222,11 +265,9 @@ def train_run(spec: RunSpec, data: Dataset, progress: Callable[[str], None] | No
     settings = TrainSettings(kind=v.kind, epochs=spec.epochs, seed=spec.seed, odd_loss=v.odd_loss,
                              lipschitz=spec.lipschitz)
     map_config = MapConfig(state_dim=data.dim)
-    # The fastest path for this CPU on the cores one run may use (the job's threads), calibrated
-    # once per CPU and cached (train.autotune).
+    # The path train.autotune's rule picks for this CPU on the cores one run may use (the job's threads).
     threads = torch.get_num_threads()
-    settings, choice = auto_settings(settings, threads=threads, n_train=len(x), state_dim=data.dim,
-                                     map_config=map_config)
+    settings, choice = auto_settings(settings, threads=threads, n_train=len(x))
     _log_choice(spec, choice)
     on_epoch = None if progress is None else (lambda stats: progress(f"epoch {stats.epoch}/{spec.epochs}"))
     if settings.processes == 1:

@@ -16,7 +16,6 @@ Markdown) and figures (PNG) into <out>. Units:
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import subprocess
 import sys
@@ -31,13 +30,26 @@ import torch
 
 from ...data.preprocess import EMA_AUTO, ema_label
 from ...data.robotasks9 import REGRESSION_TASKS
+from ...jobs import scheduler
 from ...maps.lipschitz import lipschitz_bound, max_jacobian_norm, max_output_norm
 from ...maps.losses import oddness_residual
-from ...train import scheduler
 from ...train.loop import TrainResult
 from . import metrics, record, report
 from .datasets import DatasetCache, DataSizes, ema_of
-from .runs import VARIANTS, RunSpec, TrainedMap, TrainedRun, load_run, save_run, train_run
+from .runs import (
+    FIGURES,
+    VARIANTS,
+    RunSpec,
+    TrainedMap,
+    TrainedRun,
+    has_weights,
+    load_record,
+    load_run,
+    read_figures,
+    save_run,
+    train_run,
+    write_figures,
+)
 
 GENERATED = ("planar", "cup")
 SPACES = ("pose", "joint")  # RoboTasks9 as published, and in Panda joint space (IK)
@@ -77,7 +89,7 @@ class Settings:
     slack: float = 1.5  # steps per via-point = slack · via_every / stride
     final_steps: int = 30
     progress: bool = True
-    # Where maps train (train.scheduler): ray None and jobs 1: in this process; jobs > 1: that many
+    # Where maps train (jobs.scheduler): ray None and jobs 1: in this process; jobs > 1: that many
     # local processes; ray "local" (a Ray started for the run, `jobs` workers) or a cluster address.
     jobs: int = 1
     torch_threads: int = 1  # of each training run
@@ -112,7 +124,7 @@ class Settings:
 class Lab:
     """Data sets and trained maps of one `evaluate` invocation (train once, reuse).
 
-    Maps are read from the cache (<out>/runs) or trained as jobs of train.scheduler (in this
+    Maps are read from the cache (<out>/runs) or trained as jobs of jobs.scheduler (in this
     process, local processes or Ray, per the settings), each written to the cache as it
     finishes and read back from it: the same maps, whichever backend trained them."""
 
@@ -121,6 +133,8 @@ class Lab:
         self.on_map = on_map  # called after each map trained and cached (the run record's update)
         self.data = DatasetCache(settings.robotasks, settings.sizes, settings.ema)
         self.runs: dict[RunSpec, TrainedRun] = {}
+        self.served: set[RunSpec] = set()  # maps whose tables come from their records and figures alone
+        self.wanted: dict[RunSpec, set[str]] = {}  # the experiments that want each map (prepare)
         self.failed: dict[RunSpec, scheduler.Failure] = {}
         self.trained_seconds = 0.0
         self.lipschitz: dict[RunSpec, dict] = {}  # lipschitz_figures, once per run
@@ -141,6 +155,65 @@ class Lab:
         if self._backend is not None:
             self._backend.close()
             self._backend = None
+
+    def figure_key(self, spec: RunSpec, what: str) -> dict:
+        """What the figures `what` of a map depend on besides the map itself."""
+        key = {"fingerprint": self.data(spec.dataset).split.fingerprint}
+        if what == "lipschitz":
+            key = {"ascent_states": self.s.ascent_states, "ascent_steps": self.s.ascent_steps,
+                   "seed": self.s.seed, **key}
+        return key
+
+    def figures(self, spec: RunSpec, what: str) -> dict | None:
+        """The cached figures `what` of a cached map (None: missing, stale, or no record of the map)."""
+        if load_record(spec, self.data(spec.dataset), self.s.out) is None:
+            return None
+        return read_figures(spec, self.s.out, what, self.figure_key(spec, what))
+
+    def record(self, spec: RunSpec) -> dict:
+        """The map's cache record (trained first if there is none)."""
+        rec = load_record(spec, self.data(spec.dataset), self.s.out)
+        return rec if rec is not None else self._trained_record(spec)
+
+    def _trained_record(self, spec: RunSpec) -> dict:
+        self[spec]
+        return load_record(spec, self.data(spec.dataset), self.s.out)
+
+    def prepare(self, experiments: Iterable[str], say: bool = True) -> None:
+        """Train what the experiments need and say, in one line, how much of it is done.
+
+        A map is done when its weights are cached, or when every experiment that wants it can
+        make its table from the figures cached beside its record (regression and lipschitz):
+        the weights of such maps need not be kept (runs.FIGURES)."""
+        wanted: dict[RunSpec, set[str]] = {}
+        for e in experiments:
+            for spec in plan(e, self):
+                wanted.setdefault(spec, set()).add(e)
+        for spec, es in wanted.items():
+            self.wanted.setdefault(spec, set()).update(es)
+        self._keep_figures(spec for spec in wanted if has_weights(spec, self.s.out))
+        todo = [spec for spec, es in wanted.items()
+                if not all(e in FIGURES and self.figures(spec, e) is not None for e in es)]
+        self.served |= set(wanted) - set(todo)
+        cached = sum(1 for spec in todo if has_weights(spec, self.s.out)
+                     and load_record(spec, self.data(spec.dataset), self.s.out) is not None)
+        done = len(wanted) - len(todo) + cached
+        if say:
+            print(f"evaluate: maps of {', '.join(dict.fromkeys(experiments))}: {done} of {len(wanted)} done, "
+                  f"{len(wanted) - done} to train", file=sys.stderr)
+        self.ensure(todo)
+
+    def _keep_figures(self, specs: Iterable[RunSpec]) -> None:
+        """Compute and cache the FIGURES the experiments want of these maps, where missing: then
+        their weights may go (cached maps of an older run, and each map as it finishes)."""
+        for spec in specs:
+            wants = self.wanted.get(spec, set())
+            if load_record(spec, self.data(spec.dataset), self.s.out) is None:
+                continue
+            if "regression" in wants:
+                regression_figures(self, spec)
+            if "lipschitz" in wants:
+                lipschitz_figures(self, spec)
 
     def ensure(self, specs: Iterable[RunSpec]) -> None:
         """Load every spec from the cache or train it; a map that failed twice goes to self.failed."""
@@ -172,8 +245,14 @@ class Lab:
             raise RuntimeError(f"{spec.dataset} {spec.name}: the map just cached does not read back")
         self.runs[spec] = dataclasses.replace(run, from_cache=False)
         self.trained_seconds += trained.seconds
+        self._keep_figures([spec])
         if self.on_map is not None:
             self.on_map(self)
+
+    @property
+    def known_maps(self) -> int:
+        """Maps of this invocation, trained, loaded or served by their records."""
+        return len(self.served | set(self.runs))
 
     @property
     def trained_maps(self) -> int:
@@ -270,9 +349,20 @@ def reconstruction_mse(r: TrainResult, x: np.ndarray, xdot: np.ndarray) -> float
     return metrics.regression_mse(reconstruction(r, x, xdot), xdot)
 
 
+def regression_figures(lab: Lab, spec: RunSpec) -> dict:
+    """The map's test MSE, cached beside its record (runs.FIGURES) so the table needs no weights."""
+    key = lab.figure_key(spec, "regression")
+    values = lab.figures(spec, "regression")
+    if values is None:
+        test = lab.data(spec.dataset).split.test
+        values = {"test_mse": reconstruction_mse(lab[spec].result, test.x, test.xdot)}
+        write_figures(spec, lab.s.out, "regression", key, values)
+    return values
+
+
 def run_regression(lab: Lab) -> dict:
     s = lab.s
-    lab.ensure(plan("regression", lab))
+    lab.prepare(["regression"], say=False)
     rows, sections, out = [], [], {}
     for space, sets in _regression_sets(s).items():
         body = []
@@ -282,13 +372,14 @@ def run_regression(lab: Lab) -> dict:
             for m in s.maps:
                 vals = []
                 for seed in s.seeds:
-                    run = lab[lab.spec(d, m, seed)]
-                    mse = reconstruction_mse(run.result, data.split.test.x, data.split.test.xdot)
+                    spec = lab.spec(d, m, seed)
+                    mse = regression_figures(lab, spec)["test_mse"]
+                    rec = lab.record(spec)
                     vals.append(math.log10(mse))
                     rows.append(dict(space=space, dataset=d, ema=ema_label(data.ema), map=VARIANTS[m].label,
                                      seed=seed, mse=mse,
-                                     log10_mse=math.log10(mse), best_epoch=run.result.best_epoch,
-                                     train_seconds=round(run.seconds, 2)))
+                                     log10_mse=math.log10(mse), best_epoch=rec["best_epoch"],
+                                     train_seconds=round(float(rec["seconds"]), 2)))
                 cells[m] = (float(np.mean(vals)), float(np.std(vals, ddof=1)) if len(vals) > 1 else 0.0)
             best = min(cells, key=lambda k: cells[k][0])
             body.append([d.split(":")[-1]] + [
@@ -312,7 +403,7 @@ def run_regression(lab: Lab) -> dict:
 
 def run_linearization(lab: Lab) -> dict:
     s = lab.s
-    lab.ensure(plan("linearization", lab))
+    lab.prepare(["linearization"], say=False)
     sets = [*_robotasks_sets(s), *s.generated]
     rows = []
     fig, axes = report.grid(len(sets))
@@ -389,7 +480,7 @@ def simulated_user(r: TrainResult, demos: list[np.ndarray], norms: Iterable[floa
 
 def run_teleop_sim(lab: Lab) -> dict:
     s = lab.s
-    lab.ensure(plan("teleop-sim", lab))
+    lab.prepare(["teleop-sim"], say=False)
     rows, body, strips = [], [], []
     results: dict[tuple[str, str, str], list[tuple[float, float]]] = {}
     for d in s.generated:
@@ -501,49 +592,38 @@ def _strips_section(strips: list, s: Settings) -> str:
 # ----------------------------------------------------------------------------- Lipschitz figures
 
 
-def _lipschitz_file(run: TrainedRun, s: Settings) -> Path:
-    return run.spec.files(s.out)[1].with_suffix(".lipschitz.json")
-
-
 def lipschitz_figures(lab: Lab, spec: RunSpec) -> dict:
     """λ, L (‖a‖ ≤ 1), max ‖∂f/∂x‖ and M (‖a‖ = 1) by gradient ascent, E — cached beside the run."""
-    s, run = lab.s, lab[spec]
-    if spec in lab.lipschitz:
-        return lab.lipschitz[spec]
-    key = {"ascent_states": s.ascent_states, "ascent_steps": s.ascent_steps, "seed": s.seed,
-           "fingerprint": lab.data(spec.dataset).split.fingerprint}
-    path = _lipschitz_file(run, s)
-    if run.from_cache and path.is_file():  # a retrained run invalidates them
-        try:
-            rec = json.loads(path.read_text())
-            if rec.get("key") == key:
-                lab.lipschitz[spec] = rec["values"]
-                return rec["values"]
-        except (OSError, ValueError):
-            pass
-    r, data = run.result, lab.data(spec.dataset)
+    if spec not in lab.lipschitz:
+        values = lab.figures(spec, "lipschitz")
+        if values is None:
+            values = _lipschitz_of(lab, spec)
+            write_figures(spec, lab.s.out, "lipschitz", lab.figure_key(spec, "lipschitz"), values)
+        lab.lipschitz[spec] = values
+    return lab.lipschitz[spec]
+
+
+def _lipschitz_of(lab: Lab, spec: RunSpec) -> dict:
+    s, r, data = lab.s, lab[spec].result, lab.data(spec.dataset)
     xt = _normalised(r, data.split.test.x)
     starts = xt[_subset(len(xt), s.ascent_states, s.seed)]
     dec = r.decoder
     n = r.map_config.action_dim
     dirs = metrics.unit_directions(16, n, s.seed)
     xs = xt.repeat_interleave(len(dirs), 0)
-    values = {
+    return {
         "lambda": spec.lipschitz,
         "L_bound": lipschitz_bound(dec, 1.0),
         "L_jacobian": max_jacobian_norm(dec, starts, 1.0, steps=s.ascent_steps, seed=s.seed),
         "M": max_output_norm(dec, starts, 1.0, steps=s.ascent_steps, seed=s.seed, deployed=True),
         "E": oddness_residual(dec, xs, dirs.repeat(len(xt), 1)),
     }
-    path.write_text(json.dumps({"key": key, "values": values}, indent=1))
-    lab.lipschitz[spec] = values
-    return values
 
 
 def run_lipschitz(lab: Lab) -> dict:
     s = lab.s
     specs = plan("lipschitz", lab)
-    lab.ensure(specs)
+    lab.prepare(["lipschitz"], say=False)
     rows = []
     from tqdm import tqdm
 
@@ -569,7 +649,7 @@ def run_lipschitz(lab: Lab) -> dict:
 def run_reversibility(lab: Lab) -> dict:
     s = lab.s
     specs = plan("reversibility", lab)
-    lab.ensure(specs)
+    lab.prepare(["reversibility"], say=False)
     rows, body = [], []
     fig, axes = report.grid(len(specs), max_cols=4)
     T = np.asarray(s.durations)
@@ -663,7 +743,7 @@ def run_experiments(settings: Settings, experiments: Iterable[str] = EXPERIMENTS
                                                       scheduler=lab.backend_info))
     run.update()
     try:
-        lab.ensure(r for e in experiments for r in plan(e, lab))
+        lab.prepare(experiments)
     except KeyboardInterrupt:
         run.update(status="interrupted", scheduler=lab.backend_info, maps_trained=lab.trained_maps)
         raise
@@ -678,9 +758,9 @@ def run_experiments(settings: Settings, experiments: Iterable[str] = EXPERIMENTS
     summary = {"wall_seconds": round(time.monotonic() - run.start, 1),
                "training_seconds_this_invocation": round(lab.trained_seconds, 1),
                "training_processes": lab.backend_info.get("workers", settings.jobs),
-               "runs": len(lab.runs), "torch_threads": torch.get_num_threads()}
+               "runs": lab.known_maps, "torch_threads": torch.get_num_threads()}
     path = run.update(summary, status="failed" if lab.failed else "finished", scheduler=lab.backend_info,
-                      maps_trained=lab.trained_maps, maps_cached=len(lab.runs) - lab.trained_maps,
+                      maps_trained=lab.trained_maps, maps_cached=lab.known_maps - lab.trained_maps,
                       failed=[dataclasses.asdict(f) for f in lab.failed.values()],
                       experiments_skipped=skipped)
     return Outcome(files, list(lab.failed.values()), skipped, path)
