@@ -147,17 +147,33 @@ def ros2(g: RosGraph, *args: str, timeout: float = 60.0) -> str:
 
     `ros2 param` verbs wait up to PARAM_TIMEOUT_S for the node.
     """
+    return ros2_at_once(g, args, timeout=timeout)[0]
+
+
+def ros2_at_once(g: RosGraph, *commands: tuple[str, ...], timeout: float = 60.0) -> list[str]:
+    """Several `ros2` commands started together, as a user in several terminals would; their outputs.
+
+    For checks that do not depend on each other's order (a refused set and a get of the value in
+    use): each CLI call is mostly start-up and discovery, so running them side by side saves that.
+    """
+    procs = [subprocess.Popen(_ros2_command(args), env=process_env(g.domain_id), stdout=subprocess.PIPE,
+                              stderr=subprocess.STDOUT, text=True) for args in commands]
+    g.spin_until(lambda: all(p.poll() is not None for p in procs), timeout)
+    hung = [proc.poll() is None for proc in procs]
+    for proc, killed in zip(procs, hung, strict=True):
+        if killed:
+            proc.kill()
+    outs = [proc.communicate()[0] for proc in procs]
+    for args, killed, out in zip(commands, hung, outs, strict=True):
+        assert not killed, f"{' '.join(args)} did not finish in {timeout} s: {out}"
+    return outs
+
+
+def _ros2_command(args: tuple[str, ...]) -> list[str]:
     cmd = [str(ROS2), *args, "--no-daemon"]
     if args[0] == "param" and args[1] != "list":
         cmd += ["--timeout", str(PARAM_TIMEOUT_S)]
-    proc = subprocess.Popen(cmd, env=process_env(g.domain_id), stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
-    done = g.spin_until(lambda: proc.poll() is not None, timeout)
-    if not done:
-        proc.kill()
-    out = proc.communicate()[0]
-    assert done, f"{' '.join(args)} did not finish in {timeout} s: {out}"
-    return out
+    return cmd
 
 
 class NodeProcess:

@@ -14,8 +14,12 @@ from actionmap_teleop.graph import LiveGraph, NodeSpec
 
 
 def worker_domains() -> range:
-    """The DDS domains this test process may use: 1..100, or its share of them when pytest-xdist
-    runs the suite in several workers (they must never meet in one domain)."""
+    """The DDS domains this test process may use: its share of 1..100 when pytest-xdist runs the
+    suite in several workers (they must never meet in one domain); without xdist (one file run
+    by hand, maybe beside a suite or another such run) ten of 101..230, picked by process id."""
+    if "PYTEST_XDIST_WORKER" not in os.environ:
+        first = 101 + (os.getpid() % 13) * 10
+        return range(first, first + 10)
     count = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
     index = int(os.environ.get("PYTEST_XDIST_WORKER", "gw0").removeprefix("gw"))
     size = 100 // count

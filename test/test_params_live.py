@@ -10,7 +10,7 @@ import pytest
 from fault_support import CommandLog, Feeder, StatusLog, trusted_manifest
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
-from ros2_cli import NodeProcess, requires_ros2, ros2
+from ros2_cli import NodeProcess, requires_ros2, ros2, ros2_at_once
 from ros_graph import RosGraph
 from sensor_msgs.msg import Joy
 
@@ -59,16 +59,17 @@ def test_mapper_speed_scale_and_input_timeout_apply_live(tmp_path) -> None:
             assert all(np.any(c) for c in commands_after_set())
             assert "Double value is: 0.5" in ros2(g, "param", "get", "/mapper", "input_timeout")
 
-            # Read-only: refused with the reason, and the value in use is still the old one.
-            out = ros2(g, "param", "set", "/mapper", "rate_hz", "50")
-            assert "Setting parameter failed" in out and READ_ONLY_REASON in out, out
-            assert "Double value is: 100.0" in ros2(g, "param", "get", "/mapper", "rate_hz")
-            out = ros2(g, "param", "set", "/mapper", "model", "/tmp/other.pt")
-            assert READ_ONLY_REASON in out, out
-            # Out of range: refused, nothing changes.
-            out = ros2(g, "param", "set", "/mapper", "speed_scale", "7.0")
-            assert "Setting parameter failed" in out, out
-            assert "Double value is: 1.0" in ros2(g, "param", "get", "/mapper", "speed_scale")
+            # Read-only: refused with the reason; out of range: refused. The values in use stay.
+            rate, model, scale = ros2_at_once(g, ("param", "set", "/mapper", "rate_hz", "50"),
+                                              ("param", "set", "/mapper", "model", "/tmp/other.pt"),
+                                              ("param", "set", "/mapper", "speed_scale", "7.0"))
+            assert "Setting parameter failed" in rate and READ_ONLY_REASON in rate, rate
+            assert READ_ONLY_REASON in model, model
+            assert "Setting parameter failed" in scale, scale
+            rate, scale = ros2_at_once(g, ("param", "get", "/mapper", "rate_hz"),
+                                       ("param", "get", "/mapper", "speed_scale"))
+            assert "Double value is: 100.0" in rate, rate
+            assert "Double value is: 1.0" in scale, scale
         finally:
             mapper.stop()
 
@@ -109,14 +110,16 @@ def test_joy_input_mapping_applies_live() -> None:
             assert action_now() == pytest.approx(1.0)
             assert "successful" in set_("invert", "[true, false]")
             assert action_now() == pytest.approx(-1.0)
-            assert "Double value is: 0.0" in ros2(g, "param", "get", "/joy_input", "deadzone")
             assert joy_input.has("parameter invert: [False, False] -> [True, False]")
-            # A mapping that cannot work is refused whole; the one in use stays.
-            out = set_("scale", "[1.0]")
-            assert "Setting parameter failed" in out and "scale" in out, out
+            # A mapping that cannot work is refused whole, a read-only one with the reason; the
+            # mapping in use stays.
+            deadzone, scale, axes = ros2_at_once(g, ("param", "get", "/joy_input", "deadzone"),
+                                                 ("param", "set", "/joy_input", "scale", "[1.0]"),
+                                                 ("param", "set", "/joy_input", "axes", "[1, 0]"))
+            assert "Double value is: 0.0" in deadzone, deadzone
+            assert "Setting parameter failed" in scale and "scale" in scale, scale
+            assert READ_ONLY_REASON in axes, axes
             assert action_now() == pytest.approx(-1.0)
-            out = set_("axes", "[1, 0]")
-            assert READ_ONLY_REASON in out, out
         finally:
             joy_input.stop()
 

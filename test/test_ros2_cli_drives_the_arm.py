@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import re
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -77,7 +78,7 @@ def test_ros2_run_topic_pub_service_call_and_params(ws: Workspace, tmp_path: Pat
             # `ros2 topic echo` of a control stream reads it without "A message was lost".
             echo = ws.start("ros2 topic echo --no-daemon --spin-time 3 /joint_states "
                             "sensor_msgs/msg/JointState", tmp_path / "echo.log")
-            g.spin_for(6.0)
+            g.spin_until(lambda: (tmp_path / "echo.log").read_text().count("header:") > 100, 20.0)
             interrupt(echo)
             echoed = (tmp_path / "echo.log").read_text()
             assert echoed.count("header:") > 50 and "lost" not in echoed, echoed[-1500:]
@@ -97,13 +98,14 @@ def test_ros2_run_topic_pub_service_call_and_params(ws: Workspace, tmp_path: Pat
             assert reset.returncode == 0 and "success=True" in reset.stdout, reset.stdout + reset.stderr
             assert g.spin_until(lambda: np.linalg.norm(arm.q() - READY_POSE) < 1e-6, 5.0)
 
-        listed = ws.param("list", "/mapper")
+        with ThreadPoolExecutor(3) as pool:  # three terminals at once: each call is mostly start-up
+            listed, got, described = pool.map(lambda args: ws.param(*args), [
+                ("list", "/mapper"), ("get", "/mapper", "input_timeout"),
+                ("describe", "/mapper", "speed_scale")])
         assert listed.returncode == 0, listed.stderr
         for name in ("speed_scale", "input_timeout", "rate_hz", "model", "default_model"):
             assert re.search(rf"^\s+{name}$", listed.stdout, re.M), f"{name} not listed:\n{listed.stdout}"
-        got = ws.param("get", "/mapper", "input_timeout")
         assert got.returncode == 0 and "0.2" in got.stdout, got.stdout + got.stderr
-        described = ws.param("describe", "/mapper", "speed_scale")
         assert described.returncode == 0 and "Min value" in described.stdout, described.stdout
     finally:
         codes = {name: interrupt(proc) for name, proc in procs.items()}

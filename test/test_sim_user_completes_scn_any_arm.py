@@ -6,9 +6,16 @@ with a fixed seed, as test_sim_user_completes_scn.py does for the Panda: the tas
 outcome decides, and no motion node may have held a joint-limit or collision status. One arm
 per test, so parallel workers can take them. The seed of each arm is the one its bundled
 recording (bags/demo_joy_<robot>, scripts/record_demo_joy_bag.py --robot R) came from.
+
+Only the xArm7 runs here (8 s of sim time, the shortest): the UR5's and the UR10's trials with
+these seeds are their bundled recordings, which test_teleop_arm_demo.py replays through the same
+graph, and the mode-switching user drives all three (test_sim_user_any_arm.py). Run the others
+with `ARMS=ur5,ur10,xarm7` in the environment when the greedy user or an arm's SCN map changes.
 """
 
 from __future__ import annotations
+
+import os
 
 import pytest
 from ros_graph import next_domain_id
@@ -16,13 +23,14 @@ from ros_graph import next_domain_id
 from actionmap_teleop.study.simulated import TrialSpec, run_trial
 
 SEEDS = {"ur5": 1, "ur10": 1, "xarm7": 1}
+ARMS = os.environ.get("ARMS", "xarm7").split(",")
 SAFETY_CODES = ("JOINT_LIMIT", "COLLISION_REFUSED")
 TIME_LIMIT_S = 60.0
 TIMEOUT_S = 900  # a lockstep trial's wall time grows with the machine's load
 
 
 @pytest.mark.timeout(TIMEOUT_S)
-@pytest.mark.parametrize("robot", sorted(SEEDS))
+@pytest.mark.parametrize("robot", ARMS)
 def test_greedy_user_does_the_whole_task_with_the_arms_scn_map(robot, tmp_path):
     spec = TrialSpec("scn", seed=SEEDS[robot], time_limit=TIME_LIMIT_S, domain_id=next_domain_id(),
                      lockstep=True, robot=robot)
