@@ -14,4 +14,5 @@ participant_view:
     screen: 0                    # the display's monitor (GLFW's order); another X screen: --view-display
     fullscreen: false
     nice: 10                     # the view yields the CPU to the control loop
+    idle_priority: true          # SCHED_IDLE: it draws only on CPU time the loop and the study leave
     report_s: 10.0               # frame rate reached, logged this often

@@ -18,7 +18,7 @@ def test_clips_show_each_map_under_its_blind_label(tmp_path: Path, capfd) -> Non
     argv = ["--participant", "2", "--study-dir", str(study), "--maps", "scn", "--no-baseline",
             "--domain-id", str(next_domain_id())]
     assert main([*argv, "--clips", "--clip-size", "96x72", "--clip-fps", "4"]) == 0
-    out = capfd.readouterr().out
+    out, err = capfd.readouterr()
     clip = study / "participant_02" / "clips" / "A.mp4"
     assert f"study: clip for interface A: {clip}" in out
     frames = iio.imread(clip)
@@ -28,7 +28,8 @@ def test_clips_show_each_map_under_its_blind_label(tmp_path: Path, capfd) -> Non
     assert frames.shape[1:] == (72, 96, 3)
     moved = np.abs(frames[0].astype(int) - frames[len(frames) // 8].astype(int)).mean()
     assert moved > 1.0, "the arm did not move in the clip"
-    assert "scn" not in out.replace(str(tmp_path), "").lower()
+    assert "scn" not in (out + err).replace(str(tmp_path), "").lower(), out + err  # blind on screen
+    assert "loaded SCN map" in (clip.parent / "clips.log").read_text()  # the nodes' logs went there
 
     # The session names the clip before the interface's first trial.
     answers = tmp_path / "answers.yaml"

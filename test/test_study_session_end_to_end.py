@@ -89,6 +89,7 @@ def test_one_participant_end_to_end(tmp_path: Path, capfd) -> None:
     assert "mode switching | trial 1/2 (training) | 00:00 left | mode: XY translation" in out
     assert "interface A | trial 1/2 (training) | 00:00 left | resets 0" in out  # no mode for a map
     assert out.count("time's up") == 4 and out.count("outcome: ") == 4
+    assert out.count("control loop: ") == 4  # the sim's late cycles, after each trial
     assert "[WARN]" not in out + err and "[ERROR]" not in out + err  # ROS logs go to ros.log
     assert (folder / "ros.log").exists()
 
@@ -120,6 +121,8 @@ def test_one_participant_end_to_end(tmp_path: Path, capfd) -> None:
         assert {e["trial"] for e in record["events"]} == {int(r["trial"])}  # the study's number
         assert record["outcome"]["trial"] == int(r["trial"])
         assert r["resets"] == r["study_resets"], "the study and the monitor count resets alike"
+        loop = record["control_loop"]  # the sim's 100 Hz cycles during the 1.5 s trial, from its status
+        assert 50 <= loop["cycles"] <= 200 and 0 <= loop["late_cycles"] <= loop["cycles"], loop
     assert rows[1]["resets"] == "1", "the monitor did not count the participant's reset at 0.3 s"
 
     with (folder / "questionnaire.csv").open() as f:

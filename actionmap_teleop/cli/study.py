@@ -43,6 +43,7 @@ import argparse
 import json
 import os
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 EXIT_OK, EXIT_ERROR, EXIT_STOPPED, EXIT_INTERRUPTED, EXIT_BROKEN_PIPE = 0, 1, 3, 130, 141
@@ -159,6 +160,17 @@ def stick_tour(dt: float) -> list[tuple[int, list[float], list[int]]]:
     return samples
 
 
+def _quietly(run: Callable[[], object], log: Path) -> None:
+    """Run with its output (teleop's summary, the nodes' ROS logs, progress bars) in `log`: they
+    name the map, and the experimenter's screen may be seen by the participant."""
+    import contextlib
+
+    from actionmap_teleop.study.session import ros_logs_to
+
+    with ros_logs_to(log), log.open("a") as out, contextlib.redirect_stdout(out):
+        run()
+
+
 def render_clips(args: argparse.Namespace, protocol) -> list[Path]:
     """The clip of each data-driven map of the participant's schedule (teleop --bag --video --label)."""
     import tempfile
@@ -190,7 +202,7 @@ def render_clips(args: argparse.Namespace, protocol) -> list[Path]:
             if args.allow_list:
                 argv += ["--allow-list", args.allow_list]
             argv += ["--robot", args.robot]
-            teleop.run(teleop.parse_args(argv))
+            _quietly(lambda argv=argv: teleop.run(teleop.parse_args(argv)), clip.parent / "clips.log")
             print(f"study: clip for {first.display_name}: {clip}", flush=True)
             written.append(clip)
     return written
@@ -204,7 +216,11 @@ def view_options(args: argparse.Namespace):
     options = ViewOptions(size=parse_size(args.view_size) if args.view_size else None, fps=args.view_fps,
                           screen=args.view_screen, display=args.view_display, fullscreen=args.view_fullscreen,
                           robot=getattr(args, "robot", None))
-    if args.view is False or (args.view is None and not has_display(options)):
+    if args.view is None and not has_display(options):
+        print("study: no participant view: no display (DISPLAY unset); the participant sees the arm only "
+              "with --view-display DISPLAY (--no-view: say nothing)", file=sys.stderr)
+        return None
+    if args.view is False:
         return None
     if not has_display(options):
         raise ValueError("--view needs a display: set DISPLAY or give --view-display (or use --no-view)")

@@ -58,6 +58,8 @@ PARAMS = [
     Param("screen", int, "the display's monitor to open on (0: the first, GLFW's order)", (0, 15), True),
     Param("fullscreen", bool, "fill that monitor", None, True),
     Param("nice", int, "niceness added to this process: the control loop comes first", (0, 19), True),
+    Param("idle_priority", bool, "Linux SCHED_IDLE: the view draws only on CPU time nothing else wants",
+          None, True),
     Param("report_s", float, "log the frame rate reached every this many s", (1.0, 3600.0), True),
 ]
 
@@ -220,6 +222,15 @@ def _loop(node: ViewNode, window: Window, stop: StopSignal, parent: int) -> None
         executor.remove_node(node)
 
 
+def _idle_priority(node: Any) -> None:
+    """SCHED_IDLE for this process and the GL threads it starts later (they inherit it): nice
+    alone still gave the view a share beside a busy loop on two cores, and late control cycles."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+    except (AttributeError, OSError) as err:  # not Linux, or refused
+        node.get_logger().warning(f"idle_priority: SCHED_IDLE not available ({err}); nice only")
+
+
 def main(args: list[str] | None = None) -> int:
     args = args if args is not None else sys.argv
     os.environ["MUJOCO_GL"] = "glfw"  # before mujoco is imported: the window's own GL, no EGL
@@ -230,6 +241,8 @@ def main(args: list[str] | None = None) -> int:
     try:
         node = ViewNode()
         os.nice(node.params["nice"])
+        if node.params["idle_priority"]:
+            _idle_priority(node)
         window = Window(node)
         window.draw(node, time.monotonic())
         print("ready", flush=True)

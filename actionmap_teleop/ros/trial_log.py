@@ -52,12 +52,14 @@ class TrialLog:
         self.deflected = False  # the stick left the dead zone while recording
         self.holds: dict[str, int] = {}  # robot status code name -> times it began while recording
         self.hold: tuple[str, float] | None = None  # the current hold (code name, since), if any
+        self.cycles: list[tuple[int, int]] = []  # the sim's (cycles, late cycles) counts while recording
 
     def begin(self, stream: Stream | None) -> None:
         """A new trial's recording: to `stream`, or into `messages` (None); its state cleared."""
         self.messages, self.events, self.outcome = [], [], None
         self.outcomes_received = self.resets = 0
         self.recorded, self.holds, self.hold = {}, {}, None
+        self.cycles = []
         self.deflected = False
         self.stream = stream
 
@@ -95,6 +97,18 @@ class TrialLog:
             self.hold = (name, time.monotonic())
             if self.recording:
                 self.holds[name] = self.holds.get(name, 0) + 1
+
+    def on_cycles(self, cycles: int, late: int) -> None:
+        """The sim's control-loop counts from its status (ros.realtime.CycleMonitor), while recording."""
+        if self.recording:
+            self.cycles.append((cycles, late))
+
+    def loop_timing(self) -> dict[str, int] | None:
+        """The sim's cycles and late cycles during the recording (None: no status with counts)."""
+        if len(self.cycles) < 2:
+            return None
+        (c0, l0), (c1, l1) = self.cycles[0], self.cycles[-1]
+        return {"cycles": c1 - c0, "late_cycles": l1 - l0}
 
     def on_event(self, text: str) -> bool:
         """A task monitor event (JSON; kept raw when it is not); False: it was not a JSON object."""

@@ -585,6 +585,7 @@ class _TrialRun:
     resets: int = 0
     deflected: bool = False
     holds: dict[str, int] = field(default_factory=dict)
+    loop: dict[str, int] | None = None  # the sim's cycles and late cycles during the trial
     bag_error: BaseException | None = None
 
 
@@ -751,6 +752,7 @@ def _collect(opts: SessionOptions, graph, run: _TrialRun) -> None:
     run.joy_messages = run.counts.get(study.params["joy_topic"], 0)
     run.deflected = study.log.deflected or not run.hold  # not held: the stick moved to start the clock
     run.holds = dict(study.log.holds)
+    run.loop = study.log.loop_timing()
     run.bag_error = study.log.stream.error if study.log.stream is not None else None
 
 
@@ -768,6 +770,19 @@ def _keep_interrupted(run: _TrialRun, folder: ParticipantDir, ui: TerminalUI, er
                f"{spare.relative_to(folder.root)}")
 
 
+LATE_BUDGET = 0.01  # of the sim's control cycles: more, and the trial ran on a machine too busy for it
+
+
+def describe_loop(loop: dict[str, int]) -> str:
+    """One line on the sim's control loop during the trial; a warning over LATE_BUDGET."""
+    share = loop["late_cycles"] / loop["cycles"]
+    text = f"control loop: {loop['late_cycles']} of {loop['cycles']} cycles late ({100 * share:.1f} %)"
+    if share > LATE_BUDGET:
+        text += (f", over the {100 * LATE_BUDGET:g} % budget: the machine was too busy for this trial "
+                 "(close other programs, --no-view or a smaller --view-size; README, User study)")
+    return text
+
+
 def _score(opts: SessionOptions, folder: ParticipantDir, schedule: Schedule, ui: TerminalUI,
            prompt: Callable[[str], str] | None, run: _TrialRun) -> TrialResult | None:
     """The finished run: not a result (no input; ended early and redone), or its row and record."""
@@ -776,6 +791,8 @@ def _score(opts: SessionOptions, folder: ParticipantDir, schedule: Schedule, ui:
         ui.say(f"  warning: the bag could not be written completely: {run.bag_error}")
     if run.holds:
         ui.say("  robot: " + ", ".join(f"{HOLD_NAMES.get(k, k)} {n}x" for k, n in run.holds.items()))
+    if run.loop is not None and run.loop["cycles"] > 0:
+        ui.say("  " + describe_loop(run.loop))
     if not run.no_input and (run.joy_messages == 0 or not run.deflected):
         run.no_input = ("no joystick input during the trial" if run.joy_messages == 0
                         else "the stick never left the dead zone")
@@ -815,6 +832,7 @@ def _keep_result(opts: SessionOptions, folder: ParticipantDir, schedule: Schedul
             "topics": run.counts,
             "events": run.events,
             "robot_holds": run.holds,
+            "control_loop": run.loop,
             "end_trial_response": run.response_text,
         },
     )
@@ -838,13 +856,11 @@ def _prepare_folder(opts: SessionOptions, schedule: Schedule) -> tuple[Participa
             )
         old = load_schedule(folder.schedule)
 
-        def plan(s: Schedule) -> tuple:  # what must match; durations may differ (--trial-seconds)
-            return s.seed, s.order, s.blind, [(t.interface, t.phase) for t in s.trials]
-
-        if plan(old) != plan(schedule):
+        differs = _plan_differs(old, schedule)
+        if differs:
             raise ValueError(
-                f"{folder.schedule} was made with a different seed or protocol; "
-                "resume with the same --seed/--maps/trial counts"
+                f"{folder.schedule} was made with another {differs}; resume with the options the "
+                "session began with (--seed, --maps, --training-trials, --testing-trials)"
             )
         if folder.outcomes.exists():
             rows = read_outcomes(folder.outcomes)
@@ -855,6 +871,32 @@ def _prepare_folder(opts: SessionOptions, schedule: Schedule) -> tuple[Participa
         folder.root.mkdir(parents=True, exist_ok=True)
         save_schedule(schedule, folder.schedule)
     return folder, done_trials, done_labels
+
+
+def _plan_differs(old: Schedule, new: Schedule) -> str:
+    """What of the plan differs between the saved schedule and this one ('' when nothing does).
+    Durations may differ: they come from the saved schedule unless --trial-seconds says (_durations)."""
+    if old.seed != new.seed:
+        return f"seed ({old.seed}, now {new.seed})"
+    if (old.order, old.blind) != (new.order, new.blind):
+        return "set or order of interfaces (--maps)"
+    if [(t.interface, t.phase) for t in old.trials] != [(t.interface, t.phase) for t in new.trials]:
+        return "number of trials per phase"
+    return ""
+
+
+def _durations(opts: SessionOptions, folder: ParticipantDir, schedule: Schedule, ui: TerminalUI) -> Schedule:
+    """On resume, the trials last what they lasted when the session began, unless --trial-seconds
+    sets them again (then said in one line): a participant never gets a silent mix."""
+    old = load_schedule(folder.schedule)
+    before = sorted({t.duration_s for t in old.trials})
+    if opts.trial_seconds is None:
+        return Schedule(schedule.participant, schedule.seed, schedule.order, schedule.blind, old.trials,
+                        schedule.config)
+    if before != [float(opts.trial_seconds)]:
+        ui.say(f"resume: trials now last {opts.trial_seconds:g} s (--trial-seconds); the session began "
+               f"with {', '.join(f'{d:g}' for d in before)} s")
+    return schedule
 
 
 def where_it_picks_up(schedule: Schedule, done_trials: set[int], done_labels: set[str]) -> str:
@@ -897,6 +939,8 @@ def _session(opts: SessionOptions, ui: TerminalUI | None, input_fn: Callable[[st
         schedule = with_trial_seconds(schedule, opts.trial_seconds)
     resumed = opts.resume and participant_dir(opts.study_dir, opts.participant).schedule.exists()
     folder, done_trials, done_labels = _prepare_folder(opts, schedule)
+    if resumed:
+        schedule = _durations(opts, folder, schedule, ui)
     stack.enter_context(participant_view(opts.view, folder.root / "view.log", opts.domain_id, ui.say,
                                          opts.namespace))
     interactive = opts.scripted is None
