@@ -1,7 +1,7 @@
 """`render`: replay a recorded run through the MuJoCo scene into an MP4 (and a frame strip).
 
     render BAG [-o OUT.mp4] [--fps 20] [--size 640x480] [--strip PNG] [--strip-frames 6]
-           [--strip-size 240x180] [--no-video] [--interface NAME] [--no-overlay] [--robot R]
+           [--strip-size 480x360] [--no-video] [--interface NAME] [--no-overlay] [--robot R]
 
 BAG is a rosbag2 bag of `teleop --video`, `study`, `study_sim` or `record_demo`: its
 /joint_states drive the arm, and /cup_state, /joy or /action, /mode_switch/mode,
@@ -29,7 +29,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--size", default="640x480", help="video size WIDTHxHEIGHT (default 640x480)")
     parser.add_argument("--strip", type=Path, help="also write a PNG of --strip-frames frames side by side")
     parser.add_argument("--strip-frames", type=int, default=6, help="frames in the strip (default 6)")
-    parser.add_argument("--strip-size", default="240x180", help="size of each strip frame (default 240x180)")
+    parser.add_argument("--strip-size", default="480x360", help="size of each strip frame (default 480x360)")
     parser.add_argument("--no-video", action="store_true", help="only the strip")
     parser.add_argument("--interface", help="the name shown in the overlay (default: the bag's run info)")
     parser.add_argument("--robot", help="the arm to draw: a bundled robot profile or a profile file "
