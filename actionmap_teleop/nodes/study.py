@@ -178,6 +178,8 @@ class StudyNode(PackageNode):
         """Track the sim's holds the experimenter should see: refused collisions, joint limits."""
         code, _ = read_status(msg)
         self.log.on_hold(code.name if code in SHOWN_HOLDS else None)
+        if not self.log.recording:  # the loop's counts matter during a trial only
+            return
         values = {kv.key: kv.value for kv in msg.values}
         if values.get("cycles", "").isdigit() and values.get("late_cycles", "").isdigit():
             self.log.on_cycles(int(values["cycles"]), int(values["late_cycles"]))

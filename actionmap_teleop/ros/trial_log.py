@@ -52,14 +52,16 @@ class TrialLog:
         self.deflected = False  # the stick left the dead zone while recording
         self.holds: dict[str, int] = {}  # robot status code name -> times it began while recording
         self.hold: tuple[str, float] | None = None  # the current hold (code name, since), if any
-        self.cycles: list[tuple[int, int]] = []  # the sim's (cycles, late cycles) counts while recording
+        # the sim's (cycles, late cycles) counts in its first and latest status while recording
+        self.cycles_first: tuple[int, int] | None = None
+        self.cycles_last: tuple[int, int] | None = None
 
     def begin(self, stream: Stream | None) -> None:
         """A new trial's recording: to `stream`, or into `messages` (None); its state cleared."""
         self.messages, self.events, self.outcome = [], [], None
         self.outcomes_received = self.resets = 0
         self.recorded, self.holds, self.hold = {}, {}, None
-        self.cycles = []
+        self.cycles_first = self.cycles_last = None
         self.deflected = False
         self.stream = stream
 
@@ -101,13 +103,14 @@ class TrialLog:
     def on_cycles(self, cycles: int, late: int) -> None:
         """The sim's control-loop counts from its status (ros.realtime.CycleMonitor), while recording."""
         if self.recording:
-            self.cycles.append((cycles, late))
+            self.cycles_last = (cycles, late)
+            self.cycles_first = self.cycles_first or self.cycles_last
 
     def loop_timing(self) -> dict[str, int] | None:
-        """The sim's cycles and late cycles during the recording (None: no status with counts)."""
-        if len(self.cycles) < 2:
+        """The sim's cycles and late cycles during the recording (None: under two statuses with counts)."""
+        if self.cycles_first is None or self.cycles_last is self.cycles_first:
             return None
-        (c0, l0), (c1, l1) = self.cycles[0], self.cycles[-1]
+        (c0, l0), (c1, l1) = self.cycles_first, self.cycles_last
         return {"cycles": c1 - c0, "late_cycles": l1 - l0}
 
     def on_event(self, text: str) -> bool:

@@ -135,6 +135,7 @@ class Lab:
         self.runs: dict[RunSpec, TrainedRun] = {}
         self.served: set[RunSpec] = set()  # maps whose tables come from their records and figures alone
         self.wanted: dict[RunSpec, set[str]] = {}  # the experiments that want each map (prepare)
+        self._records: dict[RunSpec, dict | None] = {}  # cached maps' records, read once (225 kB each)
         self.failed: dict[RunSpec, scheduler.Failure] = {}
         self.trained_seconds = 0.0
         self.lipschitz: dict[RunSpec, dict] = {}  # lipschitz_figures, once per run
@@ -164,20 +165,23 @@ class Lab:
                    "seed": self.s.seed, **key}
         return key
 
+    def cached_record(self, spec: RunSpec) -> dict | None:
+        """The map's record in the cache (None: none that matches), read from disk once."""
+        if spec not in self._records:
+            self._records[spec] = load_record(spec, self.data(spec.dataset), self.s.out)
+        return self._records[spec]
+
     def figures(self, spec: RunSpec, what: str) -> dict | None:
         """The cached figures `what` of a cached map (None: missing, stale, or no record of the map)."""
-        if load_record(spec, self.data(spec.dataset), self.s.out) is None:
+        if self.cached_record(spec) is None:
             return None
         return read_figures(spec, self.s.out, what, self.figure_key(spec, what))
 
     def record(self, spec: RunSpec) -> dict:
         """The map's cache record (trained first if there is none)."""
-        rec = load_record(spec, self.data(spec.dataset), self.s.out)
-        return rec if rec is not None else self._trained_record(spec)
-
-    def _trained_record(self, spec: RunSpec) -> dict:
-        self[spec]
-        return load_record(spec, self.data(spec.dataset), self.s.out)
+        if self.cached_record(spec) is None:
+            self[spec]  # trains it; _finished caches its record
+        return self.cached_record(spec)
 
     def prepare(self, experiments: Iterable[str], say: bool = True) -> None:
         """Train what the experiments need and say, in one line, how much of it is done.
@@ -195,8 +199,8 @@ class Lab:
         todo = [spec for spec, es in wanted.items()
                 if not all(e in FIGURES and self.figures(spec, e) is not None for e in es)]
         self.served |= set(wanted) - set(todo)
-        cached = sum(1 for spec in todo if has_weights(spec, self.s.out)
-                     and load_record(spec, self.data(spec.dataset), self.s.out) is not None)
+        cached = sum(1 for spec in todo
+                     if has_weights(spec, self.s.out) and self.cached_record(spec) is not None)
         done = len(wanted) - len(todo) + cached
         if say:
             print(f"evaluate: maps of {', '.join(dict.fromkeys(experiments))}: {done} of {len(wanted)} done, "
@@ -208,7 +212,7 @@ class Lab:
         their weights may go (cached maps of an older run, and each map as it finishes)."""
         for spec in specs:
             wants = self.wanted.get(spec, set())
-            if load_record(spec, self.data(spec.dataset), self.s.out) is None:
+            if self.cached_record(spec) is None:
                 continue
             if "regression" in wants:
                 regression_figures(self, spec)
@@ -240,6 +244,7 @@ class Lab:
     def _finished(self, spec: RunSpec, trained: TrainedMap) -> None:
         """A map just trained: into the cache at once, then read back from it."""
         save_run(spec, self.s.out, trained)
+        self._records.pop(spec, None)  # a new record: read it again
         run = load_run(spec, self.data(spec.dataset), self.s.out)
         if run is None:
             raise RuntimeError(f"{spec.dataset} {spec.name}: the map just cached does not read back")
