@@ -82,6 +82,19 @@ def test_hysteresis_keeps_a_mode_that_still_does_most_of_the_work():
     assert policy.wanted_mode(error, Mode.YAW_PITCH, (0.005, 0.05)) == Mode.XZ
 
 
+def test_mode_user_lines_the_cup_up_before_it_tips_it_at_the_pour():
+    """Tipping about the hand first swings the lip out over the container's wall."""
+    policy = ModeSwitchingPolicy()
+    pour = next(t for t in cup_task_plan() if t.empty_cup)
+    error = np.array([0.0, 0.09, -0.04, 1.4, 0.0, 0.0])  # mostly a tip still to do
+    tol = (0.5 * pour.position_tolerance, 0.5 * pour.rotation_tolerance)
+    assert policy.wanted_mode(error, Mode.XY, tol).is_rotation  # anywhere else: the largest share
+    assert policy.wanted_mode(error, Mode.XY, tol, tip_last=True) == Mode.XY
+    assert policy.wanted_mode(error, Mode.PITCH_ROLL, tol, tip_last=True) in (Mode.XY, Mode.YZ)
+    lined_up = np.array([0.01, -0.01, 0.0, 1.4, 0.0, 0.0])
+    assert policy.wanted_mode(lined_up, Mode.XY, tol, tip_last=True).is_rotation
+
+
 def test_mode_steps_take_the_short_way_round():
     assert mode_steps(Mode.XY, Mode.XZ) == 1
     assert mode_steps(Mode.XY, Mode.YAW_ROLL) == -1

@@ -51,7 +51,10 @@ def test_study_trial_with_the_gripper_scores_a_full_success(tmp_path):
     done = run_trial(opts, folder, schedule, trial, TerminalUI(screen), None)
     shown = screen.getvalue()
     assert done is not None and done.outcome is not None, shown
-    assert done.outcome["subtasks"] == {"picked": True, "poured": True, "in_bin": True}, (done.outcome, shown)
+    story = [line for line in (folder.root / "ros.log").read_text().splitlines()
+             if "[sim_user]" in line or "[task_monitor]" in line]  # what the user did, if it failed
+    full = {"picked": True, "poured": True, "in_bin": True}
+    assert done.outcome["subtasks"] == full, (done.outcome, shown, story)
     assert done.row["outcome"] == "full" and done.row["ended_by"] == "task"
     assert "outcome: full (picked yes, poured yes, in bin yes)" in shown
     bag = folder.bag(trial)

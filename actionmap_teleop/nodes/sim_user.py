@@ -19,8 +19,8 @@ and the release. Strategies (`strategy`):
   the mapper's `speed_scale` and `zero_offset`), the one that brings the grip point closest
   to the target wins; the stick is set so joy_input (its mapping read from
   `joy_input_config`) outputs exactly that action, plus `stick_noise`.
-- `mode_switching`: picks the mode whose two DOFs hold most of the error (hysteresis),
-  presses mode_switch's next/previous buttons (read from `mode_switch_config`) one at a
+- `mode_switching`: picks the mode whose two DOFs hold most of the error (hysteresis; at
+  the pour it lines the cup up before it tips it), presses mode_switch's next/previous buttons (read from `mode_switch_config`) one at a
   time, waiting until the mode topic shows the new mode, and deflects the stick along the
   error's projection on the mode's axes.
 Lockstep (`lockstep`, for a sim in lockstep; actionmap_teleop.ros.lockstep): no timer; the
@@ -148,6 +148,7 @@ class SimUserNode(PackageNode):
         self.arm_joints, self.finger_joints = arm.arm_joints, arm.finger_joints
         self.user, what = self._make_user(p, profile)
         self._log_len = -1
+        self._logged = 0  # plan notes already in the log
         self.joy_pub = topics.advertise(self, Joy, p["joy_topic"], topics.JOY_QOS)
         self.progress_pub = self.create_publisher(String, "~/progress", PROGRESS_QOS)
         topics.subscribe(self, JointState, p["joint_state_topic"], self._on_joints, topics.SENSOR_QOS)
@@ -287,9 +288,14 @@ class SimUserNode(PackageNode):
                 "log": [list(e) for e in u.tracker.log]}
 
     def _publish_progress(self) -> None:
-        n = len(self.user.tracker.log) + (1000000 if self.user.finished else 0)
+        log = self.user.tracker.log
+        n = len(log) + (1000000 if self.user.finished else 0)
         if n != self._log_len:
             self._log_len = n
+            self._logged = min(self._logged, len(log))  # a new plan starts a new log
+            for t, what in log[self._logged:]:  # into ros.log too: a failed trial's story
+                self.get_logger().info(f"plan at {t:.1f} s: {what}")
+            self._logged = len(log)
             self.progress_pub.publish(String(data=json.dumps(self.progress(), separators=(",", ":"))))
 
 

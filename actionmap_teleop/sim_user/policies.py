@@ -171,10 +171,18 @@ class ModeSwitchingPolicy:
         e = error * w
         return {m: float(sum(e[i] ** 2 for i in m.dofs)) for m in MODES}
 
-    def wanted_mode(self, error: np.ndarray, current: Mode, tolerance: tuple[float, float]) -> Mode:
+    def wanted_mode(self, error: np.ndarray, current: Mode, tolerance: tuple[float, float],
+                    tip_last: bool = False) -> Mode:
         """The mode to be in: the current one unless another reduces the error clearly more.
-        `tolerance` (m, rad): a mode whose DOFs are all within it has nothing left to do."""
+        `tolerance` (m, rad): a mode whose DOFs are all within it has nothing left to do.
+        `tip_last` (the pour): translate until the hand is in place, then tip. Tipping first
+        turns the hand about itself and swings the grip point, and the cup's lip, up to 9 cm
+        out: a CI run poured 15 % of the contents over the container's wall so."""
         shares = self.shares(error)
+        if tip_last and any(abs(e) > tolerance[0] for e in error[:3]):
+            shares = {m: v for m, v in shares.items() if not m.is_rotation}
+            if current not in shares:
+                return max(shares, key=shares.get)
         best = max(shares, key=shares.get)
         if self._settled(error, current, tolerance):
             return best if not self._settled(error, best, tolerance) else current

@@ -243,7 +243,7 @@ class SimUser:
         error = self.policy.error(seen.q, target)
         # Per DOF half the target's tolerance, so that all of them settled is within it.
         settle = (0.5 * target.position_tolerance, 0.5 * target.rotation_tolerance)
-        wanted = self.policy.wanted_mode(error, current, settle)
+        wanted = self.policy.wanted_mode(error, current, settle, tip_last=target.empty_cup)
         if wanted != current:
             step = 1 if mode_steps(current, wanted) > 0 else -1
             c = self.config
