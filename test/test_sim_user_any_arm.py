@@ -3,14 +3,15 @@
 sim_user -> /joy -> mode_switch -> sim_robot (+ gripper_button, task_monitor, the recorder), all on
 the arm of TrialSpec.robot (graph.live_loop's `robot`), one trial with a fixed seed in lockstep, as
 test_sim_user_completes_mode_switching.py does for the Panda: the task monitor's outcome decides,
-and no motion node may have held a joint-limit or collision status. One arm per test function,
-so parallel workers can take them (each ~60 s on a free 2-core machine). The fast tests first:
+and no motion node may have held a joint-limit or collision status. One arm per test (each ~30 s
+on a free 2-core machine; the UR5 by default, see TRIAL_ARMS). The fast tests first:
 the plan and the mode-switching policy of each arm use its grip point and home, live_loop puts
 every node with a `robot` parameter on the arm, and gripper_button reads the generic fingers.
 """
 
 from __future__ import annotations
 
+import os
 import time
 
 import numpy as np
@@ -93,11 +94,13 @@ def _safety_tally(status: dict) -> dict[str, dict]:
             for node, codes in status.items() if any(code in SAFETY_CODES for code in codes)}
 
 
-# The seed of each arm's trial. The mode-switching user pours at the edge on every arm (75 % in
-# the container, the least that passes): it tips the cup before re-centring it over the
-# container, so one seed in three pours 70 % (Panda seed 2, UR10 seed 0:
-# docs/results/study_sim_arms). The UR10 takes seed 1, which pours 75 % like the others' 0.
+# Every seed of 0-2 on every arm (and the Panda) pours 90 % into the container and spills none
+# since the user lines the cup up before it tips it (it used to tip first and pour 70-75 %).
 SEEDS = {"ur5": 0, "ur10": 1, "xarm7": 0}
+# The whole trial runs on the UR5 only (xArm7: test_sim_user_completes_scn_any_arm.py; the UR10's
+# bundled recording: test_teleop_arm_demo.py). `ARMS=ur5,ur10,xarm7` runs all three, for a change
+# to the mode-switching user or to an arm's profile.
+TRIAL_ARMS = os.environ.get("ARMS", "ur5").split(",")
 
 
 def _completes(robot: str, tmp_path) -> None:
@@ -120,15 +123,6 @@ def _completes(robot: str, tmp_path) -> None:
 
 
 @pytest.mark.timeout(TIMEOUT_S)
-def test_mode_switching_user_on_ur5(tmp_path):
-    _completes("ur5", tmp_path)
-
-
-@pytest.mark.timeout(TIMEOUT_S)
-def test_mode_switching_user_on_ur10(tmp_path):
-    _completes("ur10", tmp_path)
-
-
-@pytest.mark.timeout(TIMEOUT_S)
-def test_mode_switching_user_on_xarm7(tmp_path):
-    _completes("xarm7", tmp_path)
+@pytest.mark.parametrize("robot", TRIAL_ARMS)
+def test_mode_switching_user_completes_the_task_on(robot, tmp_path):
+    _completes(robot, tmp_path)
