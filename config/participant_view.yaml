@@ -6,6 +6,7 @@ participant_view:
   ros__parameters:
     joint_state_topic: joint_states
     cup_state_topic: cup_state
+    mode_topic: mode_switch/mode # shown bottom left in a mode-switching trial (latched)
     view_topic: study/view       # the study's blind label and time left (JSON, latched)
     robot: panda                 # the arm drawn (the trial's; `study --robot`)
     width: 960

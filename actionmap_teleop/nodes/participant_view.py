@@ -5,8 +5,10 @@ it subscribes to the trial's joint states and cup state (best effort, keep last 
 frame drops stale states instead of queueing them) and to the study's view topic (a latched
 std_msgs/String, JSON {"label", "left_s", "running"}: `view_message`), and draws the MuJoCo
 scene into a GLFW window with MuJoCo's own renderer (no read-back: on a software GL the
-swap is most of a frame), with only two lines of text: the blind label (top left) and the
-time left (top right). It never learns the map: nothing it draws or logs can name it.
+swap is most of a frame), with the blind label (top left) and the time left (top right); in a
+mode-switching trial also the current mode (bottom left, from `mode_topic`, latched, while
+mode_switch publishes it: a participant must know what the stick moves, as a joystick's mode
+LEDs show). It never learns the map: nothing it draws or logs can name it.
 
 Frame rate: at most `fps`; what it reaches is logged every `report_s` ("participant view:
 N frames/s at WxH"). Shadows, reflections and multisampling are off (on Mesa's llvmpipe
@@ -33,6 +35,7 @@ from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
+from actionmap_teleop.cartesian.modes import MODES, Mode
 from actionmap_teleop.ros import topics
 from actionmap_teleop.ros.lean_executor import make_executor
 from actionmap_teleop.ros.messages import parse_json_message
@@ -45,10 +48,13 @@ NODE_NAME = "participant_view"
 VIEW_QOS: QoSProfile = topics.LATCHED_QOS  # a view that opens mid-trial still gets the label
 DRAIN_CALLBACKS = 12  # per frame: the subscriptions' queues (sensor QoS keeps 5 each) and the label
 WAITING_TEXT = "please wait"  # before the study's first message: no label yet
+MODE_CHECK_S = 1.0  # how often the view asks whether mode_switch is still there (a graph query)
 
 PARAMS = [
     Param("joint_state_topic", str, "the arm's joint states in (sensor_msgs/JointState)", read_only=True),
     Param("cup_state_topic", str, "the cup's task state in (std_msgs/String, JSON)", read_only=True),
+    Param("mode_topic", str, "mode_switch's current mode in (std_msgs/String, latched); shown while "
+          "mode_switch publishes it", read_only=True),
     Param("view_topic", str, "the study's blind label and time left in (std_msgs/String, JSON, latched)",
           read_only=True),
     Param("robot", str, "the arm drawn: a bundled robot profile or a profile YAML path", read_only=True),
@@ -71,6 +77,12 @@ def view_message(label: str, left_s: float, running: bool) -> String:
     return String(data=json.dumps({"label": label, "left_s": round(float(left_s), 2), "running": running}))
 
 
+def mode_text(mode: Mode) -> str:
+    """What the participant reads for a mode: its place in the cycle, what it does, its axes."""
+    what = "turn" if mode.is_rotation else "move"
+    return f"mode {MODES.index(mode) + 1} of {len(MODES)}: {what} {mode.label.replace('_', '-').upper()}"
+
+
 def clock_text(seconds: float) -> str:
     s = max(0, int(math.ceil(seconds - 1e-6)))
     return f"{s // 60:02d}:{s % 60:02d} left"
@@ -79,18 +91,21 @@ def clock_text(seconds: float) -> str:
 class ViewNode(PackageNode):
     """The view's subscriptions: the latest joint positions, cup state and study state."""
 
-    def __init__(self) -> None:
-        super().__init__(NODE_NAME)
+    def __init__(self, *, context=None) -> None:
+        super().__init__(NODE_NAME, context=context)
         self.throttled = ThrottledLogger(self.get_logger())
         self.params = p = declare_parameters(self, PARAMS, f"{NODE_NAME}.yaml")
         self.joints: dict[str, float] = {}
         self.cup_state: dict[str, Any] | None = None
         self.view: dict[str, Any] | None = None
         self.view_at = 0.0  # time.monotonic() the view message came
+        self.mode: Mode | None = None  # mode_switch's, while it runs (a mode-switching trial)
+        self.mode_checked = 0.0
         self.changed = True  # the scene needs drawing again
         self.create_subscription(JointState, p["joint_state_topic"], self._on_joints, topics.SENSOR_QOS)
         self.create_subscription(String, p["cup_state_topic"], self._on_cup, topics.SENSOR_QOS)
         self.create_subscription(String, p["view_topic"], self._on_view, VIEW_QOS)
+        self.create_subscription(String, p["mode_topic"], self._on_mode, topics.MODE_QOS)
 
     def _on_joints(self, msg: JointState) -> None:
         if len(msg.name) != len(msg.position):
@@ -118,8 +133,23 @@ class ViewNode(PackageNode):
             self.get_logger().info(f"showing {doc['label']!r}")
         self.view, self.view_at, self.changed = doc, time.monotonic(), True
 
+    def _on_mode(self, msg: String) -> None:
+        try:
+            self.mode = Mode.from_label(msg.data)
+        except ValueError as err:
+            self.throttled.warn("bad-mode", f"mode topic: {err}; not shown")
+
+    def mode_line(self, now: float) -> str:
+        """The current mode, or "" when no mode_switch publishes one (a map's trial, between
+        trials: its latched mode leaves with it)."""
+        if self.mode is not None and now - self.mode_checked >= MODE_CHECK_S:
+            self.mode_checked = now
+            if self.count_publishers(self.params["mode_topic"]) == 0:
+                self.mode = None
+        return mode_text(self.mode) if self.mode is not None else ""
+
     def texts(self, now: float) -> tuple[str, str]:
-        """The two lines on the screen: the blind label and the time left (nothing else)."""
+        """The blind label and the time left (top left and right)."""
         if self.view is None:
             return WAITING_TEXT, ""
         left = float(self.view["left_s"]) - ((now - self.view_at) if self.view.get("running") else 0.0)
@@ -186,6 +216,10 @@ class Window:
         mj.mjr_overlay(mj.mjtFont.mjFONT_BIG, mj.mjtGridPos.mjGRID_TOPLEFT, viewport, label, "", self.context)
         if left:
             mj.mjr_overlay(mj.mjtFont.mjFONT_BIG, mj.mjtGridPos.mjGRID_TOPRIGHT, viewport, left, "",
+                           self.context)
+        mode = node.mode_line(now)
+        if mode:
+            mj.mjr_overlay(mj.mjtFont.mjFONT_BIG, mj.mjtGridPos.mjGRID_BOTTOMLEFT, viewport, mode, "",
                            self.context)
         self.glfw.swap_buffers(self.window)
         self.glfw.poll_events()

@@ -20,9 +20,9 @@ and the release. Strategies (`strategy`):
   to the target wins; the stick is set so joy_input (its mapping read from
   `joy_input_config`) outputs exactly that action, plus `stick_noise`.
 - `mode_switching`: picks the mode whose two DOFs hold most of the error (hysteresis; at
-  the pour it lines the cup up before it tips it), presses mode_switch's next/previous buttons (read from `mode_switch_config`) one at a
-  time, waiting until the mode topic shows the new mode, and deflects the stick along the
-  error's projection on the mode's axes.
+  the pour it lines the cup up before it tips it), presses mode_switch's next/previous
+  buttons (read from `mode_switch_config`) one at a time, waiting until the mode topic shows
+  the new mode, and deflects the stick along the error's projection on the mode's axes.
 Lockstep (`lockstep`, for a sim in lockstep; actionmap_teleop.ros.lockstep): no timer; the
 first Joy goes out once /joy has a subscriber, then one in answer to each joint state, and
 the user's clock is the sim's: `tick_period` s per joint state. The run then does not depend
