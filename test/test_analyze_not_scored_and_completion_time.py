@@ -84,4 +84,5 @@ def test_not_scored_trials_and_completion_time(tmp_path: Path) -> None:
     assert "completion_time" in after["wilcoxon"]  # significant: the post-hoc pairs follow, as for success
     report = (tmp_path / "after" / "report.md").read_text()
     assert "## Completion time (full successes)" in report and "## Trials not scored" in report
+    assert "Of the testing trials, like every table above" in report  # the phase analyze read
     assert "completion time of full successes (s, per-participant median)" in report

@@ -208,7 +208,8 @@ def _by_participant(pairs: Sequence[tuple[int, float]]) -> dict[int, list[float]
     return dict(sorted(by.items()))
 
 
-def _completion_and_excluded(data: StudyData, names: Sequence[str], show: Mapping[str, str]) -> list[str]:
+def _completion_and_excluded(data: StudyData, names: Sequence[str], show: Mapping[str, str],
+                             phase: str) -> list[str]:
     """The completion-time table and the trials left out of the scores (no input, ended by hand)."""
     lines = [
         "## Completion time (full successes)",
@@ -222,10 +223,12 @@ def _completion_and_excluded(data: StudyData, names: Sequence[str], show: Mappin
     lines += _table(["interface", "trials", "median [IQR] (s)", "participants"], [
         [show[i], str(len(data.times.get(i, []))), _median_iqr(t for _, t in data.times.get(i, [])),
          str(len(_by_participant(data.times.get(i, []))))] for i in names])
+    scope = ("Of all trials (both phases), like every table above. " if phase == "all" else
+             f"Of the {phase} trials, like every table above (`--phase all`: both phases). ")
     lines += [
         "## Trials not scored",
         "",
-        "*no input*: runs in which the stick never left the dead zone or the joystick went silent "
+        scope + "*no input*: runs in which the stick never left the dead zone or the joystick went silent "
         "(each was run again; skipped). *ended by the experimenter*: trials the experimenter ended "
         "(`e`) and did not redo, with the monitor's outcomes; left out of every score above.",
         "",
@@ -380,7 +383,7 @@ def analyze(
     lines = [
         *_intro_lines(data, s, warnings),
         *_success_lines(data, success, success_rates, s),
-        *_completion_and_excluded(data, names, s.show),
+        *_completion_and_excluded(data, names, s.show, s.phase),
         *_questionnaire_lines(data, s),
         *_friedman_lines(measures, tests, s),
         *_kruskal_lines(measures, tests, s),
