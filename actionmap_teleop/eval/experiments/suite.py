@@ -130,7 +130,9 @@ class Lab:
 
     def __init__(self, settings: Settings, on_map: Callable[[Lab], object] | None = None) -> None:
         self.s = settings
-        self.on_map = on_map  # called after each map trained and cached (the run record's update)
+        self.on_map = on_map  # called once the cache is counted and after each map trained (the run record's)
+        self.maps_done_at_start: int | None = None  # of maps_in_set, found done by the first prepare
+        self.maps_in_set = 0
         self.data = DatasetCache(settings.robotasks, settings.sizes, settings.ema)
         self.runs: dict[RunSpec, TrainedRun] = {}
         self.served: set[RunSpec] = set()  # maps whose tables come from their records and figures alone
@@ -205,6 +207,10 @@ class Lab:
         if say:
             print(f"evaluate: maps of {', '.join(dict.fromkeys(experiments))}: {done} of {len(wanted)} done, "
                   f"{len(wanted) - done} to train", file=sys.stderr)
+        if self.maps_done_at_start is None:  # what this invocation resumes from, for its record
+            self.maps_done_at_start, self.maps_in_set = done, len(wanted)
+            if self.on_map is not None:
+                self.on_map(self)
         self.ensure(todo)
 
     def _keep_figures(self, specs: Iterable[RunSpec]) -> None:
@@ -744,7 +750,9 @@ def run_experiments(settings: Settings, experiments: Iterable[str] = EXPERIMENTS
     torch.manual_seed(settings.seed)
     run = record.RunRecord(settings.out / "settings.json", command,
                            {"settings": settings.to_dict(), "experiments": experiments})
-    lab = Lab(settings, on_map=lambda lab: run.update(maps_trained=lab.trained_maps,
+    lab = Lab(settings, on_map=lambda lab: run.update(maps_in_set=lab.maps_in_set,
+                                                      maps_done_at_start=lab.maps_done_at_start,
+                                                      maps_trained=lab.trained_maps,
                                                       scheduler=lab.backend_info))
     run.update()
     try:
