@@ -37,17 +37,17 @@ def test_the_view_shows_the_mode_while_mode_switch_runs():
     with RosGraph([NodeSpec("mode_switch")]) as g:
         view = g.add(ViewNode(context=g.context))
         line = lambda: view.mode_line(time.monotonic())  # noqa: E731
-        assert g.spin_until(lambda: line() == "mode 1 of 6: move XY", 10.0), line()
+        assert g.spin_until(lambda: line() == "mode 1 of 6: XY translation", 10.0), line()
         probe = g.node("probe")
         joy_pub = probe.create_publisher(Joy, "joy", topics.JOY_QOS)
         assert g.spin_until(lambda: joy_pub.get_subscription_count() > 0, 5.0)
         _press(g, joy_pub, NEXT_MODE)
-        assert g.spin_until(lambda: line() == "mode 2 of 6: move XZ", 5.0), line()
+        assert g.spin_until(lambda: line() == "mode 2 of 6: XZ translation", 5.0), line()
 
         rogue = probe.create_publisher(String, "mode_switch/mode", topics.MODE_QOS)
         rogue.publish(String(data="warp drive"))
         g.spin_for(0.5)
-        assert line() == "mode 2 of 6: move XZ"  # not a mode: ignored, the last one stays
+        assert line() == "mode 2 of 6: XZ translation"  # not a mode: ignored, the last one stays
         probe.destroy_publisher(rogue)
 
         mode_switch = g["mode_switch"]

@@ -137,6 +137,7 @@ def test_the_participant_view_shows_the_arm_and_the_blind_label(tmp_path: Path, 
     assert table_pixels(window) > 2000, f"the table is not drawn (see {tmp_path / 'view.png'})"
     assert _bright_text(window[:60, :320]) > 80, "no label text at the top left"
     assert _bright_text(window[:60, -240:]) > 50, "no time left at the top right"
+    assert _bright_text(window[-70:, :560]) < 20, "a mode shown in a map's trial"  # (mode switching only)
     assert image[VIEW_H:, :].std() < 1 and image[:, VIEW_W:].std() < 1, "something drawn outside the window"
 
     log = (participant_dir(tmp_path / "view", 1).root / "view.log").read_text()

@@ -66,6 +66,13 @@ class Mode(Enum):
         return not np.any(self.horizontal[:3]) and not np.any(self.vertical[:3])
 
     @property
+    def title(self) -> str:
+        """The mode as people read it (the study's screens): "XY translation", "yaw-pitch rotation"."""
+        if self.is_rotation:
+            return f"{self.label.replace('_', '-')} rotation"
+        return f"{self.label.upper()} translation"
+
+    @property
     def dofs(self) -> tuple[int, int]:
         """Indices (0..5 in the twist) of the two DOFs this mode drives."""
         return int(np.flatnonzero(self.horizontal)[0]), int(np.flatnonzero(self.vertical)[0])

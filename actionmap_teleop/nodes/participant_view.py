@@ -78,9 +78,9 @@ def view_message(label: str, left_s: float, running: bool) -> String:
 
 
 def mode_text(mode: Mode) -> str:
-    """What the participant reads for a mode: its place in the cycle, what it does, its axes."""
-    what = "turn" if mode.is_rotation else "move"
-    return f"mode {MODES.index(mode) + 1} of {len(MODES)}: {what} {mode.label.replace('_', '-').upper()}"
+    """What the participant reads for a mode: its place in the cycle and its name (the
+    experimenter's screen names it the same way)."""
+    return f"mode {MODES.index(mode) + 1} of {len(MODES)}: {mode.title}"
 
 
 def clock_text(seconds: float) -> str:

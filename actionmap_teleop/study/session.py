@@ -51,6 +51,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
+from actionmap_teleop.cartesian.modes import Mode
 from actionmap_teleop.graph import (
     MODE_SWITCHING,
     PANDA,
@@ -102,10 +103,6 @@ READY_TIMEOUT_S = 30.0  # scripted sessions (nobody to wait for): give up on a g
 NO_INPUT_RETRIES = 2  # scripted sessions: a trial without joystick input is run again at most this often
 TASK_TEXT = ("pick the cup on the blue box, pour its contents into the red container, "
              "drop the cup in the green bin")
-MODE_NAMES = {
-    "xy": "XY translation", "xz": "XZ translation", "yz": "YZ translation",
-    "yaw_pitch": "yaw-pitch rotation", "pitch_roll": "pitch-roll rotation", "yaw_roll": "yaw-roll rotation",
-}
 BUTTON_NAMES = {0: "the trigger", 1: "the thumb button"}  # the study's joystick (mode_switch.yaml)
 HOLD_NAMES = {"COLLISION_REFUSED": "collision refused", "JOINT_LIMIT": "at a joint limit"}
 _SIGINT = {"seen": False}
@@ -215,6 +212,14 @@ class SessionResult:
 # --- terminal UI ---------------------------------------------------------------------------------
 
 
+def _mode_title(label: str) -> str:
+    """A mode topic's label as the screens name it (an unknown one as it came)."""
+    try:
+        return Mode.from_label(label).title
+    except ValueError:
+        return label
+
+
 def _clock(seconds: float) -> str:
     s = max(0, int(seconds + 0.999))
     return f"{s // 60:02d}:{s % 60:02d}"
@@ -238,7 +243,7 @@ def format_status(
         f"{_clock(remaining_s)} left",
     ]
     if mode:
-        parts.append(f"mode: {MODE_NAMES.get(mode, mode)}")
+        parts.append(f"mode: {_mode_title(mode)}")
     parts.append(f"resets {resets}")
     if last_event:
         parts.append(f"last: {last_event}")
