@@ -87,6 +87,8 @@ def test_one_participant_end_to_end(tmp_path: Path, capfd) -> None:
     assert "joystick button 0 (the trigger) closes the gripper" in out and "green bin" in out
     assert "green box" not in out
     assert "mode switching | trial 1/2 (training) | 00:00 left | mode: XY translation" in out
+    assert ("To switch modes: joystick button 1 (the thumb button) goes to the next mode, button 2 "
+            "(the top button labelled 3) to the previous one") in out  # config/mode_switch.yaml's
     assert "interface A | trial 1/2 (training) | 00:00 left | resets 0" in out  # no mode for a map
     assert out.count("time's up") == 4 and out.count("outcome: ") == 4
     assert out.count("control loop: ") == 4  # the sim's late cycles, after each trial

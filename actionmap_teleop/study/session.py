@@ -51,7 +51,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
-from actionmap_teleop.cartesian.modes import Mode
+from actionmap_teleop.cartesian.modes import MODES, Mode
 from actionmap_teleop.graph import (
     MODE_SWITCHING,
     PANDA,
@@ -103,7 +103,10 @@ READY_TIMEOUT_S = 30.0  # scripted sessions (nobody to wait for): give up on a g
 NO_INPUT_RETRIES = 2  # scripted sessions: a trial without joystick input is run again at most this often
 TASK_TEXT = ("pick the cup on the blue box, pour its contents into the red container, "
              "drop the cup in the green bin")
-BUTTON_NAMES = {0: "the trigger", 1: "the thumb button"}  # the study's joystick (mode_switch.yaml)
+# The study's joystick, the Logitech Extreme 3D Pro as joy_linux numbers it (config/mode_switch.yaml).
+BUTTON_NAMES = {0: "the trigger", 1: "the thumb button",
+                **{b: f"the top button labelled {b + 1}" for b in range(2, 6)},
+                **{b: f"the base button labelled {b + 1}" for b in range(6, 12)}}
 HOLD_NAMES = {"COLLISION_REFUSED": "collision refused", "JOINT_LIMIT": "at a joint limit"}
 _SIGINT = {"seen": False}
 
@@ -158,6 +161,20 @@ def protocol_from_config(
 def gripper_button() -> int:
     """The joystick button that toggles the gripper (config/gripper_button.yaml)."""
     return int(load_yaml_parameters(config_file("gripper_button.yaml"), "gripper_button")["button"])
+
+
+def mode_hint() -> str:
+    """Which buttons switch modes (config/mode_switch.yaml), said before a mode-switching block."""
+    p = load_yaml_parameters(config_file("mode_switch.yaml"), "mode_switch")
+
+    def button(key: str) -> str:
+        b = int(p[key])
+        return f"button {b} ({BUTTON_NAMES[b]})" if b in BUTTON_NAMES else f"button {b}"
+
+    names = ", ".join(m.title for m in MODES)
+    return (f"To switch modes: joystick {button('next_mode_button')} goes to the next mode, "
+            f"{button('previous_mode_button')} to the previous one ({names}; the status line and "
+            "the participant's view show the current one).")
 
 
 def grasp_hint() -> str:
@@ -962,6 +979,8 @@ def _session(opts: SessionOptions, ui: TerminalUI | None, input_fn: Callable[[st
         if all(t.number in done_trials for t in block) and first.label in done_labels:
             continue
         ui.say(f"\n=== {first.display_name}: {len(block)} trials ===")
+        if first.interface == "mode_switching":
+            ui.say(mode_hint())
         if folder.clip(first.label).exists():
             ui.say(f"Before the first trial, show the clip of what the stick does with {first.display_name}: "
                    f"{folder.clip(first.label)}")
