@@ -173,8 +173,8 @@ def mode_hint() -> str:
 
     names = ", ".join(m.title for m in MODES)
     return (f"To switch modes: joystick {button('next_mode_button')} goes to the next mode, "
-            f"{button('previous_mode_button')} to the previous one ({names}; the status line and "
-            "the participant's view show the current one).")
+            f"{button('previous_mode_button')} to the previous one ({names}; the status line "
+            "shows the current one, and so does the participant's view).")
 
 
 def grasp_hint() -> str:
