@@ -92,6 +92,7 @@ def test_one_participant_end_to_end(tmp_path: Path, capfd) -> None:
     assert "interface A | trial 1/2 (training) | 00:00 left | resets 0" in out  # no mode for a map
     assert out.count("time's up") == 4 and out.count("outcome: ") == 4
     assert out.count("control loop: ") == 4  # the sim's late cycles, after each trial
+    assert "--no-view or a smaller --view-size" not in out  # a remedy for a view this session has not
     assert "[WARN]" not in out + err and "[ERROR]" not in out + err  # ROS logs go to ros.log
     assert (folder / "ros.log").exists()
 

@@ -795,13 +795,15 @@ def _keep_interrupted(run: _TrialRun, folder: ParticipantDir, ui: TerminalUI, er
 LATE_BUDGET = 0.01  # of the sim's control cycles: more, and the trial ran on a machine too busy for it
 
 
-def describe_loop(loop: dict[str, int]) -> str:
-    """One line on the sim's control loop during the trial; a warning over LATE_BUDGET."""
+def describe_loop(loop: dict[str, int], view: bool) -> str:
+    """One line on the sim's control loop during the trial; a warning over LATE_BUDGET, with
+    what to try (the view's options only while it is open)."""
     share = loop["late_cycles"] / loop["cycles"]
     text = f"control loop: {loop['late_cycles']} of {loop['cycles']} cycles late ({100 * share:.1f} %)"
     if share > LATE_BUDGET:
+        remedy = "close other programs" + (", --no-view or a smaller --view-size" if view else "")
         text += (f", over the {100 * LATE_BUDGET:g} % budget: the machine was too busy for this trial "
-                 "(close other programs, --no-view or a smaller --view-size; README, User study)")
+                 f"({remedy}; README, User study)")
     return text
 
 
@@ -814,7 +816,7 @@ def _score(opts: SessionOptions, folder: ParticipantDir, schedule: Schedule, ui:
     if run.holds:
         ui.say("  robot: " + ", ".join(f"{HOLD_NAMES.get(k, k)} {n}x" for k, n in run.holds.items()))
     if run.loop is not None and run.loop["cycles"] > 0:
-        ui.say("  " + describe_loop(run.loop))
+        ui.say("  " + describe_loop(run.loop, view=opts.view is not None))
     if not run.no_input and (run.joy_messages == 0 or not run.deflected):
         run.no_input = ("no joystick input during the trial" if run.joy_messages == 0
                         else "the stick never left the dead zone")
