@@ -163,25 +163,22 @@ def gripper_button() -> int:
     return int(load_yaml_parameters(config_file("gripper_button.yaml"), "gripper_button")["button"])
 
 
+def button_text(b: int) -> str:
+    """A joystick button as the experimenter finds it: "button 1 (the thumb button)"."""
+    return f"button {b} ({BUTTON_NAMES[b]})" if b in BUTTON_NAMES else f"button {b}"
+
+
 def mode_hint() -> str:
     """Which buttons switch modes (config/mode_switch.yaml), said before a mode-switching block."""
     p = load_yaml_parameters(config_file("mode_switch.yaml"), "mode_switch")
-
-    def button(key: str) -> str:
-        b = int(p[key])
-        return f"button {b} ({BUTTON_NAMES[b]})" if b in BUTTON_NAMES else f"button {b}"
-
     names = ", ".join(m.title for m in MODES)
-    return (f"To switch modes: joystick {button('next_mode_button')} goes to the next mode, "
-            f"{button('previous_mode_button')} to the previous one ({names}; the status line "
+    return (f"To switch modes: joystick {button_text(int(p['next_mode_button']))} goes to the next mode, "
+            f"{button_text(int(p['previous_mode_button']))} to the previous one ({names}; the status line "
             "shows the current one, and so does the participant's view).")
 
 
 def grasp_hint() -> str:
-    b = gripper_button()
-    name = BUTTON_NAMES.get(b)
-    named = f" ({name})" if name else ""
-    return f"To grasp: joystick button {b}{named} closes the gripper; press it again to open."
+    return f"To grasp: joystick {button_text(gripper_button())} closes the gripper; press it again to open."
 
 
 @dataclass
@@ -981,7 +978,7 @@ def _session(opts: SessionOptions, ui: TerminalUI | None, input_fn: Callable[[st
         if all(t.number in done_trials for t in block) and first.label in done_labels:
             continue
         ui.say(f"\n=== {first.display_name}: {len(block)} trials ===")
-        if first.interface == "mode_switching":
+        if first.interface == MODE_SWITCHING:
             ui.say(mode_hint())
         if folder.clip(first.label).exists():
             ui.say(f"Before the first trial, show the clip of what the stick does with {first.display_name}: "
