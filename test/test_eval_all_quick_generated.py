@@ -14,6 +14,7 @@ def test_evaluate_all_quick_on_generated_data_and_resume(quick_generated):
     tmp_path, first = quick_generated  # conftest: the run, shared with test_eval_all_quick_shared
     check_tables(tmp_path, ["planar", "cup"])
     assert first["runs"] == 18 and first["training_seconds_this_invocation"] > 0
+    assert first["ema_by_data_set"] == {"planar": "0.2", "cup": "0.2"}  # METHOD §2: generated sets smoothed
     start = first["invocation"]
     assert (start["maps_in_set"], start["maps_done_at_start"], start["maps_trained"]) == (18, 0, 18), start
     before = (tmp_path / "regression.csv").read_text()

@@ -18,3 +18,6 @@ def test_evaluate_all_quick_on_robotasks9(tmp_path, quick_generated):
     tasks = ["bottle2shelf", "openbox"]
     check_tables(tmp_path, [f"pose:{t}" for t in tasks] + [f"joint:{t}" for t in tasks] + ["planar", "cup"])
     assert info["runs"] == 38
+    ema = info["ema_by_data_set"]  # RoboTasks9 as published, the generated sets smoothed (METHOD §2)
+    assert ema == {**{f"{space}:{t}": "none" for space in ("pose", "joint") for t in tasks},
+                   "planar": "0.2", "cup": "0.2"}, ema

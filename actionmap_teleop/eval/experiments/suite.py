@@ -741,6 +741,12 @@ class Outcome:
     record: Path  # the run record (settings.json)
 
 
+def ema_by_data_set(s: Settings) -> dict[str, str]:
+    """The EMA each data set of the run is preprocessed with ('none' or the γ), as the
+    map files and table headings name it: RoboTasks9 as published, the generated sets smoothed."""
+    return {d: ema_label(ema_of(d, s.ema)) for ds in _regression_sets(s).values() for d in ds}
+
+
 def run_experiments(settings: Settings, experiments: Iterable[str] = EXPERIMENTS,
                     command: str = "") -> Outcome:
     """Run the named experiments (training every map first, once) and keep the run record
@@ -749,7 +755,8 @@ def run_experiments(settings: Settings, experiments: Iterable[str] = EXPERIMENTS
     settings.out.mkdir(parents=True, exist_ok=True)
     torch.manual_seed(settings.seed)
     run = record.RunRecord(settings.out / "settings.json", command,
-                           {"settings": settings.to_dict(), "experiments": experiments})
+                           {"settings": settings.to_dict(), "experiments": experiments,
+                            "ema_by_data_set": ema_by_data_set(settings)})
     lab = Lab(settings, on_map=lambda lab: run.update(maps_in_set=lab.maps_in_set,
                                                       maps_done_at_start=lab.maps_done_at_start,
                                                       maps_trained=lab.trained_maps,
