@@ -20,6 +20,7 @@ OLD = {"pose": ["robotasks9_pose", "robotasks9_pose_pouring_scoop"], "joint": ["
 MAPS = ["SCL", "AE", "AE (Loss)", "SCN", "SCN (Loss)"]
 LIPSCHITZ = {"L_bound": "product bound L", "L_jacobian": "ascent estimate", "M": "largest output M",
              "E": "oddness error E"}
+NORMS = (0.1, 0.5, 1.0)
 
 
 def rows(folders: list[Path], name: str) -> list[dict]:
@@ -109,6 +110,34 @@ def lipschitz_section(new: dict, old: dict) -> list[str]:
     return lines + [""]
 
 
+def linearization_section(new: list[Path], old: list[Path]) -> list[str]:
+    """The relative error of the first-order model, its range over the tasks, EMA → no EMA."""
+    def ranges(folders: list[Path]) -> dict:
+        out: dict = defaultdict(list)
+        for r in rows(folders, "linearization.csv"):
+            norm = round(float(r["action_norm"]), 3)
+            if norm in NORMS:
+                out[(space_of(r["dataset"]), r["map"], norm)].append(float(r["relative_error"]))
+        return out
+
+    n, o = ranges(new), ranges(old)
+    lines = ["### Linearisation: relative error of f(x, 0) + J_a a, range over the tasks, EMA → no EMA",
+             "", "| space | map | " + " | ".join(f"‖a‖ = {a:g}" for a in NORMS) + " |",
+             "| --- | --- | " + " | ".join("---" for _ in NORMS) + " |"]
+    for space in ("pose", "joint"):
+        for m in MAPS[1:]:  # SCL is linear in a by construction
+            if all((space, m, a) in n and (space, m, a) in o for a in NORMS):
+                cells = [f"{span(o[(space, m, a)])} → {span(n[(space, m, a)])}" for a in NORMS]
+                lines.append(f"| {space} | {m} | " + " | ".join(cells) + " |")
+    return lines + [""]
+
+
+def span(values: list[float]) -> str:
+    def num(v: float) -> str:
+        return f"{v:.2g}" if v < 10 else f"{v:.0f}"
+    return f"{num(min(values))}–{num(max(values))}"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--new", type=Path, nargs="+", default=[HERE / "eval_all"])
@@ -122,7 +151,8 @@ def main() -> None:
             "`robotasks9_joint/` (RoboTasks9 smoothed, EMA γ = 0.2) and `generated/`. Rankings "
             "by the mean log10 test MSE over seeds 0-2, best first; in bold the maps whose place "
             "changed.", "",
-            *regression_section(new, old), *lipschitz_section(lipschitz(args.new), lipschitz(old_folders))]
+            *regression_section(new, old), *lipschitz_section(lipschitz(args.new), lipschitz(old_folders)),
+            *linearization_section(args.new, old_folders)]
     args.out.write_text("\n".join(text))
     print(f"wrote {args.out}")
 
