@@ -3,7 +3,8 @@ EMA-smoothed folders (γ = 0.2), and eval_all's generated sets against generated
 
     python docs/results/ema_comparison.py [--new DIR ...] [--out FILE]
 
-Reads only the committed CSV tables (regression.csv, lipschitz.csv); writes Markdown.
+Reads only CSV tables (regression.csv, lipschitz.csv, linearization.csv) of the --new folders
+(default eval_all/) and of the old ones; writes Markdown (default docs/results/ema_comparison.md).
 """
 
 from __future__ import annotations
@@ -138,19 +139,26 @@ def span(values: list[float]) -> str:
     return f"{num(min(values))}–{num(max(values))}"
 
 
+def shown(folder: Path) -> str:
+    folder = folder.resolve()
+    return str(folder.relative_to(HERE)) if folder.is_relative_to(HERE) else str(folder)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--new", type=Path, nargs="+", default=[HERE / "eval_all"])
-    parser.add_argument("--out", type=Path, default=HERE / "eval_all" / "ema_comparison.md")
+    parser.add_argument("--out", type=Path, default=HERE / "ema_comparison.md")
+    parser.add_argument("--about", default="", help="a line on where the --new tables came from")
     args = parser.parse_args()
     old_folders = [HERE / f for fs in OLD.values() for f in fs]
     new, old = log_mse(args.new), log_mse(old_folders)
+    sources = ", ".join(f"`{shown(f)}/`" for f in args.new)
     text = ["# What dropping the EMA changed", "",
-            "Made by `python docs/results/ema_comparison.py` from the committed CSV tables: "
-            "`eval_all/` against `robotasks9_pose/`, `robotasks9_pose_pouring_scoop/`, "
+            f"Made by `python docs/results/ema_comparison.py` from the CSV tables of {sources} "
+            "against the committed `robotasks9_pose/`, `robotasks9_pose_pouring_scoop/`, "
             "`robotasks9_joint/` (RoboTasks9 smoothed, EMA γ = 0.2) and `generated/`. Rankings "
             "by the mean log10 test MSE over seeds 0-2, best first; in bold the maps whose place "
-            "changed.", "",
+            "changed.", *([f"\n{args.about}"] if args.about else []), "",
             *regression_section(new, old), *lipschitz_section(lipschitz(args.new), lipschitz(old_folders)),
             *linearization_section(args.new, old_folders)]
     args.out.write_text("\n".join(text))
