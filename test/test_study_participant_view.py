@@ -155,6 +155,9 @@ def test_the_participant_view_shows_the_arm_and_the_blind_label(tmp_path: Path, 
         record_property(f"{name}_late_percent", round(100.0 * late / max(cycles, 1), 2))
         print(f"{name}: {late} of {cycles} cycles late ({100.0 * late / max(cycles, 1):.1f} %)")
         assert cycles > 0.1 * TRIAL_S * 100, f"{name}: the sim ran {cycles} cycles in a {TRIAL_S:g} s trial"
+        line = next(x for x in (tmp_path / f"{name}.out").read_text().splitlines() if "control loop:" in x)
+        if "over the 1 % budget" in line:  # the study names its own simulated participant as a cause
+            assert "the simulated participant decides in the control loop's process" in line, line
     print("view frames/s:", rates, "screenshot:", tmp_path / "view.png")
 
 

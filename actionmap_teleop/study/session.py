@@ -792,13 +792,17 @@ def _keep_interrupted(run: _TrialRun, folder: ParticipantDir, ui: TerminalUI, er
 LATE_BUDGET = 0.01  # of the sim's control cycles: more, and the trial ran on a machine too busy for it
 
 
-def describe_loop(loop: dict[str, int], view: bool) -> str:
+def describe_loop(loop: dict[str, int], view: bool, simulated_user: bool = False) -> str:
     """One line on the sim's control loop during the trial; a warning over LATE_BUDGET, with
-    what to try (the view's options only while it is open)."""
+    what to try (the view's options only while it is open). A simulated participant is named
+    as a cause: its decisions (a few ms each, 25 a second) run in the control loop's process."""
     share = loop["late_cycles"] / loop["cycles"]
     text = f"control loop: {loop['late_cycles']} of {loop['cycles']} cycles late ({100 * share:.1f} %)"
     if share > LATE_BUDGET:
         remedy = "close other programs" + (", --no-view or a smaller --view-size" if view else "")
+        if simulated_user:
+            remedy += ("; the simulated participant decides in the control loop's process, so it "
+                       "makes some cycles late itself: for timing, study_sim --lockstep")
         text += (f", over the {100 * LATE_BUDGET:g} % budget: the machine was too busy for this trial "
                  f"({remedy}; README, User study)")
     return text
@@ -813,7 +817,8 @@ def _score(opts: SessionOptions, folder: ParticipantDir, schedule: Schedule, ui:
     if run.holds:
         ui.say("  robot: " + ", ".join(f"{HOLD_NAMES.get(k, k)} {n}x" for k, n in run.holds.items()))
     if run.loop is not None and run.loop["cycles"] > 0:
-        ui.say("  " + describe_loop(run.loop, view=opts.view is not None))
+        simulated = opts.joy == "sim_user"
+        ui.say("  " + describe_loop(run.loop, view=opts.view is not None, simulated_user=simulated))
     if not run.no_input and (run.joy_messages == 0 or not run.deflected):
         run.no_input = ("no joystick input during the trial" if run.joy_messages == 0
                         else "the stick never left the dead zone")
