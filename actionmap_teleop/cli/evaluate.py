@@ -23,9 +23,12 @@ other experiments and the pose space are of the generated Panda / planar sets.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import shlex
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -148,6 +151,24 @@ def settings_from(args: argparse.Namespace):
     return make(out=args.out, robotasks=data, **over)
 
 
+@contextlib.contextmanager
+def sigterm_as_interrupt():
+    """`kill PID` (SIGTERM) stops a run as Ctrl-C does: workers cancelled, the record marked
+    interrupted, exit 130. A run started with `&` from a script or `nohup` ignores SIGINT (the
+    shell's rule for background jobs), so SIGTERM is how such a run is stopped cleanly."""
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    if threading.current_thread() is not threading.main_thread():
+        yield  # only the main thread may take signals (a caller running main() in a thread)
+        return
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def main(args=None) -> int:
     argv = sys.argv[1:] if args is None else list(args)
     ns = parse_args(argv)
@@ -177,7 +198,8 @@ def main(args=None) -> int:
         names = tuple(n for n in names if n in ANY_ARM)
     start = time.monotonic()
     try:
-        outcome = run_experiments(settings, names, command=shlex.join(["evaluate", *argv]))
+        with sigterm_as_interrupt():
+            outcome = run_experiments(settings, names, command=shlex.join(["evaluate", *argv]))
     except BackendError as err:
         print(f"evaluate: {err}", file=sys.stderr)
         return EXIT_FAILED
