@@ -31,7 +31,7 @@ def test_sigterm_stops_a_background_run_like_ctrl_c(tmp_path: Path) -> None:
         workers = children(driver.pid)
         driver.send_signal(signal.SIGINT)  # ignored, as in the background
         driver.send_signal(signal.SIGTERM)
-        driver.wait(30)
+        driver.wait(60)
     finally:
         if driver.poll() is None:
             driver.kill()

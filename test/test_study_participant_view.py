@@ -74,18 +74,18 @@ def _run_study(tmp_path: Path, name: str, display: int, view: bool) -> tuple[str
          "--testing-trials", "0", "--trial-seconds", f"{TRIAL_S:g}", "--participant-input", str(answers),
          "--view" if view else "--no-view"],
         env=env, cwd=REPO, stdout=out, stderr=subprocess.STDOUT)
-    best, image = -1, None
+    best, image = (False, -1), None
     try:
         deadline = time.monotonic() + 240
         while proc.poll() is None and time.monotonic() < deadline:
             time.sleep(1.0)
             text = (tmp_path / f"{name}.out").read_text()
             running = RUNNING in text and "time's up" not in text  # the clock runs, the arm moves
-            if view and running and best < ARM_BLOB_PX:
+            if view and running and best < (True, ARM_BLOB_PX):
                 shot = _screenshot(display)
-                blob = arm_blob(shot[:VIEW_H, :VIEW_W])
-                if blob > best:
-                    best, image = blob, shot
+                score = _shot_score(shot)
+                if score > best:
+                    best, image = score, shot
         assert proc.poll() is not None, "study did not finish in 240 s"
     finally:
         _stop(proc)
@@ -93,6 +93,13 @@ def _run_study(tmp_path: Path, name: str, display: int, view: bool) -> tuple[str
     assert proc.returncode == 0, text[-3000:]
     assert "Traceback" not in text, text[-3000:]
     return text, image
+
+
+def _shot_score(shot: np.ndarray) -> tuple[bool, int]:
+    """(the time left is drawn, the arm's blob): a frame from before the study's first view
+    message shows the waiting text and no time (the view, at SCHED_IDLE, can lag on a busy machine)."""
+    window = shot[:VIEW_H, :VIEW_W]
+    return _bright_text(window[:60, -240:]) > 50, arm_blob(window)
 
 
 def _late_cycles(study_dir: Path) -> tuple[int, int]:

@@ -196,6 +196,13 @@ class LocalProcesses:
         if self._pool is None:
             return
         if cancel:  # Ctrl-C: stop the running jobs too, not only the queued ones
+            # A job waiting for a busy worker sits half-written in the pipe to the workers; once
+            # they are killed nobody reads it, and the pool's clean-up at exit joins the thread
+            # that writes it: the process then never exits (seen on Python 3.11.2: `kill` hung
+            # evaluate in CI). Let that thread go (test_eval_cancel_exits).
+            queue = getattr(self._pool, "_call_queue", None)
+            if queue is not None:
+                queue.cancel_join_thread()
             for process in list((getattr(self._pool, "_processes", None) or {}).values()):
                 process.terminate()
         self._pool.shutdown(wait=not cancel, cancel_futures=cancel)
