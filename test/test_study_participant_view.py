@@ -99,7 +99,11 @@ def _shot_score(shot: np.ndarray) -> tuple[bool, int]:
     """(the time left is drawn, the arm's blob): a frame from before the study's first view
     message shows the waiting text and no time (the view, at SCHED_IDLE, can lag on a busy machine)."""
     window = shot[:VIEW_H, :VIEW_W]
-    return _bright_text(window[:60, -240:]) > 50, arm_blob(window)
+    return _time_left_drawn(window), arm_blob(window)
+
+
+def _time_left_drawn(window: np.ndarray) -> bool:
+    return _bright_text(window[:60, -240:]) > 50  # the top right corner
 
 
 def _late_cycles(study_dir: Path) -> tuple[int, int]:
@@ -143,7 +147,7 @@ def test_the_participant_view_shows_the_arm_and_the_blind_label(tmp_path: Path, 
     assert arm_blob(window) >= ARM_BLOB_PX, f"no arm in the view (see {tmp_path / 'view.png'})"
     assert table_pixels(window) > 2000, f"the table is not drawn (see {tmp_path / 'view.png'})"
     assert _bright_text(window[:60, :320]) > 80, "no label text at the top left"
-    assert _bright_text(window[:60, -240:]) > 50, "no time left at the top right"
+    assert _time_left_drawn(window), "no time left at the top right"
     assert _bright_text(window[-70:, :560]) < 20, "a mode shown in a map's trial"  # (mode switching only)
     assert image[VIEW_H:, :].std() < 1 and image[:, VIEW_W:].std() < 1, "something drawn outside the window"
 
