@@ -44,11 +44,11 @@ def alive(pid: int) -> bool:
         return False
 
 
-def wait_for(condition, timeout: float, what: str) -> None:
+def wait_for(condition, timeout: float, what: str, every: float = 0.1) -> None:
     deadline = time.monotonic() + timeout
     while not condition():
         assert time.monotonic() < deadline, f"timed out waiting for {what}"
-        time.sleep(0.1)
+        time.sleep(every)
 
 
 def test_a_killed_run_resumes_from_its_cache(tmp_path):

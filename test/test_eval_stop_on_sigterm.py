@@ -25,8 +25,10 @@ def test_sigterm_stops_a_background_run_like_ctrl_c(tmp_path: Path) -> None:
     driver = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                               preexec_fn=ignore_sigint)
     try:
+        # SIGTERM the moment the first map's JSON lands, while the driver may still be reading
+        # the map back: a map whose files are complete counts as trained (CI once caught it not)
         wait_for(lambda: bool(cached_records(cache)) or driver.poll() is not None, 120,
-                 "the first cached map")
+                 "the first cached map", every=0.002)
         assert driver.poll() is None, driver.stderr.read()
         workers = children(driver.pid)
         driver.send_signal(signal.SIGINT)  # ignored, as in the background

@@ -140,6 +140,8 @@ class Lab:
         self._records: dict[RunSpec, dict | None] = {}  # cached maps' records, read once (225 kB each)
         self.failed: dict[RunSpec, scheduler.Failure] = {}
         self.trained_seconds = 0.0
+        self.training: set[RunSpec] = set()  # maps this invocation handed to training
+        self._started = time.time()
         self.lipschitz: dict[RunSpec, dict] = {}  # lipschitz_figures, once per run
         self._backend: scheduler.Backend | None = None
         self.backend_info: dict = {"backend": "none (every map cached)"}
@@ -238,6 +240,7 @@ class Lab:
         if not missing:
             return
         by_key = {f"{spec.dataset} {spec.name}": spec for spec in missing}
+        self.training.update(missing)
         jobs = [scheduler.Job(key, train_run, (spec, self.data(spec.dataset)), self.s.torch_threads, True)
                 for key, spec in by_key.items()]
         backend = self.backend()
@@ -267,7 +270,16 @@ class Lab:
 
     @property
     def trained_maps(self) -> int:
-        return sum(1 for run in self.runs.values() if not run.from_cache)
+        """Maps this invocation trained and cached, counted from the cache: a map whose JSON (the
+        last file save_run writes) landed just before an interrupt counts, though _finished was cut
+        short before it read the map back."""
+        return sum(1 for spec in self.training if self._cached_since_start(spec))
+
+    def _cached_since_start(self, spec: RunSpec) -> bool:
+        try:
+            return spec.files(self.s.out)[1].stat().st_mtime >= self._started
+        except OSError:
+            return False
 
     def __getitem__(self, spec: RunSpec) -> TrainedRun:
         self.ensure([spec])
