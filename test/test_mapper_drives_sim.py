@@ -19,18 +19,28 @@ PUSH_S = 0.5
 
 
 def push(graph: RosGraph, probe: SimProbe, joy: Joystick, h: float, v: float, seconds: float) -> None:
-    """Hold the stick for `seconds`, release it, and wait for a joint state, taken after the
-    release, that says the arm stopped (not the last one before: that would read the pose of
-    an earlier push; a CI run once measured a reverse push as no motion at all, gap 1.02)."""
+    """Hold the stick until the sim has taken `seconds` worth of moving steps, release it, and
+    wait for a joint state, taken after the release, that says the arm stopped.
+
+    Counting the sim's steps (one fixed-dt Euler step per joint state), not wall time, makes the
+    push and its reverse the same length when the machine is busy: a starved sim timer or a
+    stale-command halt would otherwise shorten one of them (CI once measured gap 0.62 so). And
+    the state after the release, not the last one before it, is the pose the push ended at (a
+    CI run once measured a reverse push as no motion at all, gap 1.02)."""
     joy.stick(h, v)
     before = len(probe.states)
-    graph.spin_for(seconds)
-    during = len(probe.states) - before
+    steps = round(seconds / probe.robot.dt)
+
+    def moving_steps() -> int:
+        return sum(1 for m in probe.states[before:] if np.any(np.abs(probe.velocities(m)[:7]) > 1e-9))
+
+    assert graph.spin_until(lambda: moving_steps() >= steps, timeout=10 * seconds + 5.0), (
+        f"{moving_steps()} of {steps} moving steps in {len(probe.states) - before} joint states")
     joy.stick(0.0, 0.0)
     released = len(probe.states)
     assert graph.spin_until(lambda: len(probe.states) > released + 2
                             and np.allclose(probe.velocities()[:7], 0.0), timeout=5.0), (
-        f"{during} joint states during the push, {len(probe.states) - released} after its release")
+        f"{len(probe.states) - released} joint states after the release, the arm still moving")
 
 
 KINDS = list(LEARNED_MAPS)
@@ -40,9 +50,11 @@ TIMING_SLACK = 0.2  # two unsynchronised 100 Hz timers and DDS: a few periods of
 def offline_return_ratio(action_map, zero_offset: bool, period: float = 0.01) -> float:
     """Return gap / excursion of the same push-and-reverse, Euler-integrated off-line.
 
-    Odd maps (SCN, SCL) come back to within the Euler error; AE's oddness residual E
-    leaves a gap of its own (METHOD §5), which the live loop cannot beat.
+    Odd maps (SCN, SCL) come back to within the Euler error, except where the push ran a joint
+    into its position limit (SCL's does); AE's oddness residual E leaves a gap of its own
+    (METHOD §5), which the live loop cannot beat.
     """
+    limits = joint_limits()  # the sim stops a joint at its limit: SCL's push reaches two
     q = READY_POSE.copy()
     excursion = 0.0
     for sign in (1.0, -1.0):
@@ -50,7 +62,7 @@ def offline_return_ratio(action_map, zero_offset: bool, period: float = 0.01) ->
             qdot = action_map.joint_velocity(q, np.array([0.0, sign]))
             if zero_offset:
                 qdot -= action_map.joint_velocity(q, np.zeros(2))
-            q = q + period * joint_limits().scale_velocity(qdot)[0]
+            q = limits.clamp_position(q + period * limits.scale_velocity(qdot)[0])
         excursion = excursion or float(np.linalg.norm(q - READY_POSE))
     return float(np.linalg.norm(q - READY_POSE)) / excursion
 
