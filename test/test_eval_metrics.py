@@ -1,6 +1,7 @@
 """The experiment metrics on maps with known answers: linear maps, exactly odd maps, hand-computed bounds."""
 
 import math
+import warnings
 
 import numpy as np
 import torch
@@ -57,6 +58,15 @@ def test_bounds_against_hand_computed_values():
     assert np.allclose(with_e, (0.002 + 0.2) * growth) and np.isclose(with_e[1], 3.855278, rtol=1e-5)
     odd0, e0 = metrics.reversibility_bounds(0.001, 2.0, 3.0, 100, E=0.0)
     assert odd0 == e0
+
+
+def test_a_bound_past_floating_point_is_infinite_without_a_warning():
+    # SCN's product bound L ~ 300 at T = 3000, ν = 0.001: e^900 overflows (evaluate printed
+    # numpy's overflow warning for it); the bound is vacuous, and says so as inf
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        odd, with_e = metrics.reversibility_bounds(0.001, 9.5, 300.0, [10, 3000], E=0.0)
+    assert np.isfinite(odd[0]) and odd[1] == math.inf and with_e[1] == math.inf
 
 
 def test_undo_sequence_is_negated_and_reversed():

@@ -125,7 +125,8 @@ def reversibility_bounds(nu: float, M: float, L: float, T, E: float = 0.0) -> tu
     """The two bounds of docs/METHOD.md §5 for durations T (steps):
     ν M (e^{T L ν} − 1) for an exactly odd map, and (ν M + E/L)(e^{T L ν} − 1) with residual E."""
     T = np.asarray(T, dtype=float)
-    growth = np.expm1(T * L * nu)
+    with np.errstate(over="ignore"):  # T L ν past ~709: the bound is +inf, vacuous, and the table says so
+        growth = np.expm1(T * L * nu)
     odd = nu * M * growth
     residual = (nu * M + (E / L if L > 0 else (math.inf if E > 0 else 0.0))) * growth
     return odd, residual
