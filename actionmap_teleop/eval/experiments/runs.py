@@ -86,7 +86,6 @@ class TrainedRun:
     spec: RunSpec
     result: TrainResult
     seconds: float  # training wall time (of the run that made the cache)
-    from_cache: bool  # False: trained by this invocation
 
 
 @dataclass(frozen=True)
@@ -237,7 +236,7 @@ def load_run(spec: RunSpec, data: Dataset, out: Path) -> TrainedRun | None:
         encoder_action_norm=rec["encoder_action_norm"],
         lipschitz_bound=rec["lipschitz_bound"], history=[EpochStats(**h) for h in rec["history"]],
     )
-    return TrainedRun(spec, result, rec["seconds"], True)
+    return TrainedRun(spec, result, rec["seconds"])
 
 
 _LOGGED: set[tuple[str, str]] = set()

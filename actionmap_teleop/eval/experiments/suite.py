@@ -257,7 +257,7 @@ class Lab:
         run = load_run(spec, self.data(spec.dataset), self.s.out)
         if run is None:
             raise RuntimeError(f"{spec.dataset} {spec.name}: the map just cached does not read back")
-        self.runs[spec] = dataclasses.replace(run, from_cache=False)
+        self.runs[spec] = run
         self.trained_seconds += trained.seconds
         self._keep_figures([spec])
         if self.on_map is not None:
