@@ -696,7 +696,7 @@ def run_reversibility(lab: Lab) -> dict:
                 odd, with_e = metrics.reversibility_bounds(s.nu, v["M"], L, steps, v["E"])
                 row[f"bound_odd_{name}"], row[f"bound_E_{name}"] = float(odd), float(with_e)
                 its = float(odd) if v["E"] == 0 else float(with_e)
-                row[f"under_{name}"] = bool(gaps.max() <= its)
+                row[f"under_{name}"] = row["gap_max"] <= its  # as floats: a float32 gap would cast its to inf
             rows.append(row)
         ax.errorbar(T, np.maximum(means, 1e-16), yerr=ses, marker="o", color="k", label="measured gap")
         for name, L, color in (("L", v["L_bound"], "C0"), ("Ljac", v["L_jacobian"], "C1")):
